@@ -1,0 +1,231 @@
+//! The crate's one error type, [`PlanError`].
+//!
+//! Every variant says what was wrong and how to fix it. Nothing in this crate panics on bad input: a
+//! caller gets one of these instead.
+
+use crate::search::SearchStats;
+use std::fmt;
+
+/// Which end of a query an error is about.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Endpoint {
+    /// The start point or pose.
+    Start,
+    /// The goal point or pose.
+    Goal,
+}
+
+impl fmt::Display for Endpoint {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        f.write_str(match self {
+            Endpoint::Start => "start",
+            Endpoint::Goal => "goal",
+        })
+    }
+}
+
+/// Everything that can go wrong in `formation-core`.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum PlanError {
+    /// The grid has zero width or zero height.
+    ///
+    /// Fix: pass at least one cell in each direction.
+    #[error("empty grid: width {width} x height {height} has no cells; a map needs at least 1 x 1 cells")]
+    EmptyGrid {
+        /// Width in cells.
+        width: usize,
+        /// Height in cells.
+        height: usize,
+    },
+
+    /// The cell slice does not hold `width * height` values.
+    ///
+    /// Fix: pass a row-major slice (row `iy = 0` first) of exactly `width * height` cells.
+    #[error("cell slice has {len} values but width {width} x height {height} needs {expected}")]
+    CellCountMismatch {
+        /// Width in cells.
+        width: usize,
+        /// Height in cells.
+        height: usize,
+        /// Length of the slice given.
+        len: usize,
+        /// `width * height`.
+        expected: usize,
+    },
+
+    /// The map is larger than the planner accepts.
+    ///
+    /// Fix: crop or downsample the map; see [`crate::grid::MAX_CELLS`].
+    #[error("map of {width} x {height} cells exceeds the limit of {max_cells} cells")]
+    MapTooLarge {
+        /// Width in cells.
+        width: usize,
+        /// Height in cells.
+        height: usize,
+        /// The limit, [`crate::grid::MAX_CELLS`].
+        max_cells: usize,
+    },
+
+    /// A numeric parameter is NaN, infinite, or outside its allowed range.
+    ///
+    /// Fix: pass a finite value in the range the message names.
+    #[error("invalid parameter `{name}` = {value}: must be {expected}")]
+    InvalidParameter {
+        /// The parameter's name, with its unit suffix.
+        name: &'static str,
+        /// The value given.
+        value: f64,
+        /// The allowed range, in words.
+        expected: &'static str,
+    },
+
+    /// The loose A* step `k` is zero.
+    ///
+    /// Fix: use `k >= 1` (1 is ordinary 8-connected A*).
+    #[error("invalid step k = 0: the loose A* step must be at least 1")]
+    ZeroStep,
+
+    /// The loose A* step `k` is larger than the planner supports.
+    ///
+    /// Fix: use `k <=` [`crate::search::MAX_STEP`].
+    #[error("invalid step k = {k}: the loose A* step must be at most {max}")]
+    StepTooLarge {
+        /// The step given.
+        k: u32,
+        /// The largest supported step.
+        max: u32,
+    },
+
+    /// The start or goal lies outside the map.
+    ///
+    /// Fix: give a point inside `[origin, origin + size * resolution]`, in metres.
+    #[error("{which} ({x_m}, {y_m}) m lies outside the map")]
+    OutsideMap {
+        /// Start or goal.
+        which: Endpoint,
+        /// x in metres.
+        x_m: f64,
+        /// y in metres.
+        y_m: f64,
+    },
+
+    /// The start or goal is not finite.
+    ///
+    /// Fix: pass finite coordinates.
+    #[error("{which} ({x_m}, {y_m}) is not a finite point")]
+    NonFinitePoint {
+        /// Start or goal.
+        which: Endpoint,
+        /// x in metres.
+        x_m: f64,
+        /// y in metres.
+        y_m: f64,
+    },
+
+    /// The start or goal is in an occupied cell, or closer than the clearance to one.
+    ///
+    /// Fix: move the point into free space, or lower `clearance_m`.
+    #[error("{which} ({x_m}, {y_m}) m is occupied or within clearance {clearance_m} m of an occupied cell")]
+    EndpointBlocked {
+        /// Start or goal.
+        which: Endpoint,
+        /// x in metres.
+        x_m: f64,
+        /// y in metres.
+        y_m: f64,
+        /// The clearance radius in metres.
+        clearance_m: f64,
+    },
+
+    /// The search emptied its open list at every step size it tried.
+    ///
+    /// Fix: the goal is unreachable with this clearance; lower `clearance_m` or check the map.
+    #[error("no path: {stats}")]
+    NoPath {
+        /// What each attempt tried and cost.
+        stats: SearchStats,
+    },
+
+    /// The search reached `max_expansions` before finding a path.
+    ///
+    /// Fix: raise `SearchOptions::max_expansions`, or use a larger `k`.
+    #[error("expansion budget of {max_expansions} reached: {stats}")]
+    ExpansionBudget {
+        /// The budget that was reached.
+        max_expansions: u64,
+        /// What each attempt tried and cost.
+        stats: SearchStats,
+    },
+
+    /// The workspace was made for a map of another size.
+    ///
+    /// Fix: build the workspace with `SearchWorkspace::new(&grid)` for this map (or `resize`).
+    #[error(
+        "workspace is sized for {ws_width} x {ws_height} cells but the map has {width} x {height}"
+    )]
+    WorkspaceMismatch {
+        /// Workspace width in cells.
+        ws_width: usize,
+        /// Workspace height in cells.
+        ws_height: usize,
+        /// Map width in cells.
+        width: usize,
+        /// Map height in cells.
+        height: usize,
+    },
+
+    /// A map or scenario file could not be read or parsed.
+    ///
+    /// Fix: as the message says; it names the file, the line or field, and the problem.
+    #[error("{file}: {location}: {problem}")]
+    MapFile {
+        /// The file's path as given.
+        file: String,
+        /// `line N`, `field NAME`, or `file`.
+        location: String,
+        /// What is wrong.
+        problem: String,
+    },
+}
+
+impl PlanError {
+    /// A [`PlanError::MapFile`] error.
+    pub(crate) fn map_file(
+        file: impl Into<String>,
+        location: impl Into<String>,
+        problem: impl Into<String>,
+    ) -> Self {
+        PlanError::MapFile {
+            file: file.into(),
+            location: location.into(),
+            problem: problem.into(),
+        }
+    }
+}
+
+/// Checks that `value` is finite and `> 0`.
+pub(crate) fn check_positive(name: &'static str, value: f64) -> Result<f64, PlanError> {
+    if value.is_finite() && value > 0.0 {
+        Ok(value)
+    } else {
+        Err(PlanError::InvalidParameter {
+            name,
+            value,
+            expected: "finite and > 0",
+        })
+    }
+}
+
+/// Checks that `value` is finite and `>= 0`.
+pub(crate) fn check_non_negative(name: &'static str, value: f64) -> Result<f64, PlanError> {
+    if value.is_finite() && value >= 0.0 {
+        Ok(value)
+    } else {
+        Err(PlanError::InvalidParameter {
+            name,
+            value,
+            expected: "finite and >= 0",
+        })
+    }
+}

@@ -1,0 +1,411 @@
+//! Exact clearance queries: does a disc of radius `clearance_m` swept along a segment touch an
+//! occupied cell? (DESIGN.md section 2.)
+//!
+//! "Touch" is the closed test: a segment is blocked when its distance to some occupied closed square
+//! is `<= clearance_m`. With `clearance_m = 0` a segment through the corner shared by an occupied
+//! square is blocked, which is the Moving AI rule (no corner cutting). Outside the map is occupied.
+//!
+//! How it is exact and fast:
+//! - Broad phase: a walk over every cell whose closed square the segment meets (a supercover, in
+//!   column or row strips, conservative by [`SLACK_CELLS`] so rounding never drops a touched cell).
+//! - Per cell, the exact squared distance in cells from the cell's square to the nearest occupied
+//!   square, precomputed once per map by an exact Euclidean distance transform (Felzenszwalb and
+//!   Huttenlocher) of the occupancy dilated by one cell. A cell farther than the clearance from
+//!   every obstacle is accepted without more work; an occupied cell rejects.
+//! - Narrow phase, only for the cells in between: the exact distance from the segment to each
+//!   occupied square within reach.
+
+use crate::grid::OccupancyGrid;
+use nalgebra::Point2;
+
+/// Rounding slack of the supercover walk, in cells: a segment that passes within this distance of a
+/// cell's square is treated as touching it. It only ever makes the test more conservative.
+pub const SLACK_CELLS: f64 = 1e-9;
+
+/// The obstacle model of one map: occupancy plus the exact square-to-square distance transform.
+///
+/// Build it once per map; every query borrows it immutably, so many threads may share one.
+///
+/// ```
+/// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+/// use nalgebra::Point2;
+/// // 3 x 3 free map with the centre cell occupied, 1 m cells.
+/// let mut cells = [false; 9];
+/// cells[4] = true;
+/// let grid = OccupancyGrid::new(3, 3, 1.0, Point2::origin(), &cells).unwrap();
+/// let map = ObstacleMap::new(&grid);
+/// // Along the bottom row: free with clearance 0.4 m, blocked with 0.5 m (it touches).
+/// assert!(map.segment_is_free(Point2::new(0.5, 0.5), Point2::new(2.5, 0.5), 0.4));
+/// assert!(!map.segment_is_free(Point2::new(0.5, 0.5), Point2::new(2.5, 0.5), 0.5));
+/// // A diagonal through the occupied cell's corner is blocked even with no clearance.
+/// assert!(!map.segment_is_free(Point2::new(0.5, 0.5), Point2::new(1.0, 1.0), 0.0));
+/// ```
+#[derive(Debug, Clone)]
+pub struct ObstacleMap {
+    grid: OccupancyGrid,
+    /// Squared distance, in cells, from each cell's square to the nearest occupied square (0 for
+    /// occupied cells and for cells touching one, the map border included).
+    square_dist2: Vec<u32>,
+}
+
+impl ObstacleMap {
+    /// Builds the obstacle model of `grid` (one distance transform, O(cells)).
+    pub fn new(grid: &OccupancyGrid) -> Self {
+        let square_dist2 = square_distance_transform(grid);
+        ObstacleMap {
+            grid: grid.clone(),
+            square_dist2,
+        }
+    }
+
+    /// The map this model was built from.
+    pub fn grid(&self) -> &OccupancyGrid {
+        &self.grid
+    }
+
+    /// Exact distance in metres from cell `(ix, iy)`'s square to the nearest occupied square or the
+    /// map border (0 when they touch).
+    pub fn cell_clearance_m(&self, ix: usize, iy: usize) -> f64 {
+        let d2 = self.square_dist2[iy * self.grid.width() + ix];
+        (d2 as f64).sqrt() * self.grid.resolution_m()
+    }
+
+    /// Whether a disc of radius `clearance_m` centred at `p` stays clear of every occupied square
+    /// (touching counts as blocked).
+    pub fn point_is_free(&self, p: Point2<f64>, clearance_m: f64) -> bool {
+        self.segment_is_free(p, p, clearance_m)
+    }
+
+    /// Whether a disc of radius `clearance_m` swept from `a` to `b` stays clear of every occupied
+    /// square; exact up to [`SLACK_CELLS`], in the conservative direction.
+    ///
+    /// A non-finite point or clearance gives `false`.
+    pub fn segment_is_free(&self, a: Point2<f64>, b: Point2<f64>, clearance_m: f64) -> bool {
+        let (u0, v0) = self.grid.to_cell_units(a);
+        let (u1, v1) = self.grid.to_cell_units(b);
+        let c = clearance_m / self.grid.resolution_m();
+        if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite())
+            || !(c.is_finite() && c >= 0.0)
+        {
+            return false;
+        }
+        let seg = Seg { u0, v0, u1, v1 };
+        if c == 0.0 {
+            supercover(&seg, |ix, iy| !self.grid.is_occupied(ix, iy))
+        } else {
+            let c2 = c * c;
+            // Integers compare exactly; the factor keeps a rounded c2 on the blocked side.
+            let unsafe_below = c2 * (1.0 + 1e-12);
+            let reach = c.floor() as i64 + 1;
+            supercover(&seg, |ix, iy| {
+                if self.grid.is_occupied(ix, iy) {
+                    return false;
+                }
+                let d2 = self.square_dist2[iy as usize * self.grid.width() + ix as usize];
+                if d2 as f64 > unsafe_below {
+                    return true;
+                }
+                self.narrow_phase_clear(&seg, ix, iy, reach, c2)
+            })
+        }
+    }
+
+    /// Exact test of the segment against every occupied square within `reach` cells of (ix, iy).
+    fn narrow_phase_clear(&self, seg: &Seg, ix: i64, iy: i64, reach: i64, c2: f64) -> bool {
+        for jy in iy - reach..=iy + reach {
+            for jx in ix - reach..=ix + reach {
+                if self.grid.is_occupied(jx, jy)
+                    && segment_square_dist2(seg, jx as f64, jy as f64) <= c2
+                {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+/// A segment in cell units.
+#[derive(Debug, Clone, Copy)]
+struct Seg {
+    u0: f64,
+    v0: f64,
+    u1: f64,
+    v1: f64,
+}
+
+/// Visits every cell `(ix, iy)` whose closed square meets the segment, from its start towards its
+/// end, until `visit` returns `false`; returns `false` then, `true` if every cell passed.
+#[inline]
+fn supercover(seg: &Seg, mut visit: impl FnMut(i64, i64) -> bool) -> bool {
+    let (du, dv) = (seg.u1 - seg.u0, seg.v1 - seg.v0);
+    if du.abs() >= dv.abs() {
+        strips(seg.u0, seg.v0, seg.u1, seg.v1, |i, j| visit(i, j))
+    } else {
+        strips(seg.v0, seg.u0, seg.v1, seg.u1, |j, i| visit(i, j))
+    }
+}
+
+/// Supercover in strips along the major axis `a` (|da| >= |db|): for each unit strip of `a` the
+/// segment crosses, the range of `b` it covers there.
+#[inline]
+fn strips(a0: f64, b0: f64, a1: f64, b1: f64, mut visit: impl FnMut(i64, i64) -> bool) -> bool {
+    let (da, db) = (a1 - a0, b1 - b0);
+    let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
+    let first = (amin - SLACK_CELLS).ceil() as i64 - 1;
+    let last = (amax + SLACK_CELLS).floor() as i64;
+    let b_at = |a: f64| {
+        if da == 0.0 {
+            b0
+        } else {
+            b0 + (a - a0) * db / da
+        }
+    };
+    let column = |i: i64, visit: &mut dyn FnMut(i64, i64) -> bool| -> bool {
+        let lo = (i as f64).clamp(amin, amax);
+        let hi = ((i + 1) as f64).clamp(amin, amax);
+        let (bl, bh) = (b_at(lo), b_at(hi));
+        let (bmin, bmax) = if bl <= bh { (bl, bh) } else { (bh, bl) };
+        let jfirst = (bmin - SLACK_CELLS).ceil() as i64 - 1;
+        let jlast = (bmax + SLACK_CELLS).floor() as i64;
+        if db >= 0.0 {
+            (jfirst..=jlast).all(|j| visit(i, j))
+        } else {
+            (jfirst..=jlast).rev().all(|j| visit(i, j))
+        }
+    };
+    if da >= 0.0 {
+        (first..=last).all(|i| column(i, &mut visit))
+    } else {
+        (first..=last).rev().all(|i| column(i, &mut visit))
+    }
+}
+
+/// Exact squared distance, in cells, from the segment to the closed unit square `[x, x+1] x [y, y+1]`.
+fn segment_square_dist2(seg: &Seg, x: f64, y: f64) -> f64 {
+    let (x1, y1) = (x + 1.0, y + 1.0);
+    if segment_meets_box(seg, x, y, x1, y1) {
+        return 0.0;
+    }
+    // Disjoint convex sets: the closest pair has a vertex of one of them.
+    let mut best = point_box_dist2(seg.u0, seg.v0, x, y, x1, y1)
+        .min(point_box_dist2(seg.u1, seg.v1, x, y, x1, y1));
+    for (cx, cy) in [(x, y), (x1, y), (x, y1), (x1, y1)] {
+        best = best.min(point_segment_dist2(cx, cy, seg));
+    }
+    best
+}
+
+/// Liang-Barsky clip of the segment against a closed box.
+fn segment_meets_box(seg: &Seg, x0: f64, y0: f64, x1: f64, y1: f64) -> bool {
+    let (du, dv) = (seg.u1 - seg.u0, seg.v1 - seg.v0);
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for (p, q) in [
+        (-du, seg.u0 - x0),
+        (du, x1 - seg.u0),
+        (-dv, seg.v0 - y0),
+        (dv, y1 - seg.v0),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return false;
+            }
+        } else {
+            let r = q / p;
+            if p < 0.0 {
+                t0 = t0.max(r);
+            } else {
+                t1 = t1.min(r);
+            }
+            if t0 > t1 {
+                return false;
+            }
+        }
+    }
+    true
+}
+
+fn point_box_dist2(px: f64, py: f64, x0: f64, y0: f64, x1: f64, y1: f64) -> f64 {
+    let dx = (x0 - px).max(0.0).max(px - x1);
+    let dy = (y0 - py).max(0.0).max(py - y1);
+    dx * dx + dy * dy
+}
+
+fn point_segment_dist2(px: f64, py: f64, seg: &Seg) -> f64 {
+    let (du, dv) = (seg.u1 - seg.u0, seg.v1 - seg.v0);
+    let len2 = du * du + dv * dv;
+    let t = if len2 > 0.0 {
+        (((px - seg.u0) * du + (py - seg.v0) * dv) / len2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let (ex, ey) = (seg.u0 + t * du - px, seg.v0 + t * dv - py);
+    ex * ex + ey * ey
+}
+
+/// Squared square-to-square distance, in cells, from every cell to the nearest occupied cell or the
+/// outside of the map.
+///
+/// The distance between squares `A` and `B` is `sqrt(max(|dx|-1, 0)^2 + max(|dy|-1, 0)^2)`, which
+/// is the centre-to-centre distance from `A` to the occupancy dilated by one cell (3 x 3): so one
+/// exact squared Euclidean distance transform of the dilated, border-framed grid gives it.
+fn square_distance_transform(grid: &OccupancyGrid) -> Vec<u32> {
+    let (w, h) = (grid.width(), grid.height());
+    // Padded by one cell of "outside" on every side, then dilated by one cell.
+    let (pw, ph) = (w + 2, h + 2);
+    let occupied_padded = |x: usize, y: usize| grid.is_occupied(x as i64 - 1, y as i64 - 1);
+    const INF: i64 = i64::MAX / 4;
+    let mut f = vec![INF; pw * ph];
+    for y in 0..ph {
+        for x in 0..pw {
+            let dilated = (y.saturating_sub(1)..=(y + 1).min(ph - 1)).any(|yy| {
+                (x.saturating_sub(1)..=(x + 1).min(pw - 1)).any(|xx| occupied_padded(xx, yy))
+            });
+            if dilated {
+                f[y * pw + x] = 0;
+            }
+        }
+    }
+    let n = pw.max(ph);
+    let mut line = vec![0i64; n];
+    let mut out = vec![0i64; n];
+    let mut hull_v = vec![0usize; n];
+    let mut hull_z = vec![0f64; n + 1];
+    // Columns, then rows.
+    for x in 0..pw {
+        for y in 0..ph {
+            line[y] = f[y * pw + x];
+        }
+        edt_1d(&line[..ph], &mut out[..ph], &mut hull_v, &mut hull_z);
+        for y in 0..ph {
+            f[y * pw + x] = out[y];
+        }
+    }
+    for y in 0..ph {
+        line[..pw].copy_from_slice(&f[y * pw..(y + 1) * pw]);
+        edt_1d(&line[..pw], &mut out[..pw], &mut hull_v, &mut hull_z);
+        f[y * pw..(y + 1) * pw].copy_from_slice(&out[..pw]);
+    }
+    let mut d2 = Vec::with_capacity(w * h);
+    for y in 0..h {
+        for x in 0..w {
+            let v = f[(y + 1) * pw + (x + 1)];
+            d2.push(u32::try_from(v).unwrap_or(u32::MAX));
+        }
+    }
+    d2
+}
+
+/// One-dimensional squared distance transform: `out[p] = min_q f[q] + (p - q)^2` (lower envelope of
+/// parabolas). Values are exact integers; only the envelope breakpoints use floating point.
+fn edt_1d(f: &[i64], out: &mut [i64], v: &mut [usize], z: &mut [f64]) {
+    const INF: i64 = i64::MAX / 4;
+    let n = f.len();
+    // Start the envelope at the first finite sample; with none, everything stays infinite.
+    let Some(first) = (0..n).find(|&q| f[q] < INF) else {
+        out.copy_from_slice(f);
+        return;
+    };
+    let mut k = 0usize;
+    v[0] = first;
+    z[0] = f64::NEG_INFINITY;
+    z[1] = f64::INFINITY;
+    for q in first + 1..n {
+        if f[q] >= INF {
+            continue;
+        }
+        loop {
+            let p = v[k];
+            let s = ((f[q] + (q * q) as i64) - (f[p] + (p * p) as i64)) as f64
+                / (2.0 * (q as f64 - p as f64));
+            if s <= z[k] && k > 0 {
+                k -= 1;
+            } else if s <= z[k] {
+                // k == 0 and z[0] is -inf: cannot happen, but keep the envelope valid.
+                v[0] = q;
+                z[1] = f64::INFINITY;
+                break;
+            } else {
+                k += 1;
+                v[k] = q;
+                z[k] = s;
+                z[k + 1] = f64::INFINITY;
+                break;
+            }
+        }
+    }
+    let mut k = 0usize;
+    for (p, o) in out.iter_mut().enumerate() {
+        while z[k + 1] < p as f64 {
+            k += 1;
+        }
+        let q = v[k];
+        let d = p as i64 - q as i64;
+        *o = f[q] + d * d;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn brute_square_dist2(grid: &OccupancyGrid, ix: i64, iy: i64) -> i64 {
+        let mut best = i64::MAX;
+        for jy in -1..=grid.height() as i64 {
+            for jx in -1..=grid.width() as i64 {
+                if grid.is_occupied(jx, jy) {
+                    let dx = ((ix - jx).abs() - 1).max(0);
+                    let dy = ((iy - jy).abs() - 1).max(0);
+                    best = best.min(dx * dx + dy * dy);
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn distance_transform_matches_brute_force() {
+        let mut seed = 12345u64;
+        for trial in 0..30 {
+            let (w, h) = (3 + trial % 17, 2 + (trial * 7) % 19);
+            let cells: Vec<bool> = (0..w * h)
+                .map(|_| {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    (seed >> 33) % 100 < 6
+                })
+                .collect();
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+            let map = ObstacleMap::new(&grid);
+            for iy in 0..h {
+                for ix in 0..w {
+                    assert_eq!(
+                        map.square_dist2[iy * w + ix] as i64,
+                        brute_square_dist2(&grid, ix as i64, iy as i64),
+                        "cell ({ix}, {iy}) of trial {trial}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn supercover_includes_corner_touches() {
+        let seg = Seg {
+            u0: 0.5,
+            v0: 0.5,
+            u1: 1.5,
+            v1: 1.5,
+        };
+        let mut cells = Vec::new();
+        supercover(&seg, |i, j| {
+            cells.push((i, j));
+            true
+        });
+        for c in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            assert!(cells.contains(&c), "{c:?} missing from {cells:?}");
+        }
+        assert_eq!(cells.len(), 4);
+    }
+}

@@ -1,0 +1,545 @@
+//! The loose ("modified", Warren 1993) A* for the reference point (DESIGN.md section 3).
+//!
+//! Nodes are cells. Expanding a node with step `k` generates children `k` cells away (the square
+//! ring `max(|dx|, |dy|) = k`, or only the 8 compass cells), each kept only if the segment to it is
+//! exactly collision-free with the clearance ([`crate::obstacles`]). `g` is the Euclidean length of
+//! the segments, `f = g + w h`. Every node taken off the open list first tests its segment to the
+//! goal; if it is free the search ends there, so the goal need not lie on the `k` lattice. When
+//! the open list empties, `k` is halved (then 1) and the search runs again.
+//!
+//! A [`SearchWorkspace`] is sized for one map and reused: once it exists a query allocates nothing.
+
+mod heap;
+mod heuristic;
+
+pub(crate) use heuristic::case1_length;
+pub use heuristic::Heuristic;
+
+use crate::error::{check_non_negative, check_positive, Endpoint, PlanError};
+use crate::obstacles::ObstacleMap;
+use heap::{Entry, IndexedHeap};
+use nalgebra::{Point2, Vector2};
+use std::fmt;
+
+/// The largest loose A* step accepted.
+pub const MAX_STEP: u32 = 256;
+
+/// Memory of a [`SearchWorkspace`] per map cell, in bytes (g, parent, stamp, heap slot and position).
+pub const WORKSPACE_BYTES_PER_CELL: usize = 8 + 4 + 4 + 4 + std::mem::size_of::<Entry>() + 16;
+
+/// Most attempts one query can make: `k`, `k/2`, ..., 1 for `k <= MAX_STEP`.
+pub const MAX_ATTEMPTS: usize = 10;
+
+const NO_PARENT: u32 = u32::MAX;
+
+/// Which cells a node expands to.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Children {
+    /// Every cell on the square ring `max(|dx|, |dy|) = k`: `8k` children (the default).
+    #[default]
+    Ring,
+    /// Only the 8 compass cells at distance `k` (the narrow reading of the paper's Fig. 2).
+    Compass,
+}
+
+/// Options of the loose A*. `SearchOptions::default()` is the planner the examples use.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SearchOptions {
+    /// Step `k` in cells, `1..=MAX_STEP`. Default 4.
+    pub k: u32,
+    /// Children generated per node. Default [`Children::Ring`].
+    pub children: Children,
+    /// Heuristic. Default [`Heuristic::Case1`] with a 1 m turning radius.
+    pub heuristic: Heuristic,
+    /// Weight `w` of the heuristic in `f = g + w h`, finite and `>= 0`. Default 1.
+    pub heuristic_weight: f64,
+    /// Radius that the reference point keeps from every occupied cell, metres, `>= 0`. Default 0.
+    pub clearance_m: f64,
+    /// Test the segment to the goal from every node taken off the open list and stop when it is
+    /// free. Default `true`; `false` (with `k = 1`, Euclidean, weight 1) is exact 8-connected A*.
+    pub goal_visibility_stop: bool,
+    /// When the open list empties, retry with `k` halved down to 1. Default `true`.
+    pub reduce_k: bool,
+    /// Budget of node expansions over all attempts of one query. Default 10,000,000.
+    pub max_expansions: u64,
+    /// Heading at the start for the Case-1 heuristic, radians; `None` (default) means the start has
+    /// no heading and its children pay no turn.
+    pub start_heading_rad: Option<f64>,
+}
+
+impl Default for SearchOptions {
+    fn default() -> Self {
+        SearchOptions {
+            k: 4,
+            children: Children::Ring,
+            heuristic: Heuristic::default(),
+            heuristic_weight: 1.0,
+            clearance_m: 0.0,
+            goal_visibility_stop: true,
+            reduce_k: true,
+            max_expansions: 10_000_000,
+            start_heading_rad: None,
+        }
+    }
+}
+
+impl SearchOptions {
+    /// Exact 8-connected A* (Moving AI rules with `clearance_m = 0`): `k = 1`, ring children,
+    /// Euclidean heuristic with weight 1, no goal-visibility stop.
+    ///
+    /// ```
+    /// use formation_core::search::{SearchOptions, Heuristic};
+    /// let o = SearchOptions::exact_8_connected();
+    /// assert_eq!(o.k, 1);
+    /// assert_eq!(o.heuristic, Heuristic::Euclidean);
+    /// assert!(!o.goal_visibility_stop);
+    /// ```
+    pub fn exact_8_connected() -> Self {
+        SearchOptions {
+            k: 1,
+            heuristic: Heuristic::Euclidean,
+            goal_visibility_stop: false,
+            ..SearchOptions::default()
+        }
+    }
+
+    /// Checks every field; the error names the first bad one.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        if self.k == 0 {
+            return Err(PlanError::ZeroStep);
+        }
+        if self.k > MAX_STEP {
+            return Err(PlanError::StepTooLarge {
+                k: self.k,
+                max: MAX_STEP,
+            });
+        }
+        check_non_negative("heuristic_weight", self.heuristic_weight)?;
+        check_non_negative("clearance_m", self.clearance_m)?;
+        if let Heuristic::Case1 { turning_radius_m } = self.heuristic {
+            check_positive("turning_radius_m", turning_radius_m)?;
+        }
+        if let Some(h) = self.start_heading_rad {
+            if !h.is_finite() {
+                return Err(PlanError::InvalidParameter {
+                    name: "start_heading_rad",
+                    value: h,
+                    expected: "finite",
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+/// What one attempt (one value of `k`) cost.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub struct AttemptStats {
+    /// The step of this attempt.
+    pub k: u32,
+    /// Nodes taken off the open list.
+    pub expansions: u64,
+    /// Exact segment tests (children and goal visibility).
+    pub segment_tests: u64,
+}
+
+/// Statistics of one query. `Copy`, with the attempts in a fixed array: reporting allocates nothing.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct SearchStats {
+    attempts: [AttemptStats; MAX_ATTEMPTS],
+    attempt_count: usize,
+    /// The `k` of the attempt that found the path, if one did.
+    pub k_succeeded: Option<u32>,
+    /// Total node expansions.
+    pub expansions: u64,
+    /// Total exact segment tests.
+    pub segment_tests: u64,
+    /// Length of the path found, metres (0 if none).
+    pub length_m: f64,
+}
+
+impl SearchStats {
+    /// Each attempt in order, first `k` first.
+    pub fn attempts(&self) -> &[AttemptStats] {
+        &self.attempts[..self.attempt_count]
+    }
+
+    fn begin_attempt(&mut self, k: u32) {
+        if self.attempt_count < MAX_ATTEMPTS {
+            self.attempts[self.attempt_count] = AttemptStats {
+                k,
+                ..AttemptStats::default()
+            };
+            self.attempt_count += 1;
+        }
+    }
+
+    fn current(&mut self) -> &mut AttemptStats {
+        &mut self.attempts[self.attempt_count - 1]
+    }
+}
+
+impl fmt::Display for SearchStats {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "tried k =")?;
+        for (i, a) in self.attempts().iter().enumerate() {
+            let sep = if i == 0 { " " } else { ", " };
+            write!(f, "{sep}{} ({} expansions)", a.k, a.expansions)?;
+        }
+        write!(
+            f,
+            "; {} expansions and {} segment tests in all",
+            self.expansions, self.segment_tests
+        )
+    }
+}
+
+/// Reusable memory of the loose A* for maps of one size.
+///
+/// ```
+/// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+/// use formation_core::search::{search, SearchOptions, SearchWorkspace};
+/// use nalgebra::Point2;
+/// // A 20 x 20 map with a wall at x = 10 open only at the top row.
+/// let mut cells = vec![false; 400];
+/// for iy in 0..19 { cells[iy * 20 + 10] = true; }
+/// let grid = OccupancyGrid::new(20, 20, 1.0, Point2::origin(), &cells).unwrap();
+/// let map = ObstacleMap::new(&grid);
+/// let mut ws = SearchWorkspace::new(grid.width(), grid.height()).unwrap();
+/// let stats = search(&mut ws, &map, Point2::new(2.5, 2.5), Point2::new(17.5, 2.5),
+///                    &SearchOptions::default()).unwrap();
+/// let path = ws.path();
+/// assert_eq!(path.first(), Some(&Point2::new(2.5, 2.5)));
+/// assert_eq!(path.last(), Some(&Point2::new(17.5, 2.5)));
+/// assert!(stats.length_m > 2.0 * (8.0f64.hypot(16.5))); // it must pass the gap at the top
+/// assert!(ws.path().iter().any(|p| p.y > 19.0));
+/// assert!(path.windows(2).all(|s| map.segment_is_free(s[0], s[1], 0.0)));
+/// ```
+#[derive(Debug, Clone)]
+pub struct SearchWorkspace {
+    width: usize,
+    height: usize,
+    g: Vec<f64>,
+    parent: Vec<u32>,
+    /// `2 * generation` if seen in this attempt, `+ 1` if closed.
+    stamp: Vec<u32>,
+    generation: u32,
+    seq: u32,
+    heap: IndexedHeap,
+    offsets: Vec<(i32, i32)>,
+    path: Vec<Point2<f64>>,
+}
+
+impl SearchWorkspace {
+    /// A workspace for maps of `width x height` cells.
+    ///
+    /// Errors: [`PlanError::EmptyGrid`], [`PlanError::MapTooLarge`].
+    pub fn new(width: usize, height: usize) -> Result<Self, PlanError> {
+        if width == 0 || height == 0 {
+            return Err(PlanError::EmptyGrid { width, height });
+        }
+        let cells = width
+            .checked_mul(height)
+            .filter(|&n| n <= crate::grid::MAX_CELLS)
+            .ok_or(PlanError::MapTooLarge {
+                width,
+                height,
+                max_cells: crate::grid::MAX_CELLS,
+            })?;
+        Ok(SearchWorkspace {
+            width,
+            height,
+            g: vec![0.0; cells],
+            parent: vec![NO_PARENT; cells],
+            stamp: vec![0; cells],
+            generation: 0,
+            seq: 0,
+            heap: IndexedHeap::with_nodes(cells),
+            offsets: Vec::with_capacity(8 * MAX_STEP as usize),
+            // A chain visits each cell at most once, plus the start and the goal points.
+            path: Vec::with_capacity(cells + 2),
+        })
+    }
+
+    /// The way-points of the last successful query, start first and goal last, metres.
+    pub fn path(&self) -> &[Point2<f64>] {
+        &self.path
+    }
+
+    /// Applies Algorithm 1 ([`crate::reduce::reduce_waypoints`]) to the stored path in place.
+    pub fn reduce_path(&mut self, map: &ObstacleMap, clearance_m: f64) -> Result<usize, PlanError> {
+        crate::reduce::reduce_waypoints(map, clearance_m, &mut self.path)
+    }
+
+    fn next_generation(&mut self) {
+        self.generation = self.generation.wrapping_add(1);
+        if self.generation == 0 || self.generation > u32::MAX / 2 - 1 {
+            self.stamp.fill(0);
+            self.generation = 1;
+        }
+        self.heap.clear();
+        self.seq = 0;
+    }
+
+    #[inline]
+    fn seen(&self, n: usize) -> bool {
+        self.stamp[n] >> 1 == self.generation
+    }
+
+    #[inline]
+    fn closed(&self, n: usize) -> bool {
+        self.stamp[n] == 2 * self.generation + 1
+    }
+}
+
+/// Runs the loose A* from `start` to `goal` (metres); the path is left in [`SearchWorkspace::path`].
+///
+/// Errors: bad options ([`SearchOptions::validate`]), [`PlanError::WorkspaceMismatch`],
+/// [`PlanError::NonFinitePoint`], [`PlanError::OutsideMap`], [`PlanError::EndpointBlocked`],
+/// [`PlanError::NoPath`] and [`PlanError::ExpansionBudget`].
+pub fn search(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    start: Point2<f64>,
+    goal: Point2<f64>,
+    opts: &SearchOptions,
+) -> Result<SearchStats, PlanError> {
+    opts.validate()?;
+    let grid = map.grid();
+    if ws.width != grid.width() || ws.height != grid.height() {
+        return Err(PlanError::WorkspaceMismatch {
+            ws_width: ws.width,
+            ws_height: ws.height,
+            width: grid.width(),
+            height: grid.height(),
+        });
+    }
+    let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
+    let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
+    ws.path.clear();
+
+    let mut stats = SearchStats::default();
+    let mut k = opts.k;
+    loop {
+        stats.begin_attempt(k);
+        match attempt(
+            ws, map, start, start_cell, goal, goal_cell, k, opts, &mut stats,
+        ) {
+            Ok(true) => {
+                stats.k_succeeded = Some(k);
+                stats.length_m = ws.path.windows(2).map(|s| (s[1] - s[0]).norm()).sum();
+                return Ok(stats);
+            }
+            Ok(false) if opts.reduce_k && k > 1 => k = (k / 2).max(1),
+            Ok(false) => return Err(PlanError::NoPath { stats }),
+            Err(()) => {
+                return Err(PlanError::ExpansionBudget {
+                    max_expansions: opts.max_expansions,
+                    stats,
+                })
+            }
+        }
+    }
+}
+
+fn check_endpoint(
+    map: &ObstacleMap,
+    which: Endpoint,
+    p: Point2<f64>,
+    clearance_m: f64,
+) -> Result<usize, PlanError> {
+    if !(p.x.is_finite() && p.y.is_finite()) {
+        return Err(PlanError::NonFinitePoint {
+            which,
+            x_m: p.x,
+            y_m: p.y,
+        });
+    }
+    let Some((ix, iy)) = map.grid().cell_at(p) else {
+        return Err(PlanError::OutsideMap {
+            which,
+            x_m: p.x,
+            y_m: p.y,
+        });
+    };
+    if !map.point_is_free(p, clearance_m) {
+        return Err(PlanError::EndpointBlocked {
+            which,
+            x_m: p.x,
+            y_m: p.y,
+            clearance_m,
+        });
+    }
+    Ok(iy * map.grid().width() + ix)
+}
+
+/// Fills `offsets` with the children of step `k`, in a fixed order.
+fn fill_offsets(offsets: &mut Vec<(i32, i32)>, k: i32, children: Children) {
+    offsets.clear();
+    match children {
+        Children::Ring => {
+            // Counter-clockwise around the ring, starting east.
+            for dy in -k + 1..=k {
+                offsets.push((k, dy));
+            }
+            for dx in (-k..k).rev() {
+                offsets.push((dx, k));
+            }
+            for dy in (-k..k).rev() {
+                offsets.push((-k, dy));
+            }
+            for dx in -k + 1..=k {
+                offsets.push((dx, -k));
+            }
+        }
+        Children::Compass => {
+            for (dx, dy) in [
+                (1, 0),
+                (1, 1),
+                (0, 1),
+                (-1, 1),
+                (-1, 0),
+                (-1, -1),
+                (0, -1),
+                (1, -1),
+            ] {
+                offsets.push((dx * k, dy * k));
+            }
+        }
+    }
+}
+
+/// One search with step `k`. `Ok(true)`: path stored; `Ok(false)`: open list emptied;
+/// `Err(())`: expansion budget reached.
+#[allow(clippy::too_many_arguments)]
+fn attempt(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    start: Point2<f64>,
+    start_cell: usize,
+    goal: Point2<f64>,
+    goal_cell: usize,
+    k: u32,
+    opts: &SearchOptions,
+    stats: &mut SearchStats,
+) -> Result<bool, ()> {
+    let grid = map.grid();
+    let (w, h) = (grid.width() as i64, grid.height() as i64);
+    let clearance = opts.clearance_m;
+    let weight = opts.heuristic_weight;
+    fill_offsets(&mut ws.offsets, k as i32, opts.children);
+    ws.next_generation();
+
+    let node_pos = |n: usize| -> Point2<f64> {
+        if n == start_cell {
+            start
+        } else {
+            grid.cell_center(n % grid.width(), n / grid.width())
+        }
+    };
+    let heuristic = |p: Point2<f64>, dir: Option<Vector2<f64>>| -> f64 {
+        let d = (goal - p).norm();
+        match (opts.heuristic, dir) {
+            (Heuristic::Case1 { turning_radius_m }, Some(t)) => {
+                case1_length(p.x, p.y, t.x, t.y, turning_radius_m, goal.x, goal.y)
+                    .map_or(d, |l| l.max(d))
+            }
+            _ => d,
+        }
+    };
+
+    let start_dir = opts
+        .start_heading_rad
+        .map(|a| Vector2::new(a.cos(), a.sin()));
+    let h0 = heuristic(start, start_dir);
+    ws.g[start_cell] = 0.0;
+    ws.parent[start_cell] = NO_PARENT;
+    ws.stamp[start_cell] = 2 * ws.generation;
+    ws.heap.push_or_update(Entry {
+        f: weight * h0,
+        h: h0,
+        seq: 0,
+        node: start_cell as u32,
+    });
+
+    while let Some(top) = ws.heap.pop() {
+        let n = top.node as usize;
+        ws.stamp[n] = 2 * ws.generation + 1;
+        stats.expansions += 1;
+        stats.current().expansions += 1;
+        if stats.expansions > opts.max_expansions {
+            return Err(());
+        }
+        let pn = node_pos(n);
+        let at_goal_cell = n == goal_cell;
+        if at_goal_cell || opts.goal_visibility_stop {
+            let trivially_free = at_goal_cell && pn == goal;
+            if !trivially_free {
+                stats.segment_tests += 1;
+                stats.current().segment_tests += 1;
+            }
+            if trivially_free || map.segment_is_free(pn, goal, clearance) {
+                store_path(ws, n, goal, &node_pos);
+                return Ok(true);
+            }
+        }
+        let (nx, ny) = ((n % grid.width()) as i64, (n / grid.width()) as i64);
+        let gn = ws.g[n];
+        for i in 0..ws.offsets.len() {
+            let (dx, dy) = ws.offsets[i];
+            let (cx, cy) = (nx + dx as i64, ny + dy as i64);
+            if cx < 0 || cy < 0 || cx >= w || cy >= h || grid.is_occupied(cx, cy) {
+                continue;
+            }
+            let c = (cy * w + cx) as usize;
+            if ws.closed(c) {
+                continue;
+            }
+            let pc = node_pos(c);
+            let step = pc - pn;
+            let len = step.norm();
+            let gc = gn + len;
+            let seen = ws.seen(c);
+            if seen && gc >= ws.g[c] {
+                continue;
+            }
+            stats.segment_tests += 1;
+            stats.current().segment_tests += 1;
+            if !map.segment_is_free(pn, pc, clearance) {
+                continue;
+            }
+            let hc = heuristic(pc, (len > 0.0).then(|| step / len));
+            ws.g[c] = gc;
+            ws.parent[c] = n as u32;
+            ws.stamp[c] = 2 * ws.generation;
+            ws.seq = ws.seq.wrapping_add(1);
+            ws.heap.push_or_update(Entry {
+                f: gc + weight * hc,
+                h: hc,
+                seq: ws.seq,
+                node: c as u32,
+            });
+        }
+    }
+    Ok(false)
+}
+
+/// Writes start, the chain of cell centres and the goal into `ws.path`.
+fn store_path(
+    ws: &mut SearchWorkspace,
+    last: usize,
+    goal: Point2<f64>,
+    node_pos: &impl Fn(usize) -> Point2<f64>,
+) {
+    ws.path.clear();
+    let at_goal = node_pos(last) == goal;
+    if !at_goal {
+        ws.path.push(goal);
+    }
+    let mut n = last as u32;
+    while n != NO_PARENT {
+        ws.path.push(node_pos(n as usize));
+        n = ws.parent[n as usize];
+    }
+    ws.path.reverse();
+}
