@@ -22,6 +22,35 @@ use nalgebra::Point2;
 /// cell's square is treated as touching it. It only ever makes the test more conservative.
 pub const SLACK_CELLS: f64 = 1e-9;
 
+/// Sphere-tracing steps stop this far (cells) short of the free radius, to absorb rounding.
+const SKIP_MARGIN_CELLS: f64 = 1e-6;
+/// Below this free radius (cells) the walk switches to the exact cell-by-cell test.
+const MIN_SKIP_CELLS: f64 = 1.0;
+/// Length (cells) of one exact stretch of the walk.
+const EXACT_STRETCH_CELLS: f64 = 2.0;
+
+/// `floor` for values well inside the i64 range, without a libm call.
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t - 1
+    } else {
+        t
+    }
+}
+
+/// `ceil` for values well inside the i64 range, without a libm call.
+#[inline]
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) < x {
+        t + 1
+    } else {
+        t
+    }
+}
+
 /// The obstacle model of one map: occupancy plus the exact square-to-square distance transform.
 ///
 /// Build it once per map; every query borrows it immutably, so many threads may share one.
@@ -89,15 +118,67 @@ impl ObstacleMap {
         {
             return false;
         }
-        let seg = Seg { u0, v0, u1, v1 };
+        let (du, dv) = (u1 - u0, v1 - v0);
+        let len = (du * du + dv * dv).sqrt();
+        // Sphere tracing on the distance transform: every point within `D - c` of a point whose
+        // cell is `D` from all obstacles is free, so skip that stretch without looking at cells.
+        // Where the free radius is small, test the next stretch exactly cell by cell.
+        let mut t = 0.0_f64;
+        loop {
+            let (pu, pv) = (u0 + t * du, v0 + t * dv);
+            let (ix, iy) = (floor_i64(pu), floor_i64(pv));
+            let free_radius = match self.dist2_at(ix, iy) {
+                Some(d2) => (d2 as f64).sqrt() - c - SKIP_MARGIN_CELLS,
+                None => return false, // outside the map
+            };
+            if free_radius >= MIN_SKIP_CELLS {
+                if t * len + free_radius >= len {
+                    return true;
+                }
+                t += free_radius / len;
+            } else {
+                let t1 = if len > EXACT_STRETCH_CELLS {
+                    (t + EXACT_STRETCH_CELLS / len).min(1.0)
+                } else {
+                    1.0
+                };
+                let seg = Seg {
+                    u0: pu,
+                    v0: pv,
+                    u1: if t1 >= 1.0 { u1 } else { u0 + t1 * du },
+                    v1: if t1 >= 1.0 { v1 } else { v0 + t1 * dv },
+                };
+                if !self.exact_segment_is_free(&seg, c) {
+                    return false;
+                }
+                if t1 >= 1.0 {
+                    return true;
+                }
+                t = t1;
+            }
+        }
+    }
+
+    /// Squared square distance of cell (ix, iy), `None` outside the map.
+    #[inline]
+    fn dist2_at(&self, ix: i64, iy: i64) -> Option<u32> {
+        let (w, h) = (self.grid.width() as i64, self.grid.height() as i64);
+        if ix < 0 || iy < 0 || ix >= w || iy >= h {
+            return None;
+        }
+        Some(self.square_dist2[(iy * w + ix) as usize])
+    }
+
+    /// The exact supercover test of one segment (cell units, clearance `c` in cells).
+    fn exact_segment_is_free(&self, seg: &Seg, c: f64) -> bool {
         if c == 0.0 {
-            supercover(&seg, |ix, iy| !self.grid.is_occupied(ix, iy))
+            supercover(seg, |ix, iy| !self.grid.is_occupied(ix, iy))
         } else {
             let c2 = c * c;
             // Integers compare exactly; the factor keeps a rounded c2 on the blocked side.
             let unsafe_below = c2 * (1.0 + 1e-12);
             let reach = c.floor() as i64 + 1;
-            supercover(&seg, |ix, iy| {
+            supercover(seg, |ix, iy| {
                 if self.grid.is_occupied(ix, iy) {
                     return false;
                 }
@@ -105,7 +186,7 @@ impl ObstacleMap {
                 if d2 as f64 > unsafe_below {
                     return true;
                 }
-                self.narrow_phase_clear(&seg, ix, iy, reach, c2)
+                self.narrow_phase_clear(seg, ix, iy, reach, c2)
             })
         }
     }
@@ -152,8 +233,8 @@ fn supercover(seg: &Seg, mut visit: impl FnMut(i64, i64) -> bool) -> bool {
 fn strips(a0: f64, b0: f64, a1: f64, b1: f64, mut visit: impl FnMut(i64, i64) -> bool) -> bool {
     let (da, db) = (a1 - a0, b1 - b0);
     let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
-    let first = (amin - SLACK_CELLS).ceil() as i64 - 1;
-    let last = (amax + SLACK_CELLS).floor() as i64;
+    let first = ceil_i64(amin - SLACK_CELLS) - 1;
+    let last = floor_i64(amax + SLACK_CELLS);
     let b_at = |a: f64| {
         if da == 0.0 {
             b0
@@ -166,8 +247,8 @@ fn strips(a0: f64, b0: f64, a1: f64, b1: f64, mut visit: impl FnMut(i64, i64) ->
         let hi = ((i + 1) as f64).clamp(amin, amax);
         let (bl, bh) = (b_at(lo), b_at(hi));
         let (bmin, bmax) = if bl <= bh { (bl, bh) } else { (bh, bl) };
-        let jfirst = (bmin - SLACK_CELLS).ceil() as i64 - 1;
-        let jlast = (bmax + SLACK_CELLS).floor() as i64;
+        let jfirst = ceil_i64(bmin - SLACK_CELLS) - 1;
+        let jlast = floor_i64(bmax + SLACK_CELLS);
         if db >= 0.0 {
             (jfirst..=jlast).all(|j| visit(i, j))
         } else {

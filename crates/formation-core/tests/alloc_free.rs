@@ -1,0 +1,116 @@
+//! Zero heap allocations per query once a workspace exists: a counting global allocator watches
+//! many loose A* + Algorithm 1 queries on several maps.
+mod common;
+use common::*;
+use formation_core::io::movingai::{find_scenario_map, load_map, load_scenario};
+use formation_core::prelude::*;
+use std::alloc::{GlobalAlloc, Layout, System};
+use std::cell::Cell;
+
+struct Counting;
+
+thread_local! {
+    // Per thread, so the test harness's own threads do not count.
+    static ALLOCATIONS: Cell<u64> = const { Cell::new(0) };
+}
+
+unsafe impl GlobalAlloc for Counting {
+    unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
+        unsafe { System.dealloc(ptr, layout) }
+    }
+    unsafe fn realloc(&self, ptr: *mut u8, layout: Layout, new_size: usize) -> *mut u8 {
+        ALLOCATIONS.with(|c| c.set(c.get() + 1));
+        unsafe { System.realloc(ptr, layout, new_size) }
+    }
+}
+
+#[global_allocator]
+static GLOBAL: Counting = Counting;
+
+fn allocations() -> u64 {
+    ALLOCATIONS.with(Cell::get)
+}
+
+#[test]
+fn queries_allocate_nothing() {
+    // The counter sees allocations (so this test can fail).
+    let before = allocations();
+    let v = std::hint::black_box(vec![1u8; 10]);
+    assert_eq!(allocations() - before, 1);
+    drop(v);
+    let mut cases = Vec::new();
+    for rel in [
+        "dao/den312d.map.scen",
+        "street/Berlin_0_256.map.scen",
+        "room/32room_000.map.scen",
+    ] {
+        let scen = shared_data().join("movingai/scen").join(rel);
+        let problems = load_scenario(&scen).unwrap();
+        let grid = load_map(find_scenario_map(&scen, &problems[0].map).unwrap()).unwrap();
+        let queries: Vec<_> = problems
+            .iter()
+            .step_by(15)
+            .map(|p| (p.start_point(), p.goal_point()))
+            .collect();
+        cases.push((grid, queries));
+    }
+    let mut rng = Rng(5);
+    cases.push((random_grid(&mut rng, 60, 40, 0.2, 0.1), Vec::new()));
+    let option_sets = [
+        SearchOptions::default(),
+        SearchOptions {
+            children: Children::Compass,
+            k: 8,
+            ..SearchOptions::default()
+        },
+        SearchOptions::exact_8_connected(),
+    ];
+    let mut total_queries = 0;
+    for (grid, queries) in &cases {
+        let map = ObstacleMap::new(grid);
+        let mut ws = SearchWorkspace::new(grid.width(), grid.height()).unwrap();
+        // Random endpoints on the random map, generated before counting starts.
+        let queries: Vec<_> = if queries.is_empty() {
+            (0..200)
+                .map(|_| {
+                    let p = |rng: &mut Rng| {
+                        grid.origin()
+                            + nalgebra::Vector2::new(rng.range(0.0, 6.0), rng.range(0.0, 4.0))
+                    };
+                    (p(&mut rng), p(&mut rng))
+                })
+                .collect()
+        } else {
+            queries.clone()
+        };
+        for opts in &option_sets {
+            let opts = SearchOptions {
+                clearance_m: grid.resolution_m() * 0.3,
+                ..*opts
+            };
+            let before = allocations();
+            let mut solved = 0;
+            for &(s, g) in &queries {
+                // Errors (blocked endpoints on the random map) must not allocate either.
+                if search(&mut ws, &map, s, g, &opts).is_ok() {
+                    ws.reduce_path(&map, opts.clearance_m).unwrap();
+                    solved += 1;
+                }
+            }
+            let during = allocations() - before;
+            assert_eq!(
+                during,
+                0,
+                "{during} allocations over {} queries",
+                queries.len()
+            );
+            assert!(solved > 0);
+            total_queries += queries.len();
+        }
+    }
+    assert!(total_queries > 1000, "{total_queries}");
+}

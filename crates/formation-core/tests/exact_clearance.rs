@@ -1,0 +1,75 @@
+//! The obstacle model's segment test against the independent parry2d-f64 oracle.
+mod common;
+use common::*;
+use formation_core::obstacles::ObstacleMap;
+use nalgebra::Point2;
+
+/// Random segments in random maps: whenever the model says free the oracle agrees, and whenever it
+/// says blocked the oracle's distance is within the documented slack of the clearance.
+#[test]
+fn segment_test_agrees_with_oracle() {
+    let mut rng = Rng(2026);
+    let (mut free, mut blocked) = (0, 0);
+    for trial in 0..300 {
+        let (w, h) = (5 + rng.below(30), 5 + rng.below(30));
+        let res = [1.0, 0.05, 0.25, 0.7][trial % 4];
+        let density = rng.range(0.0, 0.3);
+        let grid = random_grid(&mut rng, w, h, density, res);
+        let map = ObstacleMap::new(&grid);
+        let o = grid.origin();
+        for i in 0..100 {
+            let clearance = match i % 4 {
+                0 => 0.0,
+                1 => rng.range(0.0, 0.5) * res,
+                _ => rng.range(0.0, 3.0) * res,
+            };
+            let pt = |rng: &mut Rng| {
+                if rng.unit() < 0.5 {
+                    // Cell centres, corners and edges: where exact ties happen.
+                    let q = |rng: &mut Rng, n: usize| (rng.below(2 * n + 1) as f64) * 0.5;
+                    Point2::new(o.x + q(rng, w) * res, o.y + q(rng, h) * res)
+                } else {
+                    Point2::new(
+                        o.x + rng.range(0.0, w as f64) * res,
+                        o.y + rng.range(0.0, h as f64) * res,
+                    )
+                }
+            };
+            let (a, b) = (pt(&mut rng), pt(&mut rng));
+            let d = oracle_distance(&grid, a, b, clearance + 2.0 * res);
+            if map.segment_is_free(a, b, clearance) {
+                free += 1;
+                assert!(d > clearance, "trial {trial}: model says free, oracle distance {d} <= {clearance} for {a} -> {b}");
+            } else {
+                blocked += 1;
+                assert!(
+                    d <= clearance + 1e-6 * res,
+                    "trial {trial}: model says blocked, oracle distance {d} > {clearance} for {a} -> {b}"
+                );
+            }
+        }
+    }
+    // Both verdicts were exercised many times.
+    assert!(
+        free > 2000 && blocked > 2000,
+        "free {free}, blocked {blocked}"
+    );
+}
+
+/// The Moving AI rule: with no clearance a diagonal move past an occupied side cell is blocked,
+/// and a straight move along an occupied row's edge is blocked too (closed squares touch).
+#[test]
+fn corner_and_edge_touches_are_blocked() {
+    let mut cells = vec![false; 9];
+    cells[1] = true; // cell (1, 0)
+    let grid =
+        formation_core::grid::OccupancyGrid::new(3, 3, 1.0, Point2::origin(), &cells).unwrap();
+    let map = ObstacleMap::new(&grid);
+    assert!(!map.segment_is_free(Point2::new(0.5, 0.5), Point2::new(1.5, 1.5), 0.0));
+    assert!(!map.segment_is_free(Point2::new(0.5, 1.0), Point2::new(2.5, 1.0), 0.0));
+    assert!(map.segment_is_free(Point2::new(0.5, 1.5), Point2::new(2.5, 1.5), 0.0));
+    assert!(map.segment_is_free(Point2::new(0.5, 1.5), Point2::new(2.5, 1.5), 0.49));
+    assert!(!map.segment_is_free(Point2::new(0.5, 1.5), Point2::new(2.5, 1.5), 0.5));
+    // Leaving the map is blocked.
+    assert!(!map.segment_is_free(Point2::new(0.5, 1.5), Point2::new(-0.5, 1.5), 0.0));
+}

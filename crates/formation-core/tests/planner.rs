@@ -1,0 +1,183 @@
+//! The loose A* and Algorithm 1: paths pass the independent oracle, Algorithm 1 never lengthens,
+//! and the same input gives bit-identical output.
+mod common;
+use common::*;
+use formation_core::io::movingai::{find_scenario_map, load_map, load_scenario};
+use formation_core::prelude::*;
+use nalgebra::{Point2, Vector2};
+
+fn option_sets() -> Vec<SearchOptions> {
+    vec![
+        SearchOptions::default(),
+        SearchOptions {
+            k: 8,
+            children: Children::Compass,
+            ..SearchOptions::default()
+        },
+        SearchOptions {
+            k: 3,
+            heuristic: Heuristic::Euclidean,
+            heuristic_weight: 1.5,
+            ..SearchOptions::default()
+        },
+        SearchOptions {
+            start_heading_rad: Some(1.0),
+            ..SearchOptions::default()
+        },
+    ]
+}
+
+/// Random maps, clearances and endpoints: every returned path, before and after Algorithm 1,
+/// passes the parry oracle; Algorithm 1 never lengthens it; it starts and ends where asked.
+#[test]
+fn random_maps_give_oracle_free_paths() {
+    let mut rng = Rng(77);
+    let mut solved = 0;
+    for trial in 0..120 {
+        let (w, h) = (10 + rng.below(40), 10 + rng.below(40));
+        let res = [1.0, 0.1, 0.05][trial % 3];
+        let density = rng.range(0.0, 0.35);
+        let grid = random_grid(&mut rng, w, h, density, res);
+        let map = ObstacleMap::new(&grid);
+        let mut ws = SearchWorkspace::new(w, h).unwrap();
+        for opts in option_sets() {
+            let clearance_m = [0.0, 0.3 * res, 1.2 * res][rng.below(3)];
+            let opts = SearchOptions {
+                clearance_m,
+                ..opts
+            };
+            let span = Vector2::new(w as f64 * res, h as f64 * res);
+            let p = |rng: &mut Rng| {
+                grid.origin() + Vector2::new(rng.unit() * span.x, rng.unit() * span.y)
+            };
+            let (s, g) = (p(&mut rng), p(&mut rng));
+            let Ok(stats) = search(&mut ws, &map, s, g, &opts) else {
+                continue;
+            };
+            solved += 1;
+            let raw = ws.path().to_vec();
+            assert_eq!((raw[0], *raw.last().unwrap()), (s, g));
+            assert!(
+                path_is_oracle_free(&grid, &raw, clearance_m),
+                "trial {trial}: raw path collides"
+            );
+            assert!((polyline_length(&raw) - stats.length_m).abs() < 1e-9);
+            ws.reduce_path(&map, clearance_m).unwrap();
+            let reduced = ws.path();
+            assert!(
+                path_is_oracle_free(&grid, reduced, clearance_m),
+                "trial {trial}: reduced path collides"
+            );
+            assert!(polyline_length(reduced) <= polyline_length(&raw) + 1e-9);
+            assert_eq!((reduced[0], *reduced.last().unwrap()), (s, g));
+        }
+    }
+    assert!(solved > 150, "only {solved} solved");
+}
+
+/// On the benchmark maps too, with a clearance: oracle-free, never longer after Algorithm 1.
+#[test]
+fn benchmark_maps_give_oracle_free_paths() {
+    for rel in [
+        "dao/den312d.map.scen",
+        "street/Berlin_0_256.map.scen",
+        "maze/maze512-1-0.map.scen",
+    ] {
+        let scen = shared_data().join("movingai/scen").join(rel);
+        let problems = load_scenario(&scen).unwrap();
+        let grid = load_map(find_scenario_map(&scen, &problems[0].map).unwrap()).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let mut ws = SearchWorkspace::new(grid.width(), grid.height()).unwrap();
+        for clearance_m in [0.0, 0.45] {
+            let opts = SearchOptions {
+                clearance_m,
+                k: 8,
+                children: Children::Compass,
+                ..SearchOptions::default()
+            };
+            for p in problems.iter().step_by(problems.len() / 25) {
+                let Ok(_) = search(&mut ws, &map, p.start_point(), p.goal_point(), &opts) else {
+                    assert!(
+                        clearance_m > 0.0,
+                        "{rel}: a point robot must always find the path"
+                    );
+                    continue;
+                };
+                let raw = ws.path().to_vec();
+                assert!(path_is_oracle_free(&grid, &raw, clearance_m), "{rel}");
+                ws.reduce_path(&map, clearance_m).unwrap();
+                assert!(path_is_oracle_free(&grid, ws.path(), clearance_m), "{rel}");
+                assert!(polyline_length(ws.path()) <= polyline_length(&raw) + 1e-9);
+                if clearance_m == 0.0 {
+                    // Never longer than the 8-connected optimum by more than the lattice allows.
+                    assert!(polyline_length(ws.path()) < 5.0 * p.optimal_length + 20.0);
+                }
+            }
+        }
+    }
+}
+
+/// Same input, same output, bit for bit: across runs, workspaces and interleaved queries.
+#[test]
+fn output_is_bit_identical() {
+    let mut rng = Rng(3);
+    let grid = random_grid(&mut rng, 80, 60, 0.25, 0.1);
+    let map = ObstacleMap::new(&grid);
+    let queries: Vec<(Point2<f64>, Point2<f64>)> = (0..60)
+        .map(|_| {
+            let p = |rng: &mut Rng| {
+                grid.origin() + Vector2::new(rng.range(0.0, 8.0), rng.range(0.0, 6.0))
+            };
+            (p(&mut rng), p(&mut rng))
+        })
+        .collect();
+    let run =
+        |ws: &mut SearchWorkspace, order: &[usize]| -> Vec<(usize, Option<Vec<(u64, u64)>>)> {
+            order
+                .iter()
+                .map(|&i| {
+                    let (s, g) = queries[i];
+                    let r = search(ws, &map, s, g, &SearchOptions::default())
+                        .ok()
+                        .map(|_| {
+                            ws.reduce_path(&map, 0.0).unwrap();
+                            ws.path()
+                                .iter()
+                                .map(|p| (p.x.to_bits(), p.y.to_bits()))
+                                .collect()
+                        });
+                    (i, r)
+                })
+                .collect()
+        };
+    let forward: Vec<usize> = (0..queries.len()).collect();
+    let backward: Vec<usize> = forward.iter().rev().copied().collect();
+    let mut ws1 = SearchWorkspace::new(80, 60).unwrap();
+    let mut ws2 = SearchWorkspace::new(80, 60).unwrap();
+    let a = run(&mut ws1, &forward);
+    let b = run(&mut ws1, &forward);
+    let mut c = run(&mut ws2, &backward);
+    c.reverse();
+    assert_eq!(a, b);
+    assert_eq!(a, c);
+    assert!(a.iter().filter(|(_, r)| r.is_some()).count() > 20);
+}
+
+/// k = 1 with ring children and the goal-visibility stop is never longer than exact A*: it stops
+/// at a node whose straight segment to the goal is free, with f = g + d <= the optimum.
+#[test]
+fn goal_visibility_never_lengthens_exact_search() {
+    let scen = shared_data().join("movingai/scen/dao/den312d.map.scen");
+    let problems = load_scenario(&scen).unwrap();
+    let grid = load_map(find_scenario_map(&scen, &problems[0].map).unwrap()).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let mut ws = SearchWorkspace::new(grid.width(), grid.height()).unwrap();
+    let opts = SearchOptions {
+        goal_visibility_stop: true,
+        ..SearchOptions::exact_8_connected()
+    };
+    for p in &problems {
+        search(&mut ws, &map, p.start_point(), p.goal_point(), &opts).unwrap();
+        assert!(polyline_length(ws.path()) <= p.optimal_length + 1e-3);
+    }
+}
