@@ -26,7 +26,7 @@ struct Args {
     euclidean: bool,
     weight: f64,
     goal_stop: bool,
-    compass: bool,
+    compass: Option<Children>,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -35,7 +35,7 @@ fn parse_args() -> Result<Args, String> {
     let defaults = SearchOptions::default();
     let (mut k, mut clearance_m) = (defaults.k, defaults.clearance_m);
     let (mut euclidean, mut weight, mut goal_stop, mut compass) =
-        (false, defaults.heuristic_weight, true, false);
+        (false, defaults.heuristic_weight, true, None);
     while let Some(a) = it.next() {
         let mut value = |name: &str| it.next().ok_or(format!("{name} needs a value"));
         match a.as_str() {
@@ -46,7 +46,7 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|e| format!("--clearance-m: {e}"))?
             }
             "--euclidean" => euclidean = true,
-            "--compass" => compass = true,
+            "--compass" => compass = Some(Children::Compass),
             "--no-goal-stop" => goal_stop = false,
             "--weight" => {
                 weight = value("--weight")?
@@ -105,11 +105,7 @@ fn run(args: &Args) -> Result<(), String> {
         clearance_m: args.clearance_m,
         heuristic_weight: args.weight,
         goal_visibility_stop: args.goal_stop,
-        children: if args.compass {
-            Children::Compass
-        } else {
-            Children::Ring
-        },
+        children: args.compass.unwrap_or(Children::Ring),
         heuristic: if args.euclidean {
             Heuristic::Euclidean
         } else {

@@ -143,8 +143,8 @@ pub enum PlanError {
     /// Fix: the goal is unreachable with this clearance; lower `clearance_m` or check the map.
     #[error("no path: {stats}")]
     NoPath {
-        /// What each attempt tried and cost.
-        stats: SearchStats,
+        /// What each attempt tried and cost (boxed to keep `Result`s small; only failures allocate).
+        stats: Box<SearchStats>,
     },
 
     /// The search reached `max_expansions` before finding a path.
@@ -154,8 +154,8 @@ pub enum PlanError {
     ExpansionBudget {
         /// The budget that was reached.
         max_expansions: u64,
-        /// What each attempt tried and cost.
-        stats: SearchStats,
+        /// What each attempt tried and cost (boxed to keep `Result`s small; only failures allocate).
+        stats: Box<SearchStats>,
     },
 
     /// The workspace was made for a map of another size.

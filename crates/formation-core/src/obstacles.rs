@@ -113,9 +113,8 @@ impl ObstacleMap {
         let (u0, v0) = self.grid.to_cell_units(a);
         let (u1, v1) = self.grid.to_cell_units(b);
         let c = clearance_m / self.grid.resolution_m();
-        if !(u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite())
-            || !(c.is_finite() && c >= 0.0)
-        {
+        let finite = u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite();
+        if !(finite && c.is_finite() && c >= 0.0) {
             return false;
         }
         let (du, dv) = (u1 - u0, v1 - v0);
@@ -221,7 +220,7 @@ struct Seg {
 fn supercover(seg: &Seg, mut visit: impl FnMut(i64, i64) -> bool) -> bool {
     let (du, dv) = (seg.u1 - seg.u0, seg.v1 - seg.v0);
     if du.abs() >= dv.abs() {
-        strips(seg.u0, seg.v0, seg.u1, seg.v1, |i, j| visit(i, j))
+        strips(seg.u0, seg.v0, seg.u1, seg.v1, &mut visit)
     } else {
         strips(seg.v0, seg.u0, seg.v1, seg.u1, |j, i| visit(i, j))
     }

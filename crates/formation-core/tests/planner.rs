@@ -117,6 +117,9 @@ fn benchmark_maps_give_oracle_free_paths() {
     }
 }
 
+/// Per query: its index and the bits of its reduced path, if it was solved.
+type Outcome = Vec<(usize, Option<Vec<(u64, u64)>>)>;
+
 /// Same input, same output, bit for bit: across runs, workspaces and interleaved queries.
 #[test]
 fn output_is_bit_identical() {
@@ -131,25 +134,24 @@ fn output_is_bit_identical() {
             (p(&mut rng), p(&mut rng))
         })
         .collect();
-    let run =
-        |ws: &mut SearchWorkspace, order: &[usize]| -> Vec<(usize, Option<Vec<(u64, u64)>>)> {
-            order
-                .iter()
-                .map(|&i| {
-                    let (s, g) = queries[i];
-                    let r = search(ws, &map, s, g, &SearchOptions::default())
-                        .ok()
-                        .map(|_| {
-                            ws.reduce_path(&map, 0.0).unwrap();
-                            ws.path()
-                                .iter()
-                                .map(|p| (p.x.to_bits(), p.y.to_bits()))
-                                .collect()
-                        });
-                    (i, r)
-                })
-                .collect()
-        };
+    let run = |ws: &mut SearchWorkspace, order: &[usize]| -> Outcome {
+        order
+            .iter()
+            .map(|&i| {
+                let (s, g) = queries[i];
+                let r = search(ws, &map, s, g, &SearchOptions::default())
+                    .ok()
+                    .map(|_| {
+                        ws.reduce_path(&map, 0.0).unwrap();
+                        ws.path()
+                            .iter()
+                            .map(|p| (p.x.to_bits(), p.y.to_bits()))
+                            .collect()
+                    });
+                (i, r)
+            })
+            .collect()
+    };
     let forward: Vec<usize> = (0..queries.len()).collect();
     let backward: Vec<usize> = forward.iter().rev().copied().collect();
     let mut ws1 = SearchWorkspace::new(80, 60).unwrap();

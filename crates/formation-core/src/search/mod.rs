@@ -331,11 +331,15 @@ pub fn search(
                 return Ok(stats);
             }
             Ok(false) if opts.reduce_k && k > 1 => k = (k / 2).max(1),
-            Ok(false) => return Err(PlanError::NoPath { stats }),
+            Ok(false) => {
+                return Err(PlanError::NoPath {
+                    stats: Box::new(stats),
+                })
+            }
             Err(()) => {
                 return Err(PlanError::ExpansionBudget {
                     max_expansions: opts.max_expansions,
-                    stats,
+                    stats: Box::new(stats),
                 })
             }
         }
@@ -485,9 +489,11 @@ fn attempt(
         }
         let (nx, ny) = ((n % grid.width()) as i64, (n / grid.width()) as i64);
         let gn = ws.g[n];
+        // Unit moves between cell centres with no clearance are decided by the cells alone.
+        let unit_moves_exact = clearance == 0.0
+            && (n != start_cell || pn == grid.cell_center(nx as usize, ny as usize));
         for i in 0..ws.offsets.len() {
-            let (dx, dy) = ws.offsets[i];
-            let (cx, cy) = (nx + dx as i64, ny + dy as i64);
+            let (cx, cy) = (nx + ws.offsets[i].0 as i64, ny + ws.offsets[i].1 as i64);
             if cx < 0 || cy < 0 || cx >= w || cy >= h || grid.is_occupied(cx, cy) {
                 continue;
             }
@@ -496,19 +502,26 @@ fn attempt(
                 continue;
             }
             let pc = node_pos(c);
-            let step = pc - pn;
-            let len = step.norm();
+            let delta = pc - pn;
+            let len = delta.norm();
             let gc = gn + len;
-            let seen = ws.seen(c);
-            if seen && gc >= ws.g[c] {
+            if ws.seen(c) && gc >= ws.g[c] {
                 continue;
             }
             stats.segment_tests += 1;
             stats.current().segment_tests += 1;
-            if !map.segment_is_free(pn, pc, clearance) {
+            let (dx, dy) = (cx - nx, cy - ny);
+            let free = if unit_moves_exact && dx.abs() <= 1 && dy.abs() <= 1 {
+                dx == 0
+                    || dy == 0
+                    || !(grid.is_occupied(nx + dx, ny) || grid.is_occupied(nx, ny + dy))
+            } else {
+                map.segment_is_free(pn, pc, clearance)
+            };
+            if !free {
                 continue;
             }
-            let hc = heuristic(pc, (len > 0.0).then(|| step / len));
+            let hc = heuristic(pc, (len > 0.0).then(|| delta / len));
             ws.g[c] = gc;
             ws.parent[c] = n as u32;
             ws.stamp[c] = 2 * ws.generation;
