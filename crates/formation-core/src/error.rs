@@ -175,6 +175,43 @@ pub enum PlanError {
         height: usize,
     },
 
+    /// Smoothing needs at least two way-points.
+    ///
+    /// Fix: pass the start and the goal at least (the search always returns both).
+    #[error("smoothing needs at least 2 way-points, got {len}")]
+    TooFewWaypoints {
+        /// How many were given.
+        len: usize,
+    },
+
+    /// Two consecutive way-points coincide, so the segment between them has no direction.
+    ///
+    /// Fix: remove the duplicate (Algorithm 1 never produces one), or give start and goal apart.
+    #[error("way-points {index} and {} coincide at ({x_m}, {y_m}) m", index + 1)]
+    CoincidentWaypoints {
+        /// Index of the first of the two.
+        index: usize,
+        /// x in metres.
+        x_m: f64,
+        /// y in metres.
+        y_m: f64,
+    },
+
+    /// Algorithm 2 reduced the turning radius to its floor and still found no collision-free
+    /// option for a way-point pair.
+    ///
+    /// Fix: lower the floor (`SmoothOptions::min_turning_radius_m`) or the clearance, or reach the
+    /// goal with another heading; in a formation, narrow it before this place.
+    #[error("smoothing failed between way-points {pair} and {}: no collision-free {what} down to the radius floor {radius_m} m", pair + 1)]
+    SmoothingFailed {
+        /// Index of the first way-point of the pair.
+        pair: usize,
+        /// The last radius tried (the floor), metres.
+        radius_m: f64,
+        /// `Case-1 arc + line` or `CSC Dubins path to the goal pose`.
+        what: &'static str,
+    },
+
     /// A map or scenario file could not be read or parsed.
     ///
     /// Fix: as the message says; it names the file, the line or field, and the problem.

@@ -7,6 +7,9 @@
 //! - [`grid`]: the occupancy grid (section 2); [`io`]: Moving AI and ROS loaders.
 //! - [`obstacles`]: exact clearance queries for segments (section 2).
 //! - [`search`]: the loose A* (section 3); [`reduce`]: Algorithm 1 (section 4).
+//! - [`smooth`]: pieces, the Case-1 and CSC primitives, Algorithm 2 (section 5).
+//! - [`trajectory`]: the reference path and its speed law (section 6).
+//! - [`plan`]: the whole pipeline from a start pose to a goal pose.
 //!
 //! ```
 //! use formation_core::prelude::*;
@@ -26,8 +29,11 @@ pub mod error;
 pub mod grid;
 pub mod io;
 pub mod obstacles;
+pub mod plan;
 pub mod reduce;
 pub mod search;
+pub mod smooth;
+pub mod trajectory;
 
 pub use error::{Endpoint, PlanError};
 

@@ -1,0 +1,402 @@
+//! The reference path and trajectory (DESIGN.md section 6, paper 3.1): pose, heading and curvature
+//! over arc length `s in [0, S]`, and a speed law that turns it into pose(t).
+//!
+//! Speed laws: constant speed (the paper), or the fastest profile under limits on speed, `|omega|`
+//! and acceleration. Curvature is constant on each piece, so the fastest profile is exact and
+//! piecewise: on each piece `v <= min(v_max, omega_max / |K|)`, at each joint the lower of the two
+//! pieces' limits, and `v^2` changes by at most `2 a_max ds` (a forward pass from rest at the start
+//! and a backward pass to rest at the goal). Each stretch of constant acceleration is one
+//! [`ProfileSegment`], so time lookups are closed forms.
+
+use crate::error::{check_positive, PlanError};
+use crate::smooth::{Piece, Pose};
+
+/// A path of pieces with cumulative arc length.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReferencePath {
+    pieces: Vec<Piece>,
+    /// Arc length at the start of each piece, then the total.
+    starts_m: Vec<f64>,
+}
+
+impl ReferencePath {
+    /// An empty path with room for `pieces` pieces.
+    pub fn with_capacity(pieces: usize) -> Self {
+        ReferencePath {
+            pieces: Vec::with_capacity(pieces),
+            starts_m: Vec::with_capacity(pieces + 1),
+        }
+    }
+
+    /// A path of the given pieces (copied).
+    ///
+    /// ```
+    /// use formation_core::smooth::{Line, Piece};
+    /// use formation_core::trajectory::ReferencePath;
+    /// use nalgebra::Point2;
+    /// let p = ReferencePath::from_pieces(&[
+    ///     Piece::Line(Line { start: Point2::new(0.0, 0.0), end: Point2::new(3.0, 0.0) }),
+    ///     Piece::Line(Line { start: Point2::new(3.0, 0.0), end: Point2::new(3.0, 4.0) }),
+    /// ]);
+    /// assert_eq!(p.length_m(), 7.0);
+    /// assert_eq!(p.pose_at(5.0).position, Point2::new(3.0, 2.0));
+    /// ```
+    pub fn from_pieces(pieces: &[Piece]) -> Self {
+        let mut p = ReferencePath::with_capacity(pieces.len());
+        p.set_pieces_from(pieces);
+        p
+    }
+
+    /// Replaces the pieces with a copy of `pieces`, reusing capacity.
+    pub fn set_pieces_from(&mut self, pieces: &[Piece]) {
+        self.pieces.clear();
+        self.pieces.extend_from_slice(pieces);
+        self.recompute();
+    }
+
+    pub(crate) fn pieces_mut(&mut self) -> &mut Vec<Piece> {
+        &mut self.pieces
+    }
+
+    pub(crate) fn recompute(&mut self) {
+        self.starts_m.clear();
+        let mut s = 0.0;
+        for p in &self.pieces {
+            self.starts_m.push(s);
+            s += p.length_m();
+        }
+        self.starts_m.push(s);
+    }
+
+    /// The pieces in order.
+    pub fn pieces(&self) -> &[Piece] {
+        &self.pieces
+    }
+
+    /// Total length `S`, metres.
+    pub fn length_m(&self) -> f64 {
+        self.starts_m.last().copied().unwrap_or(0.0)
+    }
+
+    /// Index of the piece that holds arc length `s_m` and the arc length into it.
+    fn locate(&self, s_m: f64) -> Option<(usize, f64)> {
+        if self.pieces.is_empty() {
+            return None;
+        }
+        let s = s_m.clamp(0.0, self.length_m());
+        let i = self.starts_m[1..]
+            .partition_point(|&end| end < s)
+            .min(self.pieces.len() - 1);
+        Some((i, s - self.starts_m[i]))
+    }
+
+    /// Pose at arc length `s_m` (clamped to `[0, S]`); the origin for an empty path.
+    pub fn pose_at(&self, s_m: f64) -> Pose {
+        match self.locate(s_m) {
+            Some((i, ds)) => self.pieces[i].pose_at(ds),
+            None => Pose::new(0.0, 0.0, 0.0),
+        }
+    }
+
+    /// Heading at arc length `s_m`, radians.
+    pub fn heading_at(&self, s_m: f64) -> f64 {
+        self.pose_at(s_m).heading_rad
+    }
+
+    /// Curvature `K_r(s)` at arc length `s_m`, 1/m (positive to the left).
+    pub fn curvature_at(&self, s_m: f64) -> f64 {
+        self.locate(s_m)
+            .map_or(0.0, |(i, _)| self.pieces[i].curvature())
+    }
+
+    /// Largest `|K_r|` over the path, 1/m.
+    pub fn max_abs_curvature(&self) -> f64 {
+        self.pieces
+            .iter()
+            .map(|p| p.curvature().abs())
+            .fold(0.0, f64::max)
+    }
+}
+
+/// Limits of the fastest speed law.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SpeedLimits {
+    /// Largest speed, m/s (finite, `> 0`).
+    pub v_max_mps: f64,
+    /// Largest `|omega|`, rad/s (finite, `> 0`).
+    pub omega_max_radps: f64,
+    /// Largest `|dv/dt|`, m/s^2 (finite, `> 0`).
+    pub a_max_mps2: f64,
+}
+
+impl Default for SpeedLimits {
+    /// 0.5 m/s, 1 rad/s, 0.5 m/s^2: a small differential-drive robot.
+    fn default() -> Self {
+        SpeedLimits {
+            v_max_mps: 0.5,
+            omega_max_radps: 1.0,
+            a_max_mps2: 0.5,
+        }
+    }
+}
+
+impl SpeedLimits {
+    /// Checks every field.
+    pub fn validate(&self) -> Result<(), PlanError> {
+        check_positive("v_max_mps", self.v_max_mps)?;
+        check_positive("omega_max_radps", self.omega_max_radps)?;
+        check_positive("a_max_mps2", self.a_max_mps2)?;
+        Ok(())
+    }
+}
+
+/// How the reference moves along its path.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum SpeedLaw {
+    /// The same speed from start to goal (the paper), m/s (finite, `> 0`).
+    Constant {
+        /// The speed, m/s.
+        v_mps: f64,
+    },
+    /// The fastest profile from rest to rest under the limits.
+    Fastest(SpeedLimits),
+}
+
+impl Default for SpeedLaw {
+    fn default() -> Self {
+        SpeedLaw::Fastest(SpeedLimits::default())
+    }
+}
+
+/// A stretch of constant acceleration: `v(s)^2 = v0^2 + 2 a (s - s0)` for `s in [s0, s1]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ProfileSegment {
+    /// Arc length at the start, metres.
+    pub s0_m: f64,
+    /// Arc length at the end, metres.
+    pub s1_m: f64,
+    /// Time at the start, seconds.
+    pub t0_s: f64,
+    /// Speed at the start, m/s.
+    pub v0_mps: f64,
+    /// Acceleration, m/s^2.
+    pub a_mps2: f64,
+}
+
+impl ProfileSegment {
+    fn duration_s(&self) -> f64 {
+        let v1 = self.speed_at_s(self.s1_m);
+        let ds = self.s1_m - self.s0_m;
+        if self.a_mps2 == 0.0 {
+            if self.v0_mps > 0.0 {
+                ds / self.v0_mps
+            } else {
+                0.0
+            }
+        } else {
+            (v1 - self.v0_mps) / self.a_mps2
+        }
+    }
+
+    fn speed_at_s(&self, s: f64) -> f64 {
+        (self.v0_mps * self.v0_mps + 2.0 * self.a_mps2 * (s - self.s0_m))
+            .max(0.0)
+            .sqrt()
+    }
+}
+
+/// A reference path with a speed law: pose(t), s(t), v(t), omega(t).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct ReferenceTrajectory {
+    path: ReferencePath,
+    segments: Vec<ProfileSegment>,
+    /// Per-piece speed limit scratch (kept for capacity).
+    joint_speed: Vec<f64>,
+}
+
+impl ReferenceTrajectory {
+    /// An empty trajectory with room for `pieces` pieces (no allocation while it fits).
+    pub fn with_capacity(pieces: usize) -> Self {
+        ReferenceTrajectory {
+            path: ReferencePath::with_capacity(pieces),
+            segments: Vec::with_capacity(3 * pieces + 1),
+            joint_speed: Vec::with_capacity(pieces + 1),
+        }
+    }
+
+    /// A trajectory along `path` under `law`.
+    ///
+    /// ```
+    /// use formation_core::smooth::{Line, Piece};
+    /// use formation_core::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
+    /// use nalgebra::Point2;
+    /// let path = ReferencePath::from_pieces(&[Piece::Line(Line {
+    ///     start: Point2::new(0.0, 0.0), end: Point2::new(10.0, 0.0) })]);
+    /// let law = SpeedLaw::Fastest(SpeedLimits { v_max_mps: 1.0, omega_max_radps: 1.0, a_max_mps2: 0.5 });
+    /// let t = ReferenceTrajectory::new(path, law).unwrap();
+    /// // 2 s to reach 1 m/s over 1 m, 8 m cruising, 2 s to stop: 12 s.
+    /// assert!((t.duration_s() - 12.0).abs() < 1e-12);
+    /// assert!((t.speed_at(6.0) - 1.0).abs() < 1e-12);
+    /// assert!((t.s_at(1.0) - 0.25).abs() < 1e-12);
+    /// ```
+    pub fn new(path: ReferencePath, law: SpeedLaw) -> Result<Self, PlanError> {
+        let mut t = ReferenceTrajectory {
+            path,
+            segments: Vec::new(),
+            joint_speed: Vec::new(),
+        };
+        t.compute_profile(law)?;
+        Ok(t)
+    }
+
+    /// The path.
+    pub fn path(&self) -> &ReferencePath {
+        &self.path
+    }
+
+    pub(crate) fn path_mut(&mut self) -> &mut ReferencePath {
+        &mut self.path
+    }
+
+    /// The profile, one segment per stretch of constant acceleration.
+    pub fn segments(&self) -> &[ProfileSegment] {
+        &self.segments
+    }
+
+    /// Recomputes the speed profile for the current path (allocates nothing once sized).
+    pub fn compute_profile(&mut self, law: SpeedLaw) -> Result<(), PlanError> {
+        self.segments.clear();
+        let pieces = self.path.pieces.len();
+        let starts = &self.path.starts_m;
+        match law {
+            SpeedLaw::Constant { v_mps } => {
+                check_positive("v_mps", v_mps)?;
+                if pieces > 0 {
+                    self.segments.push(ProfileSegment {
+                        s0_m: 0.0,
+                        s1_m: self.path.length_m(),
+                        t0_s: 0.0,
+                        v0_mps: v_mps,
+                        a_mps2: 0.0,
+                    });
+                }
+            }
+            SpeedLaw::Fastest(lim) => {
+                lim.validate()?;
+                let limit = |i: usize| {
+                    let k = self.path.pieces[i].curvature().abs();
+                    if k > 0.0 {
+                        lim.v_max_mps.min(lim.omega_max_radps / k)
+                    } else {
+                        lim.v_max_mps
+                    }
+                };
+                let a = lim.a_max_mps2;
+                // Speeds at the joints: rest at both ends, the lower limit of the two pieces
+                // between, then the forward and backward acceleration passes.
+                self.joint_speed.clear();
+                self.joint_speed.push(0.0);
+                for i in 1..pieces {
+                    self.joint_speed.push(limit(i - 1).min(limit(i)));
+                }
+                self.joint_speed.push(0.0);
+                for i in 0..pieces {
+                    let len = starts[i + 1] - starts[i];
+                    let reach = (self.joint_speed[i].powi(2) + 2.0 * a * len).sqrt();
+                    self.joint_speed[i + 1] = self.joint_speed[i + 1].min(reach);
+                }
+                for i in (0..pieces).rev() {
+                    let len = starts[i + 1] - starts[i];
+                    let reach = (self.joint_speed[i + 1].powi(2) + 2.0 * a * len).sqrt();
+                    self.joint_speed[i] = self.joint_speed[i].min(reach);
+                }
+                for i in 0..pieces {
+                    let (s0, s1) = (starts[i], starts[i + 1]);
+                    let (u, w, v) = (self.joint_speed[i], self.joint_speed[i + 1], limit(i));
+                    let len = s1 - s0;
+                    let s_acc = ((v * v - u * u) / (2.0 * a)).max(0.0);
+                    let s_dec = ((v * v - w * w) / (2.0 * a)).max(0.0);
+                    let mut push = |s_from: f64, s_to: f64, v0: f64, acc: f64| {
+                        if s_to > s_from {
+                            self.segments.push(ProfileSegment {
+                                s0_m: s_from,
+                                s1_m: s_to,
+                                t0_s: 0.0,
+                                v0_mps: v0,
+                                a_mps2: acc,
+                            });
+                        }
+                    };
+                    if s_acc + s_dec <= len {
+                        push(s0, s0 + s_acc, u, a);
+                        push(s0 + s_acc, s1 - s_dec, v, 0.0);
+                        push(s1 - s_dec, s1, v, -a);
+                    } else {
+                        // Accelerate to the peak where the two parabolas meet, then brake.
+                        let peak2 = (2.0 * a * len + u * u + w * w) / 2.0;
+                        let s_up = ((peak2 - u * u) / (2.0 * a)).clamp(0.0, len);
+                        push(s0, s0 + s_up, u, a);
+                        push(s0 + s_up, s1, peak2.max(0.0).sqrt(), -a);
+                    }
+                }
+            }
+        }
+        let mut t = 0.0;
+        for seg in &mut self.segments {
+            seg.t0_s = t;
+            t += seg.duration_s();
+        }
+        Ok(())
+    }
+
+    /// Total time, seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.segments
+            .last()
+            .map_or(0.0, |s| s.t0_s + s.duration_s())
+    }
+
+    fn segment_at_time(&self, t_s: f64) -> Option<(&ProfileSegment, f64)> {
+        if self.segments.is_empty() {
+            return None;
+        }
+        let i = self
+            .segments
+            .partition_point(|s| s.t0_s <= t_s)
+            .saturating_sub(1);
+        let seg = &self.segments[i];
+        Some((seg, (t_s - seg.t0_s).clamp(0.0, seg.duration_s())))
+    }
+
+    /// Arc length travelled at time `t_s` (clamped to `[0, duration]`), metres.
+    pub fn s_at(&self, t_s: f64) -> f64 {
+        match self.segment_at_time(t_s) {
+            Some((seg, tau)) => (seg.s0_m + seg.v0_mps * tau + 0.5 * seg.a_mps2 * tau * tau)
+                .clamp(seg.s0_m, seg.s1_m),
+            None => 0.0,
+        }
+    }
+
+    /// Speed at time `t_s`, m/s.
+    pub fn speed_at(&self, t_s: f64) -> f64 {
+        match self.segment_at_time(t_s) {
+            Some((seg, tau)) => (seg.v0_mps + seg.a_mps2 * tau).max(0.0),
+            None => 0.0,
+        }
+    }
+
+    /// Acceleration at time `t_s`, m/s^2.
+    pub fn acceleration_at(&self, t_s: f64) -> f64 {
+        self.segment_at_time(t_s).map_or(0.0, |(seg, _)| seg.a_mps2)
+    }
+
+    /// Pose at time `t_s`.
+    pub fn pose_at(&self, t_s: f64) -> Pose {
+        self.path.pose_at(self.s_at(t_s))
+    }
+
+    /// Angular speed `omega = v K_r` at time `t_s`, rad/s.
+    pub fn omega_at(&self, t_s: f64) -> f64 {
+        self.speed_at(t_s) * self.path.curvature_at(self.s_at(t_s))
+    }
+}
