@@ -80,7 +80,7 @@ pub fn case1(start: Pose, radius_m: f64, target: Point2<f64>, turn: Turn) -> Opt
     let center = start.position + sigma * r * left_normal(theta0);
     let w = target - center;
     let d = w.norm();
-    if !(d >= r) {
+    if d.is_nan() || d < r {
         return None;
     }
     let beta = w.y.atan2(w.x);
@@ -200,7 +200,7 @@ pub fn csc(start: Pose, goal: Pose, radius_m: f64, word: CscWord) -> Option<CscP
             start.heading_rad
         }
     } else {
-        if !(d >= 2.0 * r) {
+        if d.is_nan() || d < 2.0 * r {
             return None;
         }
         // Inner tangent: C2 - C1 = L t(psi) - 2 sigma1 r n(psi), so |C2 - C1|^2 = L^2 + 4 r^2.
