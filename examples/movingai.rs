@@ -2,6 +2,7 @@
 //!
 //! ```text
 //! cargo run --release --example movingai -- <path/to/x.map.scen> [--k K] [--clearance-m X]
+//!     [--smooth-radius-m R] [--dump <file.jsonl>]
 //! ```
 //!
 //! Loads the map the scenario names (next to the scen file, or in `../maps/<set>/` as the
@@ -11,10 +12,24 @@
 //! `movingai scen=<file> problems=<N> solved=<N> median_us=<X> p95_us=<X> len_ratio_median=<X> len_ratio_max=<X>`
 //!
 //! where `len_ratio` is the path length over the scenario's optimal 8-connected length. A problem
-//! the planner cannot solve counts as unsolved; it does not stop the run.
+//! the planner cannot solve counts as unsolved; it does not stop the run. The times are those of
+//! the search and Algorithm 1.
+//!
+//! With `--smooth-radius-m R` every solved problem is also smoothed by Algorithm 2 (turning radius
+//! R, floor R / 10, start heading toward the first way-point, goal heading along the last segment,
+//! the same clearance), and the last line gains
+//! ` smoothed=<N> smooth_failed=<N> max_abs_curvature=<X> smooth_len_ratio_median=<X>`.
+//! With `--dump <file.jsonl>` it writes one JSON object per problem, in map cell units (x right,
+//! y up): `{"problem": i, "waypoints": [[x, y], ...], "pieces": [{"kind": "line", "start": [x, y],
+//! "end": [x, y]} | {"kind": "arc", "center": [x, y], "radius": r, "start_angle": a, "sweep": b}]}`
+//! (empty lists for a problem that was not solved or not smoothed).
 
 use formation::io::movingai::{find_scenario_map, load_map, load_scenario};
+use formation::nalgebra::Point2;
 use formation::prelude::*;
+use formation::smooth::smooth_waypoints;
+use std::fs::File;
+use std::io::{BufWriter, Write};
 use std::path::PathBuf;
 use std::process::ExitCode;
 use std::time::Instant;
@@ -27,11 +42,14 @@ struct Args {
     weight: f64,
     goal_stop: bool,
     compass: Option<Children>,
+    smooth_radius_m: Option<f64>,
+    dump: Option<PathBuf>,
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
     let mut scen = None;
+    let (mut smooth_radius_m, mut dump) = (None, None);
     let defaults = SearchOptions::default();
     let (mut k, mut clearance_m) = (defaults.k, defaults.clearance_m);
     let (mut euclidean, mut weight, mut goal_stop, mut compass) =
@@ -46,6 +64,14 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|e| format!("--clearance-m: {e}"))?
             }
             "--euclidean" => euclidean = true,
+            "--smooth-radius-m" => {
+                smooth_radius_m = Some(
+                    value("--smooth-radius-m")?
+                        .parse()
+                        .map_err(|e| format!("--smooth-radius-m: {e}"))?,
+                )
+            }
+            "--dump" => dump = Some(PathBuf::from(value("--dump")?)),
             "--compass" => compass = Some(Children::Compass),
             "--no-goal-stop" => goal_stop = false,
             "--weight" => {
@@ -67,6 +93,8 @@ fn parse_args() -> Result<Args, String> {
         weight,
         goal_stop,
         compass,
+        smooth_radius_m,
+        dump,
     })
 }
 
@@ -85,7 +113,9 @@ fn main() -> ExitCode {
             if !e.is_empty() {
                 eprintln!("error: {e}");
             }
-            eprintln!("usage: movingai <path/to/x.map.scen> [--k K] [--clearance-m X]");
+            eprintln!(
+                "usage: movingai <path/to/x.map.scen> [--k K] [--clearance-m X] [--smooth-radius-m R] [--dump <file.jsonl>]"
+            );
             return ExitCode::from(2);
         }
     };
@@ -114,12 +144,31 @@ fn run(args: &Args) -> Result<(), String> {
         ..SearchOptions::default()
     };
     opts.validate().map_err(|e| e.to_string())?;
+    let smooth_opts = args.smooth_radius_m.map(|r| SmoothOptions {
+        turning_radius_m: r,
+        min_turning_radius_m: r / 10.0,
+        clearance_m: args.clearance_m,
+        ..SmoothOptions::default()
+    });
+    if let Some(o) = &smooth_opts {
+        o.validate().map_err(|e| e.to_string())?;
+    }
+    let mut dump = match &args.dump {
+        Some(path) => {
+            Some(BufWriter::new(File::create(path).map_err(|e| {
+                format!("cannot write {}: {e}", path.display())
+            })?))
+        }
+        None => None,
+    };
 
     let mut loaded: Option<(String, ObstacleMap, SearchWorkspace)> = None;
-    let (mut times_us, mut ratios) = (Vec::new(), Vec::new());
-    let mut solved = 0usize;
+    let (mut times_us, mut ratios, mut smooth_ratios) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut solved, mut smoothed, mut smooth_failed) = (0usize, 0usize, 0usize);
+    let mut max_abs_curvature = 0.0_f64;
     let (mut expansions, mut segment_tests) = (0u64, 0u64);
-    for p in &problems {
+    let mut pieces: Vec<Piece> = Vec::new();
+    for (index, p) in problems.iter().enumerate() {
         if loaded.as_ref().is_none_or(|(name, _, _)| *name != p.map) {
             let path = find_scenario_map(&args.scen, &p.map).ok_or_else(|| {
                 format!("map `{}` named by {} not found", p.map, args.scen.display())
@@ -147,16 +196,59 @@ fn run(args: &Args) -> Result<(), String> {
             ws.reduce_path(map, opts.clearance_m)
         });
         let dt_us = t0.elapsed().as_secs_f64() * 1e6;
+        pieces.clear();
+        let waypoints: &[Point2<f64>] = if result.is_ok() { ws.path() } else { &[] };
         if result.is_ok() {
             solved += 1;
             times_us.push(dt_us);
             if p.optimal_length > 0.0 {
-                ratios.push(polyline_length(ws.path()) / p.optimal_length);
+                ratios.push(polyline_length(waypoints) / p.optimal_length);
+            }
+            if let (Some(sopts), true) = (&smooth_opts, waypoints.len() >= 2) {
+                let heading = |a: Point2<f64>, b: Point2<f64>| (b.y - a.y).atan2(b.x - a.x);
+                let n = waypoints.len();
+                let start_heading = heading(waypoints[0], waypoints[1]);
+                let goal_heading = heading(waypoints[n - 2], waypoints[n - 1]);
+                match smooth_waypoints(
+                    map,
+                    waypoints,
+                    start_heading,
+                    goal_heading,
+                    sopts,
+                    &mut pieces,
+                ) {
+                    Ok(_) => {
+                        smoothed += 1;
+                        for piece in &pieces {
+                            max_abs_curvature = max_abs_curvature.max(piece.curvature().abs());
+                        }
+                        if p.optimal_length > 0.0 {
+                            let len: f64 = pieces.iter().map(Piece::length_m).sum();
+                            smooth_ratios.push(len / p.optimal_length);
+                        }
+                    }
+                    Err(_) => {
+                        smooth_failed += 1;
+                        pieces.clear();
+                    }
+                }
+            } else if smooth_opts.is_some() {
+                // A start equal to its goal has nothing to smooth.
+                smooth_failed += 1;
             }
         }
+        if let Some(out) = dump.as_mut() {
+            write_dump_line(out, index, waypoints, &pieces)
+                .map_err(|e| format!("cannot write the dump: {e}"))?;
+        }
+    }
+    if let Some(mut out) = dump {
+        out.flush()
+            .map_err(|e| format!("cannot write the dump: {e}"))?;
     }
     times_us.sort_by(f64::total_cmp);
     ratios.sort_by(f64::total_cmp);
+    smooth_ratios.sort_by(f64::total_cmp);
     let name = args
         .scen
         .file_name()
@@ -167,7 +259,7 @@ fn run(args: &Args) -> Result<(), String> {
         expansions as f64 / solved.max(1) as f64,
         segment_tests as f64 / solved.max(1) as f64
     );
-    println!(
+    let mut line = format!(
         "movingai scen={name} problems={} solved={solved} median_us={:.1} p95_us={:.1} len_ratio_median={:.4} len_ratio_max={:.4}",
         problems.len(),
         percentile(&times_us, 0.5),
@@ -175,5 +267,43 @@ fn run(args: &Args) -> Result<(), String> {
         percentile(&ratios, 0.5),
         ratios.last().copied().unwrap_or(f64::NAN),
     );
+    if smooth_opts.is_some() {
+        line += &format!(
+            " smoothed={smoothed} smooth_failed={smooth_failed} max_abs_curvature={max_abs_curvature:.6} smooth_len_ratio_median={:.4}",
+            percentile(&smooth_ratios, 0.5)
+        );
+    }
+    println!("{line}");
     Ok(())
+}
+
+/// One JSON object per problem (numbers in Rust's shortest round-trip form, valid JSON).
+fn write_dump_line(
+    out: &mut impl Write,
+    index: usize,
+    waypoints: &[Point2<f64>],
+    pieces: &[Piece],
+) -> std::io::Result<()> {
+    write!(out, "{{\"problem\": {index}, \"waypoints\": [")?;
+    for (i, w) in waypoints.iter().enumerate() {
+        let sep = if i == 0 { "" } else { ", " };
+        write!(out, "{sep}[{:?}, {:?}]", w.x, w.y)?;
+    }
+    write!(out, "], \"pieces\": [")?;
+    for (i, piece) in pieces.iter().enumerate() {
+        let sep = if i == 0 { "" } else { ", " };
+        match piece {
+            Piece::Line(l) => write!(
+                out,
+                "{sep}{{\"kind\": \"line\", \"start\": [{:?}, {:?}], \"end\": [{:?}, {:?}]}}",
+                l.start.x, l.start.y, l.end.x, l.end.y
+            )?,
+            Piece::Arc(a) => write!(
+                out,
+                "{sep}{{\"kind\": \"arc\", \"center\": [{:?}, {:?}], \"radius\": {:?}, \"start_angle\": {:?}, \"sweep\": {:?}}}",
+                a.center.x, a.center.y, a.radius_m, a.start_angle_rad, a.sweep_rad
+            )?,
+        }
+    }
+    writeln!(out, "]}}")
 }

@@ -36,14 +36,19 @@ pub mod smooth;
 pub mod trajectory;
 
 pub use error::{Endpoint, PlanError};
+/// The math types of the public API, re-exported so callers use the same nalgebra version.
+pub use nalgebra;
 
 /// The types most programs need.
 pub mod prelude {
     pub use crate::error::{Endpoint, PlanError};
     pub use crate::grid::OccupancyGrid;
     pub use crate::obstacles::ObstacleMap;
+    pub use crate::plan::{plan_reference, PlanOptions, PlanStats, PlanWorkspace};
     pub use crate::reduce::{polyline_length, reduce_waypoints};
     pub use crate::search::{
         search, Children, Heuristic, SearchOptions, SearchStats, SearchWorkspace,
     };
+    pub use crate::smooth::{Piece, Pose, SmoothOptions};
+    pub use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
 }

@@ -114,3 +114,45 @@ fn queries_allocate_nothing() {
     }
     assert!(total_queries > 1000, "{total_queries}");
 }
+
+/// The whole plan (search, Algorithm 1, Algorithm 2, speed law) allocates nothing either.
+#[test]
+fn plans_allocate_nothing() {
+    use formation_core::smooth::Pose;
+    let scen = shared_data().join("movingai/scen/street/Berlin_0_256.map.scen");
+    let problems = load_scenario(&scen).unwrap();
+    let grid = load_map(find_scenario_map(&scen, &problems[0].map).unwrap()).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let mut ws = PlanWorkspace::new(grid.width(), grid.height()).unwrap();
+    let mut opts = PlanOptions::default();
+    opts.smooth.clearance_m = 0.3;
+    opts.smooth.min_turning_radius_m = 0.2;
+    let poses: Vec<(Pose, Pose)> = problems
+        .iter()
+        .step_by(9)
+        .map(|p| {
+            let (s, g) = (p.start_point(), p.goal_point());
+            let h = (g.y - s.y).atan2(g.x - s.x);
+            (
+                Pose {
+                    position: s,
+                    heading_rad: h,
+                },
+                Pose {
+                    position: g,
+                    heading_rad: -h,
+                },
+            )
+        })
+        .collect();
+    let before = allocations();
+    let mut planned = 0;
+    for (s, g) in &poses {
+        if plan_reference(&mut ws, &map, *s, *g, &opts).is_ok() {
+            planned += 1;
+        }
+    }
+    let during = allocations() - before;
+    assert_eq!(during, 0, "{during} allocations over {} plans", poses.len());
+    assert!(planned > poses.len() / 2, "{planned} of {}", poses.len());
+}

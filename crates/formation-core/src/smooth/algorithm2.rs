@@ -9,7 +9,7 @@
 //! for the reference point; a pair that fails at the floor is an error, never a colliding path.
 
 use super::piece::{Piece, Pose};
-use super::primitives::{case1, csc, CscWord, Turn};
+use super::primitives::{case1, csc, csc_lengths, CscWord, Turn};
 use crate::error::{check_non_negative, check_positive, PlanError};
 use crate::obstacles::ObstacleMap;
 use nalgebra::Point2;
@@ -257,13 +257,20 @@ fn try_csc(
     stats: &mut SmoothStats,
     out: &mut Vec<Piece>,
 ) -> Option<f64> {
-    let mut words = CscWord::ALL.map(|w| csc(pose, goal, r, w));
-    words.sort_unstable_by(|a, b| {
-        let la = a.map_or(f64::INFINITY, |p| p.length_m());
-        let lb = b.map_or(f64::INFINITY, |p| p.length_m());
-        la.total_cmp(&lb)
+    // Order the words by their lengths (cheap), then build and test them in that order.
+    let lengths = csc_lengths(pose, goal, r);
+    let mut order = [0usize, 1, 2, 3];
+    order.sort_unstable_by(|&a, &b| {
+        let (la, lb) = (
+            lengths[a].unwrap_or(f64::INFINITY),
+            lengths[b].unwrap_or(f64::INFINITY),
+        );
+        la.total_cmp(&lb).then(a.cmp(&b))
     });
-    for p in words.into_iter().flatten() {
+    for p in order
+        .iter()
+        .filter_map(|&i| csc(pose, goal, r, CscWord::ALL[i]))
+    {
         stats.piece_tests += 3;
         let free = Piece::Arc(p.first).is_free(map, clearance_m)
             && Piece::Line(p.line).is_free(map, clearance_m)

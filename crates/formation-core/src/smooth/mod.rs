@@ -7,4 +7,6 @@ mod primitives;
 
 pub use algorithm2::{formation_radius_floor, smooth_waypoints, SmoothOptions, SmoothStats};
 pub use piece::{Arc, Line, Piece, Pose};
-pub use primitives::{case1, case1_shortest, csc, Case1Path, CscPath, CscWord, Turn};
+pub use primitives::{
+    case1, case1_shortest, csc, csc_lengths, csc_shortest, Case1Path, CscPath, CscWord, Turn,
+};

@@ -25,11 +25,11 @@ impl Turn {
     }
 }
 
-/// `x mod 2 pi` in `[0, 2 pi)`, with values within rounding of `2 pi` snapped to 0 (a turn that
-/// is zero up to rounding is no turn, not a full circle).
+/// `x mod 2 pi` in `[0, 2 pi)`, with values within rounding (1e-12 of a turn) of 0 or `2 pi`
+/// snapped to 0: a turn that is zero up to rounding is no turn, not a full circle or a sliver.
 pub(crate) fn mod_2pi(x: f64) -> f64 {
     let m = x.rem_euclid(TAU);
-    if m >= TAU * (1.0 - 1e-12) {
+    if m >= TAU * (1.0 - 1e-12) || m <= TAU * 1e-12 {
         0.0
     } else {
         m
@@ -231,4 +231,145 @@ pub fn csc(start: Pose, goal: Pose, radius_m: f64, word: CscWord) -> Option<CscP
         line: Line { start: p1, end: p2 },
         second,
     })
+}
+
+/// The start-goal geometry shared by the four CSC lengths, in units of the radius (the normalized
+/// form of Shkel and Lumelsky: distance `d`, and the headings `alpha`, `beta` relative to the
+/// start-goal direction).
+#[derive(Debug, Clone, Copy)]
+struct CscFrame {
+    d: f64,
+    alpha: f64,
+    beta: f64,
+    sa: f64,
+    ca: f64,
+    sb: f64,
+    cb: f64,
+    c_ab: f64,
+}
+
+impl CscFrame {
+    fn new(start: Pose, goal: Pose, r: f64) -> Self {
+        let v = goal.position - start.position;
+        let theta = if v.x == 0.0 && v.y == 0.0 {
+            0.0
+        } else {
+            v.y.atan2(v.x)
+        };
+        let alpha = mod_2pi(start.heading_rad - theta);
+        let beta = mod_2pi(goal.heading_rad - theta);
+        let (sa, ca) = alpha.sin_cos();
+        let (sb, cb) = beta.sin_cos();
+        CscFrame {
+            d: v.norm() / r,
+            alpha,
+            beta,
+            sa,
+            ca,
+            sb,
+            cb,
+            c_ab: ca * cb + sa * sb,
+        }
+    }
+
+    /// Length of one word in radius units: first turn + straight + last turn.
+    fn length(&self, word: CscWord) -> Option<f64> {
+        let CscFrame {
+            d,
+            alpha,
+            beta,
+            sa,
+            ca,
+            sb,
+            cb,
+            c_ab,
+        } = *self;
+        let (t, p, q) = match word {
+            CscWord::Lsl => {
+                let p2 = 2.0 + d * d - 2.0 * c_ab + 2.0 * d * (sa - sb);
+                let tmp = (cb - ca).atan2(d + sa - sb);
+                (
+                    mod_2pi(tmp - alpha),
+                    p2.max(0.0).sqrt(),
+                    mod_2pi(beta - tmp),
+                )
+            }
+            CscWord::Rsr => {
+                let p2 = 2.0 + d * d - 2.0 * c_ab + 2.0 * d * (sb - sa);
+                let tmp = (ca - cb).atan2(d - sa + sb);
+                (
+                    mod_2pi(alpha - tmp),
+                    p2.max(0.0).sqrt(),
+                    mod_2pi(tmp - beta),
+                )
+            }
+            CscWord::Lsr => {
+                let p2 = -2.0 + d * d + 2.0 * c_ab + 2.0 * d * (sa + sb);
+                if p2 < 0.0 {
+                    return None;
+                }
+                let p = p2.sqrt();
+                // atan2(y, x) - atan2(-2, p) as one atan2 (only its value mod 2 pi is used).
+                let (y, x) = (-ca - cb, d + sa + sb);
+                let tmp = (y * p + 2.0 * x).atan2(x * p - 2.0 * y);
+                (mod_2pi(tmp - alpha), p, mod_2pi(tmp - beta))
+            }
+            CscWord::Rsl => {
+                let p2 = -2.0 + d * d + 2.0 * c_ab - 2.0 * d * (sa + sb);
+                if p2 < 0.0 {
+                    return None;
+                }
+                let p = p2.sqrt();
+                // atan2(y, x) - atan2(2, p) as one atan2.
+                let (y, x) = (ca + cb, d - sa - sb);
+                let tmp = (y * p - 2.0 * x).atan2(x * p + 2.0 * y);
+                (mod_2pi(alpha - tmp), p, mod_2pi(beta - tmp))
+            }
+        };
+        Some(t + p + q)
+    }
+}
+
+/// Lengths of the four CSC words (in [`CscWord::ALL`] order), metres; `None` where a word does not
+/// exist. One shared frame, one `atan2` per word: cheaper than building the paths.
+///
+/// ```
+/// use formation_core::smooth::{csc, csc_lengths, CscWord, Pose};
+/// let (a, b) = (Pose::new(0.0, 0.0, 0.3), Pose::new(4.0, -2.0, 2.0));
+/// let lengths = csc_lengths(a, b, 1.5);
+/// for (i, w) in CscWord::ALL.iter().enumerate() {
+///     let built = csc(a, b, 1.5, *w).map(|p| p.length_m());
+///     match (lengths[i], built) {
+///         (Some(x), Some(y)) => assert!((x - y).abs() < 1e-9),
+///         (x, y) => assert_eq!(x.is_some(), y.is_some()),
+///     }
+/// }
+/// ```
+pub fn csc_lengths(start: Pose, goal: Pose, radius_m: f64) -> [Option<f64>; 4] {
+    if !(radius_m.is_finite() && radius_m > 0.0) {
+        return [None; 4];
+    }
+    let frame = CscFrame::new(start, goal, radius_m);
+    CscWord::ALL.map(|w| frame.length(w).map(|l| l * radius_m))
+}
+
+/// The shortest of the four CSC words, built; `None` only for a radius that is not finite and
+/// positive.
+///
+/// ```
+/// use formation_core::smooth::{csc_shortest, CscWord, Pose};
+/// let p = csc_shortest(Pose::new(0.0, 0.0, 0.0), Pose::new(0.0, 10.0, std::f64::consts::PI), 1.0).unwrap();
+/// assert_eq!(p.word, CscWord::Lsl);
+/// ```
+pub fn csc_shortest(start: Pose, goal: Pose, radius_m: f64) -> Option<CscPath> {
+    let lengths = csc_lengths(start, goal, radius_m);
+    let mut best: Option<(f64, CscWord)> = None;
+    for (l, w) in lengths.iter().zip(CscWord::ALL) {
+        if let Some(l) = *l {
+            if best.is_none_or(|(b, _)| l < b) {
+                best = Some((l, w));
+            }
+        }
+    }
+    csc(start, goal, radius_m, best?.1)
 }

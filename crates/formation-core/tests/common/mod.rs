@@ -99,3 +99,121 @@ pub fn path_is_oracle_free(grid: &OccupancyGrid, path: &[Point2<f64>], clearance
     path.windows(2)
         .all(|s| oracle_free(grid, s[0], s[1], clearance_m))
 }
+
+/// Exact distance from a circular arc to segment `p`-`q` (all metres), by its own decomposition:
+/// 0 if the circle crosses the segment on the arc; else the least of the arc's endpoints to the
+/// segment, the segment's endpoints to the arc, and the arc point whose radius is perpendicular to
+/// the segment's line (where that foot lies on the segment).
+pub fn arc_segment_distance(
+    c: Point2<f64>,
+    r: f64,
+    a0: f64,
+    sweep: f64,
+    p: Point2<f64>,
+    q: Point2<f64>,
+) -> f64 {
+    let on_arc = |a: f64| {
+        let (start, sw) = if sweep >= 0.0 {
+            (a0, sweep)
+        } else {
+            (a0 + sweep, -sweep)
+        };
+        let d = (a - start).rem_euclid(std::f64::consts::TAU);
+        d <= sw + 1e-12 || d >= std::f64::consts::TAU - 1e-12
+    };
+    let point = |a: f64| c + r * nalgebra::Vector2::new(a.cos(), a.sin());
+    let seg_dist = |x: Point2<f64>| {
+        let d = q - p;
+        let t = if d.norm_squared() > 0.0 {
+            ((x - p).dot(&d) / d.norm_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        (p + t * d - x).norm()
+    };
+    let arc_dist = |x: Point2<f64>| {
+        let v = x - c;
+        let a = v.y.atan2(v.x);
+        if on_arc(a) {
+            (v.norm() - r).abs()
+        } else {
+            (point(a0) - x).norm().min((point(a0 + sweep) - x).norm())
+        }
+    };
+    // Circle-segment crossings.
+    let d = q - p;
+    let (aa, bb, cc) = (
+        d.norm_squared(),
+        2.0 * d.dot(&(p - c)),
+        (p - c).norm_squared() - r * r,
+    );
+    let disc = bb * bb - 4.0 * aa * cc;
+    if aa > 0.0 && disc >= 0.0 {
+        for t in [
+            (-bb - disc.sqrt()) / (2.0 * aa),
+            (-bb + disc.sqrt()) / (2.0 * aa),
+        ] {
+            if (0.0..=1.0).contains(&t) {
+                let x = p + t * d;
+                if on_arc((x.y - c.y).atan2(x.x - c.x)) {
+                    return 0.0;
+                }
+            }
+        }
+    }
+    let mut best = seg_dist(point(a0)).min(seg_dist(point(a0 + sweep)));
+    best = best.min(arc_dist(p)).min(arc_dist(q));
+    if aa > 0.0 {
+        let n = nalgebra::Vector2::new(-d.y, d.x) / aa.sqrt();
+        for s in [1.0, -1.0] {
+            let a = (s * n.y).atan2(s * n.x);
+            if on_arc(a) {
+                best = best.min(seg_dist(point(a)));
+            }
+        }
+    }
+    best
+}
+
+/// Whether an arc (metres) keeps more than `clearance_m` from every occupied square: the arc is
+/// inside a square (an endpoint in it) or within reach of one of its four edges.
+pub fn oracle_arc_free(
+    grid: &OccupancyGrid,
+    c: Point2<f64>,
+    r: f64,
+    a0: f64,
+    sweep: f64,
+    clearance_m: f64,
+) -> bool {
+    let res = grid.resolution_m();
+    let o = grid.origin();
+    let reach = r + clearance_m + 2.0 * res;
+    let cell = |v: f64, o: f64| ((v - o) / res).floor() as i64;
+    for iy in cell(c.y - reach, o.y)..=cell(c.y + reach, o.y) {
+        for ix in cell(c.x - reach, o.x)..=cell(c.x + reach, o.x) {
+            if !grid.is_occupied(ix, iy) {
+                continue;
+            }
+            let (x0, y0) = (o.x + ix as f64 * res, o.y + iy as f64 * res);
+            let (x1, y1) = (x0 + res, y0 + res);
+            let e = c + r * nalgebra::Vector2::new(a0.cos(), a0.sin());
+            if (x0..=x1).contains(&e.x) && (y0..=y1).contains(&e.y) {
+                return false;
+            }
+            let corners = [
+                Point2::new(x0, y0),
+                Point2::new(x1, y0),
+                Point2::new(x1, y1),
+                Point2::new(x0, y1),
+            ];
+            for k in 0..4 {
+                if arc_segment_distance(c, r, a0, sweep, corners[k], corners[(k + 1) % 4])
+                    <= clearance_m
+                {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
