@@ -40,7 +40,7 @@ fn queries() -> Vec<Query> {
                 Pose::new(
                     unit() * 40.0 - 20.0,
                     unit() * 40.0 - 20.0,
-                    unit() * 6.283 - 3.1415,
+                    (unit() * 2.0 - 1.0) * std::f64::consts::PI,
                 )
             };
             let (a, b) = (pose(), pose());
