@@ -126,7 +126,7 @@ fn case1_reaches_its_target_tangentially() {
             match case1(a, r, g, turn) {
                 Some(p) => {
                     found += 1;
-                    assert_eq!(p.arc.sweep_rad.signum() * turn.sigma() >= 0.0, true);
+                    assert!(p.arc.sweep_rad == 0.0 || p.arc.sweep_rad.signum() == turn.sigma());
                     let pieces = [Piece::Arc(p.arc), Piece::Line(p.line)];
                     check_chain(
                         &pieces,
