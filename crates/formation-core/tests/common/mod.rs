@@ -10,7 +10,10 @@ use std::path::PathBuf;
 
 /// `../shared/data` beside the checkout, where CI and the sessions keep the benchmark maps.
 pub fn shared_data() -> PathBuf {
-    let p = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data");
+    // The workspace root is the nearest folder up with the workspace's Cargo.lock.
+    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = manifest.ancestors().find(|a| a.join("Cargo.lock").is_file()).unwrap_or(&manifest);
+    let p = root.join("../shared/data");
     assert!(
         p.is_dir(),
         "the shared data folder {} is missing: these tests read the Moving AI and ROS maps there",
