@@ -15,14 +15,21 @@ fn run_example(args: &[&str]) -> String {
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .expect("cargo runs");
-    assert!(out.status.success(), "example failed: {}", String::from_utf8_lossy(&out.stderr));
+    assert!(
+        out.status.success(),
+        "example failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
     String::from_utf8(out.stdout).unwrap()
 }
 
 fn fields(line: &str) -> HashMap<String, String> {
     line.split_whitespace()
         .skip(1)
-        .filter_map(|kv| kv.split_once('=').map(|(k, v)| (k.to_string(), v.to_string())))
+        .filter_map(|kv| {
+            kv.split_once('=')
+                .map(|(k, v)| (k.to_string(), v.to_string()))
+        })
         .collect()
 }
 
@@ -40,13 +47,29 @@ fn last_line_and_dump_follow_the_contract() {
         dump.to_str().unwrap(),
     ]);
     let last = stdout.lines().last().unwrap();
-    assert!(last.starts_with("movingai scen=arena.map.scen problems=160 solved="), "{last}");
+    assert!(
+        last.starts_with("movingai scen=arena.map.scen problems=160 solved="),
+        "{last}"
+    );
     let f = fields(last);
     let keys = [
-        "scen", "problems", "solved", "median_us", "p95_us", "len_ratio_median", "len_ratio_max",
-        "smoothed", "smooth_failed", "max_abs_curvature", "smooth_len_ratio_median",
+        "scen",
+        "problems",
+        "solved",
+        "median_us",
+        "p95_us",
+        "len_ratio_median",
+        "len_ratio_max",
+        "smoothed",
+        "smooth_failed",
+        "max_abs_curvature",
+        "smooth_len_ratio_median",
     ];
-    let order: Vec<&str> = last.split_whitespace().skip(1).map(|kv| kv.split('=').next().unwrap()).collect();
+    let order: Vec<&str> = last
+        .split_whitespace()
+        .skip(1)
+        .map(|kv| kv.split('=').next().unwrap())
+        .collect();
     assert_eq!(order, keys, "{last}");
     let solved: usize = f["solved"].parse().unwrap();
     let smoothed: usize = f["smoothed"].parse().unwrap();
@@ -69,7 +92,10 @@ fn last_line_and_dump_follow_the_contract() {
         let wps: Vec<Point2<f64>> = v["waypoints"].as_array().unwrap().iter().map(pt).collect();
         assert_eq!(wps.first(), Some(&problems[i].start_point()));
         assert_eq!(wps.last(), Some(&problems[i].goal_point()));
-        assert!(common::path_is_oracle_free(&grid, &wps, 0.2), "problem {i}: way-points collide");
+        assert!(
+            common::path_is_oracle_free(&grid, &wps, 0.2),
+            "problem {i}: way-points collide"
+        );
         let pieces = v["pieces"].as_array().unwrap();
         if pieces.is_empty() {
             continue;
@@ -79,7 +105,10 @@ fn last_line_and_dump_follow_the_contract() {
             let (start, end) = match p["kind"].as_str().unwrap() {
                 "line" => {
                     let (a, b) = (pt(&p["start"]), pt(&p["end"]));
-                    assert!(common::oracle_free(&grid, a, b, 0.2), "problem {i}: line collides");
+                    assert!(
+                        common::oracle_free(&grid, a, b, 0.2),
+                        "problem {i}: line collides"
+                    );
                     (a, b)
                 }
                 "arc" => {
@@ -89,8 +118,12 @@ fn last_line_and_dump_follow_the_contract() {
                         p["start_angle"].as_f64().unwrap(),
                         p["sweep"].as_f64().unwrap(),
                     );
-                    assert!(common::oracle_arc_free(&grid, c, r, a0, sw, 0.2), "problem {i}: arc collides");
-                    let at_angle = |a: f64| c + r * formation::nalgebra::Vector2::new(a.cos(), a.sin());
+                    assert!(
+                        common::oracle_arc_free(&grid, c, r, a0, sw, 0.2),
+                        "problem {i}: arc collides"
+                    );
+                    let at_angle =
+                        |a: f64| c + r * formation::nalgebra::Vector2::new(a.cos(), a.sin());
                     (at_angle(a0), at_angle(a0 + sw))
                 }
                 k => panic!("unknown piece kind {k}"),
@@ -98,7 +131,10 @@ fn last_line_and_dump_follow_the_contract() {
             assert!((start - at).norm() < 1e-9, "problem {i}: gap at {at}");
             at = end;
         }
-        assert!((at - wps[wps.len() - 1]).norm() < 1e-9, "problem {i}: ends at {at}");
+        assert!(
+            (at - wps[wps.len() - 1]).norm() < 1e-9,
+            "problem {i}: ends at {at}"
+        );
         checked += 1;
     }
     assert_eq!(checked, smoothed);
@@ -107,7 +143,17 @@ fn last_line_and_dump_follow_the_contract() {
 #[test]
 fn bad_arguments_are_reported_not_panicked() {
     let out = Command::new(env!("CARGO"))
-        .args(["run", "--quiet", "--release", "--example", "movingai", "--", "--k", "0", "x.scen"])
+        .args([
+            "run",
+            "--quiet",
+            "--release",
+            "--example",
+            "movingai",
+            "--",
+            "--k",
+            "0",
+            "x.scen",
+        ])
         .current_dir(env!("CARGO_MANIFEST_DIR"))
         .output()
         .unwrap();

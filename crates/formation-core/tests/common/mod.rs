@@ -12,7 +12,10 @@ use std::path::PathBuf;
 pub fn shared_data() -> PathBuf {
     // The workspace root is the nearest folder up with the workspace's Cargo.lock.
     let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
-    let root = manifest.ancestors().find(|a| a.join("Cargo.lock").is_file()).unwrap_or(&manifest);
+    let root = manifest
+        .ancestors()
+        .find(|a| a.join("Cargo.lock").is_file())
+        .unwrap_or(&manifest);
     let p = root.join("../shared/data");
     assert!(
         p.is_dir(),
