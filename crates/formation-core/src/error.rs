@@ -212,6 +212,43 @@ pub enum PlanError {
         what: &'static str,
     },
 
+    /// A formation has no robots.
+    ///
+    /// Fix: give at least one robot.
+    #[error("empty formation: at least one robot is needed")]
+    EmptyFormation,
+
+    /// Two robots' discs overlap at their nominal offsets (at the start).
+    ///
+    /// Fix: increase the spacing or reduce the radii.
+    #[error("robots {first} and {second} overlap: {distance_m} m apart, need {needed_m} m")]
+    RobotsOverlap {
+        /// The first robot.
+        first: String,
+        /// The second robot.
+        second: String,
+        /// Distance of their centres, metres.
+        distance_m: f64,
+        /// Sum of their radii, metres.
+        needed_m: f64,
+    },
+
+    /// A robot cannot follow the path even on the reference line (as a column), or does not fit
+    /// at its start or goal position.
+    ///
+    /// Fix: widen the passage, use smaller robots, or plan the reference with a larger clearance.
+    #[error("robot {robot} cannot pass at s = {s_m} m, near ({x_m}, {y_m}) m, even in a column")]
+    FormationBlocked {
+        /// The robot.
+        robot: String,
+        /// Arc length along the robot's track, metres.
+        s_m: f64,
+        /// x of that place, metres.
+        x_m: f64,
+        /// y of that place, metres.
+        y_m: f64,
+    },
+
     /// A map or scenario file could not be read or parsed.
     ///
     /// Fix: as the message says; it names the file, the line or field, and the problem.

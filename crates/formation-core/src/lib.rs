@@ -10,6 +10,7 @@
 //! - [`smooth`]: pieces, the Case-1 and CSC primitives, Algorithm 2 (section 5).
 //! - [`trajectory`]: the reference path and its speed law (section 6).
 //! - [`plan`]: the whole pipeline from a start pose to a goal pose.
+//! - [`formation`]: formations, their trajectories and reshaping (sections 7 and 8).
 //!
 //! ```
 //! use formation_core::prelude::*;
@@ -26,11 +27,13 @@
 #![warn(missing_docs)]
 
 pub mod error;
+pub mod formation;
 pub mod grid;
 pub mod io;
 pub mod obstacles;
 pub mod plan;
 pub mod reduce;
+pub mod replay;
 pub mod search;
 pub mod smooth;
 pub mod trajectory;

@@ -265,6 +265,30 @@ impl ReferenceTrajectory {
 
     /// Recomputes the speed profile for the current path (allocates nothing once sized).
     pub fn compute_profile(&mut self, law: SpeedLaw) -> Result<(), PlanError> {
+        self.compute_profile_capped(law, None)
+    }
+
+    /// Recomputes the fastest profile with an extra speed cap per piece (m/s), for limits that
+    /// come from elsewhere (a formation's outer robots). A constant law ignores the caps.
+    ///
+    /// Errors: as [`ReferenceTrajectory::compute_profile`], and [`PlanError::InvalidParameter`] if
+    /// `caps` has not one finite-or-infinite positive value per piece.
+    pub fn apply_caps(&mut self, caps: &[f64], law: SpeedLaw) -> Result<(), PlanError> {
+        if caps.len() != self.path.pieces.len() || caps.iter().any(|c| c.is_nan() || *c <= 0.0) {
+            return Err(PlanError::InvalidParameter {
+                name: "caps",
+                value: caps.len() as f64,
+                expected: "one positive cap per piece",
+            });
+        }
+        self.compute_profile_capped(law, Some(caps))
+    }
+
+    fn compute_profile_capped(
+        &mut self,
+        law: SpeedLaw,
+        caps: Option<&[f64]>,
+    ) -> Result<(), PlanError> {
         self.segments.clear();
         let pieces = self.path.pieces.len();
         let starts = &self.path.starts_m;
@@ -285,10 +309,11 @@ impl ReferenceTrajectory {
                 lim.validate()?;
                 let limit = |i: usize| {
                     let k = self.path.pieces[i].curvature().abs();
+                    let cap = caps.map_or(f64::INFINITY, |c| c[i]);
                     if k > 0.0 {
-                        lim.v_max_mps.min(lim.omega_max_radps / k)
+                        lim.v_max_mps.min(lim.omega_max_radps / k).min(cap)
                     } else {
-                        lim.v_max_mps
+                        lim.v_max_mps.min(cap)
                     }
                 };
                 let a = lim.a_max_mps2;

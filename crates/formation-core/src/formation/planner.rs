@@ -1,0 +1,592 @@
+//! Planning a formation (DESIGN.md sections 7 and 8): the reference trajectory, then, robot by
+//! robot in priority order, the lateral offset `q_i(s)` that the map allows (narrow, or a column
+//! at `q = 0`, with transitions before and after each constriction), then along-path re-spacing
+//! `p_i(d)` where robots would come too close, then a reference speed law slow enough for every
+//! robot's limits, and finally each robot's sampled trajectory.
+//!
+//! Decisions where the design is silent:
+//! - The reference path is planned with the clearance of the robot at the reference point (or of
+//!   the largest robot if the reference is virtual): every robot can always fall back to `q = 0`.
+//! - Offsets are tested on the map exactly, in chunks of `chunk_m` of the robot's own track, at the
+//!   levels `q0 * [1, 0.75, 0.5, 0.25, 0]`; a constriction takes the lowest level any of its chunks
+//!   needs; transitions are as long as the robot's curvature limit `omega_max / v_max` asks (half
+//!   of it, the rest is left for the path's own curvature) and at least `3 |dq|`.
+//! - Separation is checked on the reference distance `d` (positions depend only on `d`) at steps
+//!   of `chunk_m / 2`, with a Lipschitz allowance so that it holds between the samples too; the
+//!   lower-priority robot of a pair that comes too close drops back along the path.
+//! - The reference speed is capped, on sub-pieces of at most `cap_step_m`, so that every robot's
+//!   speed, turn rate and acceleration stay within its limits.
+
+use super::profile::{Blend, OffsetProfile, Transition};
+use super::shape::Formation;
+use super::track::{RobotState, Track};
+use crate::error::{check_non_negative, check_positive, PlanError};
+use crate::obstacles::ObstacleMap;
+use crate::plan::{plan_reference, PlanOptions, PlanStats, PlanWorkspace};
+use crate::smooth::{formation_radius_floor, Arc, Line, Piece, Pose};
+use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
+use nalgebra::Vector2;
+
+/// Options of [`plan_formation`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FormationOptions {
+    /// The reference plan (search, smoothing). Its clearance and radius floor are set from the
+    /// formation; its speed law is replaced by the capped fastest law.
+    pub reference: PlanOptions,
+    /// Extra distance kept from obstacles and between robots, metres (`>= 0`). Default 0.05.
+    pub margin_m: f64,
+    /// Blend of the offset transitions. Default [`Blend::Cubic`] (the paper's).
+    pub blend: Blend,
+    /// Sampling step of the robot trajectories, seconds (`> 0`). Default 0.05.
+    pub dt_s: f64,
+    /// Chunk of track tested at once, metres; `None` (default) is half the smallest robot radius.
+    pub chunk_m: Option<f64>,
+    /// Longest sub-piece of the reference for the speed caps, metres (`> 0`). Default 0.25.
+    pub cap_step_m: f64,
+}
+
+impl Default for FormationOptions {
+    fn default() -> Self {
+        FormationOptions {
+            reference: PlanOptions::default(),
+            margin_m: 0.05,
+            blend: Blend::Cubic,
+            dt_s: 0.05,
+            chunk_m: None,
+            cap_step_m: 0.25,
+        }
+    }
+}
+
+/// One sample of a robot's trajectory.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotSample {
+    /// Time, seconds.
+    pub t_s: f64,
+    /// The state.
+    pub state: RobotState,
+}
+
+/// A planned formation.
+#[derive(Debug, Clone)]
+pub struct FormationPlan {
+    /// The reference trajectory (with the capped speed law).
+    pub reference: ReferenceTrajectory,
+    /// Lateral offset of each robot over its own track arc length.
+    pub q_profiles: Vec<OffsetProfile>,
+    /// Along-path offset of each robot over the reference distance `d`.
+    pub p_profiles: Vec<OffsetProfile>,
+    /// Sampled trajectory of each robot, from rest at `t = 0` to rest at the end.
+    pub samples: Vec<Vec<RobotSample>>,
+    /// Shapes the formation takes in order, e.g. `["wedge", "column", "wedge"]`.
+    pub shapes: Vec<String>,
+    /// Indices of the robots whose `q` changed.
+    pub adjusted: Vec<usize>,
+    /// Statistics of the reference plan.
+    pub reference_stats: PlanStats,
+}
+
+const LEVELS: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
+
+/// Plans `formation` from `start` to `goal` (poses of the reference point).
+///
+/// Errors: everything [`plan_reference`] returns; bad options; [`PlanError::FormationBlocked`]
+/// when a robot cannot pass even at `q = 0` or does not fit at its start or goal.
+pub fn plan_formation(
+    map: &ObstacleMap,
+    formation: &Formation,
+    start: Pose,
+    goal: Pose,
+    opts: &FormationOptions,
+) -> Result<FormationPlan, PlanError> {
+    check_non_negative("margin_m", opts.margin_m)?;
+    check_positive("dt_s", opts.dt_s)?;
+    check_positive("cap_step_m", opts.cap_step_m)?;
+    let robots = formation.robots();
+    let min_radius = robots
+        .iter()
+        .map(|r| r.radius_m)
+        .fold(f64::INFINITY, f64::min);
+    let chunk = match opts.chunk_m {
+        Some(c) => check_positive("chunk_m", c)?,
+        None => min_radius / 2.0,
+    };
+    let margin = opts.margin_m;
+    let reference_robot = robots.iter().find(|r| r.p_m == 0.0 && r.q_m == 0.0);
+    let ref_clearance = reference_robot.map_or(formation.max_radius_m(), |r| r.radius_m) + margin;
+
+    // The reference: the formation's radius floor first; where that cannot be smoothed, the
+    // robots' own floor (they narrow where the path turns tighter, section 5).
+    let grid = map.grid();
+    let mut ws = PlanWorkspace::new(grid.width(), grid.height())?;
+    let mut ref_opts = opts.reference;
+    ref_opts.smooth.clearance_m = ref_clearance;
+    let robot_floor = ref_opts.smooth.min_turning_radius_m;
+    let floor = formation_radius_floor(robot_floor, formation.max_abs_q_m(), margin);
+    ref_opts.smooth.min_turning_radius_m = floor;
+    ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
+    let reference_stats = match plan_reference(&mut ws, map, start, goal, &ref_opts) {
+        Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
+            ref_opts.smooth.min_turning_radius_m = robot_floor;
+            plan_reference(&mut ws, map, start, goal, &ref_opts)?
+        }
+        other => other?,
+    };
+    let path = ReferencePath::from_pieces(ws.trajectory().path().pieces());
+    let track = Track::new(&path);
+    let total = track.length();
+
+    // Lateral offsets, robot by robot in priority order.
+    let order = formation.priority_order();
+    let mut q_profiles: Vec<OffsetProfile> = robots
+        .iter()
+        .map(|r| OffsetProfile::constant(r.q_m, opts.blend))
+        .collect();
+    for &i in &order {
+        let r = &robots[i];
+        if r.q_m == 0.0 {
+            check_column(map, &track, r, chunk, margin, r.p_m, total + r.p_m)?;
+            continue;
+        }
+        q_profiles[i] = plan_lateral(map, &track, r, chunk, margin, opts.blend, total)?;
+    }
+
+    // Along-path re-spacing where robots would come too close.
+    let mut p_profiles: Vec<OffsetProfile> = robots
+        .iter()
+        .map(|r| OffsetProfile::constant(r.p_m, opts.blend))
+        .collect();
+    respace(
+        formation,
+        &track,
+        &q_profiles,
+        &mut p_profiles,
+        chunk,
+        margin,
+        total,
+        &order,
+    );
+
+    // Reference speed law capped for every robot, on sub-pieces.
+    let fine = subdivide(&path, opts.cap_step_m);
+    let caps = speed_caps(formation, &track, &fine, &q_profiles, &p_profiles, chunk);
+    let limits = reference_robot.map_or(robots[order[0]].limits, |r| r.limits);
+    let a_cap = robots
+        .iter()
+        .map(|r| r.limits.a_max_mps2)
+        .fold(f64::INFINITY, f64::min)
+        / 2.0;
+    let law = SpeedLaw::Fastest(SpeedLimits {
+        a_max_mps2: a_cap.min(limits.a_max_mps2),
+        ..limits
+    });
+    let mut reference = ReferenceTrajectory::new(fine, law)?;
+    reference.apply_caps(&caps, law)?;
+
+    // Sample every robot.
+    let duration = reference.duration_s();
+    let steps = (duration / opts.dt_s).ceil() as usize;
+    let track = Track::new(reference.path());
+    let samples: Vec<Vec<RobotSample>> = (0..robots.len())
+        .map(|i| {
+            (0..=steps)
+                .map(|k| {
+                    let t = (k as f64 * opts.dt_s).min(duration);
+                    RobotSample {
+                        t_s: t,
+                        state: state_at(&track, &reference, t, &p_profiles[i], &q_profiles[i]),
+                    }
+                })
+                .collect()
+        })
+        .collect();
+
+    let adjusted: Vec<usize> = (0..robots.len())
+        .filter(|&i| !q_profiles[i].is_constant())
+        .collect();
+    let shapes = shape_sequence(formation, &q_profiles, &p_profiles, total, chunk);
+    Ok(FormationPlan {
+        reference,
+        q_profiles,
+        p_profiles,
+        samples,
+        shapes,
+        adjusted,
+        reference_stats,
+    })
+}
+
+/// The state of a robot at time `t`.
+pub(crate) fn state_at(
+    track: &Track,
+    reference: &ReferenceTrajectory,
+    t: f64,
+    p: &OffsetProfile,
+    q: &OffsetProfile,
+) -> RobotState {
+    let d = reference.s_at(t);
+    let v_r = reference.speed_at(t);
+    let (pv, dp, _) = p.eval(d);
+    let (qv, dq, ddq) = q.eval(d + pv);
+    track.robot_state(d, v_r, pv, dp, qv, dq, ddq)
+}
+
+fn blocked_error(track: &Track, robot: &super::shape::RobotSpec, s: f64) -> PlanError {
+    let (pose, _) = track.pose(s);
+    PlanError::FormationBlocked {
+        robot: robot.name.clone(),
+        s_m: s,
+        x_m: pose.position.x,
+        y_m: pose.position.y,
+    }
+}
+
+/// A robot that drives on the reference line: its whole track must be clear.
+fn check_column(
+    map: &ObstacleMap,
+    track: &Track,
+    r: &super::shape::RobotSpec,
+    chunk: f64,
+    margin: f64,
+    s0: f64,
+    s1: f64,
+) -> Result<(), PlanError> {
+    let mut s = s0;
+    while s < s1 {
+        let e = (s + chunk).min(s1);
+        if !track.band_is_free(map, s, e, 0.0, 0.0, r.radius_m + margin, 0.0) {
+            return Err(blocked_error(track, r, s));
+        }
+        s = e;
+    }
+    Ok(())
+}
+
+/// The lateral profile of one robot: the largest level of its nominal offset that each chunk of
+/// its track allows, grouped into constrictions with transitions before and after.
+fn plan_lateral(
+    map: &ObstacleMap,
+    track: &Track,
+    r: &super::shape::RobotSpec,
+    chunk: f64,
+    margin: f64,
+    blend: Blend,
+    total: f64,
+) -> Result<OffsetProfile, PlanError> {
+    let (s0, s1) = (r.p_m, total + r.p_m);
+    let clearance = r.radius_m + margin;
+    let n = ((s1 - s0) / chunk).ceil().max(1.0) as usize;
+    let bounds = |c: usize| (s0 + c as f64 * chunk, (s0 + (c + 1) as f64 * chunk).min(s1));
+    // Level index allowed in each chunk (0 = nominal).
+    let mut level = vec![0usize; n];
+    for (c, lv) in level.iter_mut().enumerate() {
+        let (a, b) = bounds(c);
+        match LEVELS
+            .iter()
+            .position(|&f| track.band_is_free(map, a, b, f * r.q_m, f * r.q_m, clearance, margin))
+        {
+            Some(l) => *lv = l,
+            None => return Err(blocked_error(track, r, a)),
+        }
+    }
+    if level.iter().all(|&l| l == 0) {
+        return Ok(OffsetProfile::constant(r.q_m, blend));
+    }
+    if level[0] != 0 || level[n - 1] != 0 {
+        // The robot does not fit at its start or goal at its nominal offset.
+        let c = if level[0] != 0 { 0 } else { n - 1 };
+        return Err(blocked_error(track, r, bounds(c).0));
+    }
+    // Curvature the robot may spend on a width change.
+    let kappa = 0.5 * r.limits.omega_max_radps / r.limits.v_max_mps;
+    let transition_length = |dq: f64| {
+        let dq = dq.abs();
+        (blend.max_second_derivative() * dq / kappa)
+            .sqrt()
+            .max(2.0 * blend.max_first_derivative() * dq)
+            .max(chunk)
+    };
+    // Constrictions: runs of chunks below nominal, [first, last] chunk indices and level.
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    let mut c = 0;
+    while c < n {
+        if level[c] == 0 {
+            c += 1;
+            continue;
+        }
+        let first = c;
+        let mut lv = 0;
+        while c < n && level[c] != 0 {
+            lv = lv.max(level[c]);
+            c += 1;
+        }
+        runs.push((first, c - 1, lv));
+    }
+    // Build the transitions, merging runs whose transitions would overlap; widen the approach
+    // until the transition band itself is clear.
+    loop {
+        let mut profile = OffsetProfile::constant(r.q_m, blend);
+        let mut merged: Vec<(f64, f64, f64)> = Vec::new(); // (start of narrow, end of narrow, q_f)
+        for &(first, last, lv) in &runs {
+            let (a, _) = bounds(first);
+            let (_, b) = bounds(last);
+            let qf = LEVELS[lv] * r.q_m;
+            match merged.last_mut() {
+                Some(m)
+                    if a - transition_length(r.q_m - qf) - transition_length(r.q_m - m.2)
+                        <= m.1 =>
+                {
+                    m.1 = b;
+                    if qf.abs() < m.2.abs() {
+                        m.2 = qf;
+                    }
+                }
+                _ => merged.push((a, b, qf)),
+            }
+        }
+        for &(a, b, qf) in &merged {
+            let len = transition_length(r.q_m - qf);
+            profile.transitions.push(Transition {
+                start: a - len,
+                end: a,
+                to: qf,
+            });
+            profile.transitions.push(Transition {
+                start: b,
+                end: b + len,
+                to: r.q_m,
+            });
+        }
+        // Check every chunk against the real profile's range there.
+        let mut bad = None;
+        for c in 0..n {
+            let (a, b) = bounds(c);
+            let (lo, hi) = profile.range(a, b);
+            if !track.band_is_free(map, a, b, lo, hi, clearance, margin) {
+                bad = Some(c);
+                break;
+            }
+        }
+        match bad {
+            None => {
+                if profile.transitions.first().is_some_and(|t| t.start < s0)
+                    || profile.transitions.last().is_some_and(|t| t.end > s1)
+                {
+                    // The width change does not fit between the start and the goal.
+                    return Err(blocked_error(track, r, s0));
+                }
+                return Ok(profile);
+            }
+            Some(c) => {
+                // Mark the chunk as needing the lowest level next to its nearest run and retry.
+                let bad_s = bounds(c).0;
+                let run = runs
+                    .iter()
+                    .enumerate()
+                    .min_by(|x, y| {
+                        let dist = |&(_, &(f, l, _)): &(usize, &(usize, usize, usize))| {
+                            let (a, _) = bounds(f);
+                            let (_, b) = bounds(l);
+                            (a - bad_s).abs().min((bad_s - b).abs())
+                        };
+                        dist(x).total_cmp(&dist(y))
+                    })
+                    .map(|(k, _)| k)
+                    .expect("at least one run");
+                let (f, l, lv) = runs[run];
+                let widened = (
+                    f.min(c),
+                    l.max(c),
+                    if lv < LEVELS.len() - 1 { lv + 1 } else { lv },
+                );
+                if widened == runs[run] {
+                    return Err(blocked_error(track, r, bad_s));
+                }
+                runs[run] = widened;
+                runs.sort_unstable();
+            }
+        }
+    }
+}
+
+/// Re-spaces `p` of lower-priority robots that would come closer than `rho_i + rho_j + margin`
+/// to a higher-priority one: the lower one drops back smoothly before and returns after.
+#[allow(clippy::too_many_arguments)]
+fn respace(
+    formation: &Formation,
+    track: &Track,
+    q: &[OffsetProfile],
+    p: &mut [OffsetProfile],
+    chunk: f64,
+    margin: f64,
+    total: f64,
+    order: &[usize],
+) {
+    let robots = formation.robots();
+    let h = chunk / 2.0;
+    let position = |i: usize, p: &OffsetProfile, d: f64| {
+        let (pv, _, _) = p.eval(d);
+        let s = d + pv;
+        let (pose, _) = track.pose(s);
+        let n = Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
+        pose.position + q[i].eval(s).0 * n
+    };
+    for (rank, &i) in order.iter().enumerate() {
+        for &j in &order[..rank] {
+            let need = robots[i].radius_m + robots[j].radius_m + margin;
+            for _attempt in 0..4 {
+                // Positions move at most ~2.5 m per metre of d (|1 + p'| Q <= 2.5 here), so
+                // samples h apart with this allowance cover every instant in between.
+                let allowance = 2.5 * h;
+                let (mut first, mut last) = (None, None);
+                let mut d = 0.0;
+                while d <= total {
+                    let dist = (position(i, &p[i], d) - position(j, &p[j], d)).norm();
+                    if dist < need + allowance {
+                        first.get_or_insert(d);
+                        last = Some(d);
+                    }
+                    d += h;
+                }
+                let (Some(a), Some(b)) = (first, last) else {
+                    break;
+                };
+                // Drop back by the separation needed, plus what is there already.
+                let base = p[i].base;
+                let dp = need + allowance + 2.0 * margin;
+                let target = p[j].base.min(base) - dp;
+                let len = (3.0 * (target - base).abs()).max(chunk);
+                let start = (a - len - chunk).max(0.0);
+                let mut profile = OffsetProfile::constant(base, p[i].blend);
+                profile.transitions.push(Transition {
+                    start,
+                    end: start + len,
+                    to: target,
+                });
+                let back = b + (base - target) + chunk;
+                profile.transitions.push(Transition {
+                    start: back,
+                    end: back + len,
+                    to: base,
+                });
+                p[i] = profile;
+            }
+        }
+    }
+}
+
+/// Splits lines and arcs into sub-pieces of at most `step` metres.
+fn subdivide(path: &ReferencePath, step: f64) -> ReferencePath {
+    let mut out = Vec::new();
+    for piece in path.pieces() {
+        let len = piece.length_m();
+        let n = (len / step).ceil().max(1.0) as usize;
+        for k in 0..n {
+            let (a, b) = (len * k as f64 / n as f64, len * (k + 1) as f64 / n as f64);
+            out.push(match piece {
+                Piece::Line(_) => Piece::Line(Line {
+                    start: piece.pose_at(a).position,
+                    end: piece.pose_at(b).position,
+                }),
+                Piece::Arc(arc) => {
+                    let sigma = arc.sweep_rad.signum();
+                    Piece::Arc(Arc {
+                        start_angle_rad: arc.start_angle_rad + sigma * a / arc.radius_m,
+                        sweep_rad: sigma * (b - a) / arc.radius_m,
+                        ..*arc
+                    })
+                }
+            });
+        }
+    }
+    ReferencePath::from_pieces(&out)
+}
+
+/// Largest reference speed on each piece of `fine` that keeps every robot within its speed and
+/// turn-rate limits, and its acceleration within reach (`v_r^2 |dF/dd| <= a_max / 2`).
+fn speed_caps(
+    formation: &Formation,
+    track: &Track,
+    fine: &ReferencePath,
+    q: &[OffsetProfile],
+    p: &[OffsetProfile],
+    chunk: f64,
+) -> Vec<f64> {
+    let mut caps = Vec::with_capacity(fine.pieces().len());
+    let mut start = 0.0;
+    for piece in fine.pieces() {
+        let len = piece.length_m();
+        let samples = ((len / (chunk / 4.0)).ceil() as usize).max(2);
+        let mut cap = f64::INFINITY;
+        for (i, r) in formation.robots().iter().enumerate() {
+            let factors = |d: f64| {
+                let (pv, dp, _) = p[i].eval(d);
+                let (qv, dq, ddq) = q[i].eval(d + pv);
+                let st = track.robot_state(d, 1.0, pv, dp, qv, dq, ddq);
+                (st.v_mps.abs(), st.omega_radps.abs())
+            };
+            // Samples across the piece and a little beyond, for the limits between samples.
+            for k in 0..=samples {
+                let d = start - chunk / 4.0 + (len + chunk / 2.0) * k as f64 / samples as f64;
+                let (fv, fw) = factors(d);
+                let (fv2, _) = factors(d + 1e-4);
+                let dfv = ((fv2 - fv) / 1e-4).abs();
+                let lim = &r.limits;
+                cap = cap.min(0.98 * lim.v_max_mps / fv.max(1e-9));
+                cap = cap.min(0.98 * lim.omega_max_radps / fw.max(1e-9));
+                cap = cap.min((0.5 * lim.a_max_mps2 / dfv.max(1e-9)).sqrt());
+            }
+        }
+        caps.push(cap);
+        start += len;
+    }
+    caps
+}
+
+/// Names the shapes the formation takes along the reference distance, in order.
+fn shape_sequence(
+    formation: &Formation,
+    q: &[OffsetProfile],
+    p: &[OffsetProfile],
+    total: f64,
+    chunk: f64,
+) -> Vec<String> {
+    let robots = formation.robots();
+    let mut shapes: Vec<String> = Vec::new();
+    let mut d = 0.0;
+    while d <= total + chunk {
+        let qs: Vec<f64> = (0..robots.len())
+            .map(|i| q[i].eval(d + p[i].eval(d).0).0)
+            .collect();
+        let name = if qs.iter().zip(robots).all(|(q, r)| (q - r.q_m).abs() < 1e-9) {
+            formation.shape_name().to_string()
+        } else if qs.iter().all(|q| q.abs() < 1e-9) {
+            "column".to_string()
+        } else if qs
+            .iter()
+            .zip(robots)
+            .all(|(q, r)| q.abs() <= r.q_m.abs() + 1e-9)
+        {
+            "narrow".to_string()
+        } else {
+            "transition".to_string()
+        };
+        // Report the settled shapes, not the transitions between them.
+        if name != "transition" && shapes.last() != Some(&name) {
+            shapes.push(name);
+        }
+        d += chunk;
+    }
+    // A narrowing that passes through on the way to a column is part of the transition.
+    let mut out: Vec<String> = Vec::new();
+    for (k, s) in shapes.iter().enumerate() {
+        let squeezed = s == "narrow"
+            && k > 0
+            && k + 1 < shapes.len()
+            && (shapes[k - 1] == "column" || shapes[k + 1] == "column");
+        if !squeezed && out.last() != Some(s) {
+            out.push(s.clone());
+        }
+    }
+    out
+}

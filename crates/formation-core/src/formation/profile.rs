@@ -1,0 +1,127 @@
+//! Offset profiles: a nominal value changed by smooth transitions (DESIGN.md section 8).
+//!
+//! A width change over `[x0, x1]` is `v0 + dv b^2 (3 - 2b)` with `b = (x - x0) / (x1 - x0)` (the
+//! paper's cubic), or `v0 + dv b^3 (10 - 15b + 6b^2)` (quintic, whose second derivative is
+//! continuous, so the robot's turn rate does not step at the ends).
+
+/// The blend of a transition.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Blend {
+    /// `b^2 (3 - 2b)` (the paper's). Default.
+    #[default]
+    Cubic,
+    /// `b^3 (10 - 15b + 6b^2)`.
+    Quintic,
+}
+
+impl Blend {
+    /// Value, first and second derivative of the blend at `b in [0, 1]`.
+    fn eval(self, b: f64) -> (f64, f64, f64) {
+        match self {
+            Blend::Cubic => (b * b * (3.0 - 2.0 * b), 6.0 * b * (1.0 - b), 6.0 - 12.0 * b),
+            Blend::Quintic => (
+                b * b * b * (10.0 - 15.0 * b + 6.0 * b * b),
+                30.0 * b * b * (1.0 - b) * (1.0 - b),
+                60.0 * b * (1.0 - b) * (1.0 - 2.0 * b),
+            ),
+        }
+    }
+
+    /// Largest `|d^2 blend / db^2|` (at the ends for the cubic, inside for the quintic).
+    pub fn max_second_derivative(self) -> f64 {
+        match self {
+            Blend::Cubic => 6.0,
+            Blend::Quintic => 10.0 / 3.0_f64.sqrt(),
+        }
+    }
+
+    /// Largest `|d blend / db|`.
+    pub fn max_first_derivative(self) -> f64 {
+        match self {
+            Blend::Cubic => 1.5,
+            Blend::Quintic => 1.875,
+        }
+    }
+}
+
+/// One change of value over `[start, end]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Transition {
+    /// Where it starts (arc length or reference distance, metres).
+    pub start: f64,
+    /// Where it ends, `> start`.
+    pub end: f64,
+    /// Value after it.
+    pub to: f64,
+}
+
+/// A value over a coordinate: `base`, then each transition in order.
+#[derive(Debug, Clone, PartialEq)]
+pub struct OffsetProfile {
+    /// Value before the first transition.
+    pub base: f64,
+    /// Transitions, sorted and not overlapping.
+    pub transitions: Vec<Transition>,
+    /// The blend of every transition.
+    pub blend: Blend,
+}
+
+impl OffsetProfile {
+    /// A constant profile.
+    pub fn constant(value: f64, blend: Blend) -> Self {
+        OffsetProfile {
+            base: value,
+            transitions: Vec::new(),
+            blend,
+        }
+    }
+
+    /// Value, first and second derivative at `x`.
+    ///
+    /// ```
+    /// use formation_core::formation::{Blend, OffsetProfile, Transition};
+    /// let mut q = OffsetProfile::constant(1.0, Blend::Cubic);
+    /// q.transitions.push(Transition { start: 2.0, end: 4.0, to: 0.0 });
+    /// assert_eq!(q.eval(1.0), (1.0, 0.0, 0.0));
+    /// assert_eq!(q.eval(3.0).0, 0.5);
+    /// assert_eq!(q.eval(9.0).0, 0.0);
+    /// ```
+    pub fn eval(&self, x: f64) -> (f64, f64, f64) {
+        let mut v = self.base;
+        for t in &self.transitions {
+            if x <= t.start {
+                return (v, 0.0, 0.0);
+            }
+            if x < t.end {
+                let len = t.end - t.start;
+                let (b0, b1, b2) = self.blend.eval((x - t.start) / len);
+                let dv = t.to - v;
+                return (v + dv * b0, dv * b1 / len, dv * b2 / (len * len));
+            }
+            v = t.to;
+        }
+        (v, 0.0, 0.0)
+    }
+
+    /// The smallest and largest value over `[a, b]`: each transition is monotone, so the
+    /// extremes are at `a`, `b` or a transition boundary between them.
+    pub fn range(&self, a: f64, b: f64) -> (f64, f64) {
+        let (va, vb) = (self.eval(a).0, self.eval(b).0);
+        let (mut lo, mut hi) = (va.min(vb), va.max(vb));
+        for t in &self.transitions {
+            for x in [t.start, t.end] {
+                if x > a && x < b {
+                    let v = self.eval(x).0;
+                    lo = lo.min(v);
+                    hi = hi.max(v);
+                }
+            }
+        }
+        (lo, hi)
+    }
+
+    /// Whether the value ever differs from `base`.
+    pub fn is_constant(&self) -> bool {
+        self.transitions.iter().all(|t| t.to == self.base)
+    }
+}

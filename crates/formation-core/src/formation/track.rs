@@ -1,0 +1,187 @@
+//! The reference path extended by straight lines before the start and after the goal (followers
+//! start behind the reference point and stop behind it), the Barfoot-Clark robot kinematics on it
+//! (DESIGN.md section 7, eqs. 4-8), and exact clearance tests of offset tracks.
+
+use crate::obstacles::ObstacleMap;
+use crate::smooth::{Piece, Pose};
+use crate::trajectory::ReferencePath;
+use nalgebra::{Point2, Vector2};
+
+/// The reference path with its straight extensions.
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Track<'a> {
+    pub path: &'a ReferencePath,
+    start: Pose,
+    end: Pose,
+    length: f64,
+}
+
+/// A robot's state at one instant.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RobotState {
+    /// Position, metres.
+    pub position: Point2<f64>,
+    /// Heading, radians.
+    pub heading_rad: f64,
+    /// Speed, m/s (negative would mean reversing).
+    pub v_mps: f64,
+    /// Turn rate, rad/s.
+    pub omega_radps: f64,
+    /// Curvature of the robot's own path, 1/m.
+    pub curvature: f64,
+    /// Arc length of the robot's point along the reference, metres (`d + p`).
+    pub s_m: f64,
+    /// Offset along the path, metres.
+    pub p_m: f64,
+    /// Offset to the left, metres.
+    pub q_m: f64,
+}
+
+impl<'a> Track<'a> {
+    pub fn new(path: &'a ReferencePath) -> Self {
+        let length = path.length_m();
+        Track {
+            path,
+            start: path.pose_at(0.0),
+            end: path.pose_at(length),
+            length,
+        }
+    }
+
+    pub fn length(&self) -> f64 {
+        self.length
+    }
+
+    /// Pose and curvature at arc length `s` (any real `s`).
+    pub fn pose(&self, s: f64) -> (Pose, f64) {
+        if s < 0.0 {
+            let p = self.start.position + s * self.start.direction();
+            (
+                Pose {
+                    position: p,
+                    heading_rad: self.start.heading_rad,
+                },
+                0.0,
+            )
+        } else if s > self.length {
+            let p = self.end.position + (s - self.length) * self.end.direction();
+            (
+                Pose {
+                    position: p,
+                    heading_rad: self.end.heading_rad,
+                },
+                0.0,
+            )
+        } else {
+            (self.path.pose_at(s), self.path.curvature_at(s))
+        }
+    }
+
+    /// Barfoot-Clark: the state of a robot with offsets `p(d)` (with `dp/dd`) and `q(s)` (with
+    /// `q'`, `q''`) when the reference has travelled `d` at speed `v_r`.
+    ///
+    /// `S = sgn(1 - qK)`, `Q = sqrt(q'^2 + (1 - qK)^2)`, `v = S Q ds/dt` with `ds/dt = v_r (1 + p')`,
+    /// `K_i = (S / Q) [K + ((1 - qK) q'' + K q'^2) / Q^2]`, `omega = v K_i`, and the heading of the
+    /// offset curve `theta_r + atan2(q', 1 - qK)`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn robot_state(
+        &self,
+        d: f64,
+        v_r: f64,
+        p: f64,
+        dp: f64,
+        q: f64,
+        dq: f64,
+        ddq: f64,
+    ) -> RobotState {
+        let s = d + p;
+        let (pose, k) = self.pose(s);
+        let n = Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
+        let w = 1.0 - q * k;
+        let sign = if w >= 0.0 { 1.0 } else { -1.0 };
+        let big_q = (dq * dq + w * w).sqrt();
+        let ds_dt = v_r * (1.0 + dp);
+        let v = sign * big_q * ds_dt;
+        let curvature = sign / big_q * (k + (w * ddq + k * dq * dq) / (big_q * big_q));
+        RobotState {
+            position: pose.position + q * n,
+            heading_rad: pose.heading_rad + (sign * dq).atan2(sign * w),
+            v_mps: v,
+            omega_radps: v * curvature,
+            curvature,
+            s_m: s,
+            p_m: p,
+            q_m: q,
+        }
+    }
+
+    /// Whether a robot of clearance `clearance_m` whose lateral offset stays within `[q_lo, q_hi]`
+    /// over track arc lengths `[s_a, s_b]` is clear of every obstacle: the band of offsets is tested
+    /// exactly as its middle offset curve with the clearance widened by half the band (which
+    /// contains the band's Minkowski sum). Also `false` where the band reaches an arc's centre
+    /// side within `min_inner_m` (the inner robot would stop or reverse there).
+    #[allow(clippy::too_many_arguments)]
+    pub fn band_is_free(
+        &self,
+        map: &ObstacleMap,
+        s_a: f64,
+        s_b: f64,
+        q_lo: f64,
+        q_hi: f64,
+        clearance_m: f64,
+        min_inner_m: f64,
+    ) -> bool {
+        let (q_mid, half) = ((q_lo + q_hi) / 2.0, (q_hi - q_lo) / 2.0);
+        let clearance = clearance_m + half;
+        let offset_segment = |a: f64, b: f64| {
+            let (pa, _) = self.pose(a);
+            let (pb, _) = self.pose(b);
+            let na = Vector2::new(-pa.heading_rad.sin(), pa.heading_rad.cos());
+            map.segment_is_free(
+                pa.position + q_mid * na,
+                pb.position + q_mid * na,
+                clearance,
+            )
+        };
+        // Extensions before the start and after the goal are straight.
+        if s_a < 0.0 && !offset_segment(s_a, s_b.min(0.0)) {
+            return false;
+        }
+        if s_b > self.length && !offset_segment(s_a.max(self.length), s_b) {
+            return false;
+        }
+        let (lo, hi) = (s_a.max(0.0), s_b.min(self.length));
+        if lo > hi {
+            return true;
+        }
+        let mut start = 0.0;
+        for piece in self.path.pieces() {
+            let len = piece.length_m();
+            let (u, w) = (lo.max(start), hi.min(start + len));
+            if u <= w {
+                let free = match piece {
+                    Piece::Line(_) => offset_segment(u, w),
+                    Piece::Arc(a) => {
+                        let sigma = a.sweep_rad.signum();
+                        // Offset q to the left moves the point toward the centre on a left turn.
+                        let radius = a.radius_m - sigma * q_mid;
+                        if radius - half < min_inner_m {
+                            return false;
+                        }
+                        let a0 = a.start_angle_rad + sigma * (u - start) / a.radius_m;
+                        let sweep = sigma * (w - u) / a.radius_m;
+                        map.arc_is_free(a.center, radius, a0, sweep, clearance)
+                    }
+                };
+                if !free {
+                    return false;
+                }
+            }
+            start += len;
+            if start > hi {
+                break;
+            }
+        }
+        true
+    }
+}
