@@ -34,6 +34,7 @@ pub mod obstacles;
 pub mod plan;
 pub mod reduce;
 pub mod replay;
+pub mod scenarios;
 pub mod search;
 pub mod smooth;
 pub mod trajectory;

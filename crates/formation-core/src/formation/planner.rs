@@ -169,13 +169,16 @@ pub fn plan_formation(
 
     // Reference speed law capped for every robot, on sub-pieces.
     let fine = subdivide(&path, opts.cap_step_m);
-    let caps = speed_caps(formation, &track, &fine, &q_profiles, &p_profiles, chunk);
+    let (caps, max_speed_factor) =
+        speed_caps(formation, &track, &fine, &q_profiles, &p_profiles, chunk);
     let limits = reference_robot.map_or(robots[order[0]].limits, |r| r.limits);
-    let a_cap = robots
+    // A robot's acceleration is a_r F + v_r^2 dF/dd with F = v_i / v_r: half of its budget for
+    // each term (the caps hold the second).
+    let a_min = robots
         .iter()
         .map(|r| r.limits.a_max_mps2)
-        .fold(f64::INFINITY, f64::min)
-        / 2.0;
+        .fold(f64::INFINITY, f64::min);
+    let a_cap = a_min / (2.0 * max_speed_factor.max(1.0));
     let law = SpeedLaw::Fastest(SpeedLimits {
         a_max_mps2: a_cap.min(limits.a_max_mps2),
         ..limits
@@ -503,7 +506,8 @@ fn subdivide(path: &ReferencePath, step: f64) -> ReferencePath {
 }
 
 /// Largest reference speed on each piece of `fine` that keeps every robot within its speed and
-/// turn-rate limits, and its acceleration within reach (`v_r^2 |dF/dd| <= a_max / 2`).
+/// turn-rate limits, and its acceleration within reach (`v_r^2 |dF/dd| <= a_max / 2`); and the
+/// largest speed factor `F = v_i / v_r` of any robot.
 fn speed_caps(
     formation: &Formation,
     track: &Track,
@@ -511,7 +515,8 @@ fn speed_caps(
     q: &[OffsetProfile],
     p: &[OffsetProfile],
     chunk: f64,
-) -> Vec<f64> {
+) -> (Vec<f64>, f64) {
+    let mut max_factor: f64 = 0.0;
     let mut caps = Vec::with_capacity(fine.pieces().len());
     let mut start = 0.0;
     for piece in fine.pieces() {
@@ -529,6 +534,7 @@ fn speed_caps(
             for k in 0..=samples {
                 let d = start - chunk / 4.0 + (len + chunk / 2.0) * k as f64 / samples as f64;
                 let (fv, fw) = factors(d);
+                max_factor = max_factor.max(fv);
                 let (fv2, _) = factors(d + 1e-4);
                 let dfv = ((fv2 - fv) / 1e-4).abs();
                 let lim = &r.limits;
@@ -540,7 +546,7 @@ fn speed_caps(
         caps.push(cap);
         start += len;
     }
-    caps
+    (caps, max_factor)
 }
 
 /// Names the shapes the formation takes along the reference distance, in order.
