@@ -169,8 +169,15 @@ pub fn plan_formation(
 
     // Reference speed law capped for every robot, on sub-pieces.
     let fine = subdivide(&path, opts.cap_step_m);
-    let (caps, max_speed_factor) =
-        speed_caps(formation, &track, &fine, &q_profiles, &p_profiles, chunk);
+    let (caps, max_speed_factor) = speed_caps(
+        formation,
+        &track,
+        &fine,
+        &q_profiles,
+        &p_profiles,
+        chunk,
+        opts.dt_s,
+    );
     let limits = reference_robot.map_or(robots[order[0]].limits, |r| r.limits);
     // A robot's acceleration is a_r F + v_r^2 dF/dd with F = v_i / v_r: half of its budget for
     // each term (the caps hold the second).
@@ -194,10 +201,17 @@ pub fn plan_formation(
         .map(|i| {
             (0..=steps)
                 .map(|k| {
-                    let t = (k as f64 * opts.dt_s).min(duration);
+                    // A fixed step; past the end the robots stand at their goals.
+                    let t = k as f64 * opts.dt_s;
                     RobotSample {
                         t_s: t,
-                        state: state_at(&track, &reference, t, &p_profiles[i], &q_profiles[i]),
+                        state: state_at(
+                            &track,
+                            &reference,
+                            t.min(duration),
+                            &p_profiles[i],
+                            &q_profiles[i],
+                        ),
                     }
                 })
                 .collect()
@@ -278,6 +292,19 @@ fn plan_lateral(
 ) -> Result<OffsetProfile, PlanError> {
     let (s0, s1) = (r.p_m, total + r.p_m);
     let clearance = r.radius_m + margin;
+    // Arc lengths where the path's curvature jumps (the extensions have none).
+    let mut joints = Vec::new();
+    let (mut at, mut k_prev) = (0.0, 0.0);
+    for piece in track.path.pieces() {
+        if piece.curvature() != k_prev {
+            joints.push(at);
+        }
+        k_prev = piece.curvature();
+        at += piece.length_m();
+    }
+    if k_prev != 0.0 {
+        joints.push(at);
+    }
     let n = ((s1 - s0) / chunk).ceil().max(1.0) as usize;
     let bounds = |c: usize| (s0 + c as f64 * chunk, (s0 + (c + 1) as f64 * chunk).min(s1));
     // Level index allowed in each chunk (0 = nominal).
@@ -347,16 +374,42 @@ fn plan_lateral(
                 _ => merged.push((a, b, qf)),
             }
         }
+        // A width change across a curvature jump of the path would kink the robot's track
+        // (its tangent (1 - qK) T + q' N jumps with K while q' != 0): slide narrowing transitions
+        // earlier and widening ones later until none spans a joint.
+        let clear_of_joints = |x0: f64, x1: f64| !joints.iter().any(|&j| j > x0 && j < x1);
+        let mut narrow: Vec<(f64, f64, f64, f64)> = Vec::new(); // (in start, in end, out start, q_f)
         for &(a, b, qf) in &merged {
             let len = transition_length(r.q_m - qf);
+            let mut end_in = a;
+            while !clear_of_joints(end_in - len, end_in) && end_in - len > s0 {
+                end_in -= chunk;
+            }
+            let mut start_out = b;
+            while !clear_of_joints(start_out, start_out + len) && start_out + len < s1 {
+                start_out += chunk;
+            }
+            match narrow.last_mut() {
+                // The widening of the previous constriction would overlap this narrowing: stay narrow.
+                Some(prev) if prev.2 + transition_length(r.q_m - prev.3) > end_in - len => {
+                    prev.2 = start_out;
+                    if qf.abs() < prev.3.abs() {
+                        prev.3 = qf;
+                    }
+                }
+                _ => narrow.push((end_in - len, end_in, start_out, qf)),
+            }
+        }
+        for &(in_start, in_end, out_start, qf) in &narrow {
+            let len = transition_length(r.q_m - qf);
             profile.transitions.push(Transition {
-                start: a - len,
-                end: a,
+                start: in_start,
+                end: in_end,
                 to: qf,
             });
             profile.transitions.push(Transition {
-                start: b,
-                end: b + len,
+                start: out_start,
+                end: out_start + len,
                 to: r.q_m,
             });
         }
@@ -515,9 +568,15 @@ fn speed_caps(
     q: &[OffsetProfile],
     p: &[OffsetProfile],
     chunk: f64,
+    dt: f64,
 ) -> (Vec<f64>, f64) {
     let mut max_factor: f64 = 0.0;
     let mut caps = Vec::with_capacity(fine.pieces().len());
+    let factor = |i: usize, d: f64| {
+        let (pv, dp, _) = p[i].eval(d);
+        let (qv, dq, ddq) = q[i].eval(d + pv);
+        track.robot_state(d, 1.0, pv, dp, qv, dq, ddq).v_mps.abs()
+    };
     let mut start = 0.0;
     for piece in fine.pieces() {
         let len = piece.length_m();
@@ -545,6 +604,51 @@ fn speed_caps(
         }
         caps.push(cap);
         start += len;
+    }
+    // Where the reference's curvature jumps (arc-line joints), an offset robot's speed steps by
+    // v_r |q| dK as it passes the joint, which it does when the reference has travelled
+    // d = joint - p(d): slow the reference there so that the step is at most half the robot's
+    // acceleration budget over one sample step.
+    let starts: Vec<f64> = fine
+        .pieces()
+        .iter()
+        .scan(0.0, |acc, pc| {
+            let s0 = *acc;
+            *acc += pc.length_m();
+            Some(s0)
+        })
+        .collect();
+    let piece_at = |d: f64| starts.partition_point(|&s0| s0 <= d).saturating_sub(1);
+    let n = fine.pieces().len();
+    let curvature = |k: usize| {
+        if k == 0 || k > n {
+            0.0
+        } else {
+            fine.pieces()[k - 1].curvature()
+        }
+    };
+    // Joint k is the start of piece k (k = n: the goal); the straight extensions before the
+    // start and after the goal count as pieces of zero curvature.
+    for k in 0..=n {
+        let jump = curvature(k + 1) - curvature(k);
+        if jump == 0.0 {
+            continue;
+        }
+        let joint = if k < n { starts[k] } else { fine.length_m() };
+        for (i, r) in formation.robots().iter().enumerate() {
+            let mut d = joint - p[i].base;
+            for _ in 0..4 {
+                d = joint - p[i].eval(d).0;
+            }
+            let step = (factor(i, d + 1e-9) - factor(i, d - 1e-9)).abs();
+            if step > 1e-12 {
+                let cap = 0.5 * r.limits.a_max_mps2 * dt / step;
+                let at = piece_at(d);
+                for c in at.saturating_sub(1)..=(at + 1).min(n - 1) {
+                    caps[c] = caps[c].min(cap);
+                }
+            }
+        }
     }
     (caps, max_factor)
 }
