@@ -634,7 +634,7 @@ fn speed_caps(
         if jump == 0.0 {
             continue;
         }
-        let joint = if k < n { starts[k] } else { fine.length_m() };
+        let joint = starts.get(k).copied().unwrap_or_else(|| fine.length_m());
         for (i, r) in formation.robots().iter().enumerate() {
             let mut d = joint - p[i].base;
             for _ in 0..4 {
@@ -644,8 +644,8 @@ fn speed_caps(
             if step > 1e-12 {
                 let cap = 0.5 * r.limits.a_max_mps2 * dt / step;
                 let at = piece_at(d);
-                for c in at.saturating_sub(1)..=(at + 1).min(n - 1) {
-                    caps[c] = caps[c].min(cap);
+                for c in &mut caps[at.saturating_sub(1)..=(at + 1).min(n - 1)] {
+                    *c = c.min(cap);
                 }
             }
         }
