@@ -249,6 +249,22 @@ pub enum PlanError {
         y_m: f64,
     },
 
+    /// Two robots would come closer than their radii plus the margin and re-spacing along the path
+    /// did not separate them.
+    ///
+    /// Fix: increase the spacing, or plan with a larger margin so the robots narrow earlier.
+    #[error(
+        "robots {first} and {second} would come too close when the reference has travelled {d_m} m"
+    )]
+    RobotsTooClose {
+        /// The higher-priority robot.
+        first: String,
+        /// The lower-priority robot.
+        second: String,
+        /// Distance travelled by the reference there, metres.
+        d_m: f64,
+    },
+
     /// A map or scenario file could not be read or parsed.
     ///
     /// Fix: as the message says; it names the file, the line or field, and the problem.

@@ -12,7 +12,7 @@
 //!   needs; transitions are as long as the robot's curvature limit `omega_max / v_max` asks (half
 //!   of it, the rest is left for the path's own curvature) and at least `3 |dq|`.
 //! - Separation is checked on the reference distance `d` (positions depend only on `d`) at steps
-//!   of `chunk_m / 2`, with a Lipschitz allowance so that it holds between the samples too; the
+//!   of `chunk_m / 4`, with a Lipschitz allowance so that it holds between the samples too; the
 //!   lower-priority robot of a pair that comes too close drops back along the path.
 //! - The reference speed is capped, on sub-pieces of at most `cap_step_m`, so that every robot's
 //!   speed, turn rate and acceleration stay within its limits.
@@ -156,7 +156,7 @@ pub fn plan_formation(
         .iter()
         .map(|r| OffsetProfile::constant(r.p_m, opts.blend))
         .collect();
-    respace(
+    if let Some((i, j, d)) = respace(
         formation,
         &track,
         &q_profiles,
@@ -165,7 +165,13 @@ pub fn plan_formation(
         margin,
         total,
         &order,
-    );
+    ) {
+        return Err(PlanError::RobotsTooClose {
+            first: robots[j].name.clone(),
+            second: robots[i].name.clone(),
+            d_m: d,
+        });
+    }
 
     // Reference speed law capped for every robot, on sub-pieces.
     let fine = subdivide(&path, opts.cap_step_m);
@@ -466,7 +472,8 @@ fn plan_lateral(
 }
 
 /// Re-spaces `p` of lower-priority robots that would come closer than `rho_i + rho_j + margin`
-/// to a higher-priority one: the lower one drops back smoothly before and returns after.
+/// to a higher-priority one: the lower one drops back smoothly before and returns after, further
+/// on each attempt. Returns the first pair still too close, if any remains.
 #[allow(clippy::too_many_arguments)]
 fn respace(
     formation: &Formation,
@@ -477,9 +484,12 @@ fn respace(
     margin: f64,
     total: f64,
     order: &[usize],
-) {
+) -> Option<(usize, usize, f64)> {
     let robots = formation.robots();
-    let h = chunk / 2.0;
+    let h = chunk / 4.0;
+    // Positions move at most ~2.5 m per metre of d (|1 + p'| Q <= 2.5 here), so samples h apart
+    // with this allowance cover every instant in between.
+    let allowance = 2.5 * h;
     let position = |i: usize, p: &OffsetProfile, d: f64| {
         let (pv, _, _) = p.eval(d);
         let s = d + pv;
@@ -487,48 +497,60 @@ fn respace(
         let n = Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
         pose.position + q[i].eval(s).0 * n
     };
-    for (rank, &i) in order.iter().enumerate() {
-        for &j in &order[..rank] {
-            let need = robots[i].radius_m + robots[j].radius_m + margin;
-            for _attempt in 0..4 {
-                // Positions move at most ~2.5 m per metre of d (|1 + p'| Q <= 2.5 here), so
-                // samples h apart with this allowance cover every instant in between.
-                let allowance = 2.5 * h;
-                let (mut first, mut last) = (None, None);
-                let mut d = 0.0;
-                while d <= total {
-                    let dist = (position(i, &p[i], d) - position(j, &p[j], d)).norm();
-                    if dist < need + allowance {
-                        first.get_or_insert(d);
-                        last = Some(d);
-                    }
-                    d += h;
+    // The d range where robot i is too close to a robot before it in `others`.
+    let conflicts = |i: usize, p: &[OffsetProfile], others: &[usize]| {
+        let (mut first, mut last, mut worst) = (None, None, None);
+        let mut d = 0.0;
+        while d <= total + h {
+            for &j in others {
+                let need = robots[i].radius_m + robots[j].radius_m + margin + allowance;
+                let dist = (position(i, &p[i], d) - position(j, &p[j], d)).norm();
+                if dist < need {
+                    first.get_or_insert(d);
+                    last = Some(d);
+                    worst.get_or_insert((i, j, d));
                 }
-                let (Some(a), Some(b)) = (first, last) else {
-                    break;
-                };
-                // Drop back by the separation needed, plus what is there already.
-                let base = p[i].base;
-                let dp = need + allowance + 2.0 * margin;
-                let target = p[j].base.min(base) - dp;
-                let len = (3.0 * (target - base).abs()).max(chunk);
-                let start = (a - len - chunk).max(0.0);
-                let mut profile = OffsetProfile::constant(base, p[i].blend);
-                profile.transitions.push(Transition {
-                    start,
-                    end: start + len,
-                    to: target,
-                });
-                let back = b + (base - target) + chunk;
-                profile.transitions.push(Transition {
-                    start: back,
-                    end: back + len,
-                    to: base,
-                });
-                p[i] = profile;
             }
+            d += h;
+        }
+        first
+            .zip(last)
+            .map(|(a, b)| (a, b, worst.expect("set with first")))
+    };
+    for (rank, &i) in order.iter().enumerate() {
+        let others = &order[..rank];
+        let base = p[i].base;
+        for attempt in 1..=6 {
+            let Some((a, b, _)) = conflicts(i, p, others) else {
+                break;
+            };
+            let need = others
+                .iter()
+                .map(|&j| robots[i].radius_m + robots[j].radius_m + margin + allowance)
+                .fold(0.0, f64::max);
+            let behind = others.iter().map(|&j| p[j].base).fold(base, f64::min);
+            let target = behind - need * attempt as f64 - margin;
+            let len = (3.0 * (target - base).abs()).max(chunk);
+            let start = (a - len - chunk).max(0.0);
+            let back = b + (base - target) + chunk;
+            let mut profile = OffsetProfile::constant(base, p[i].blend);
+            profile.transitions.push(Transition {
+                start,
+                end: start + len,
+                to: target,
+            });
+            profile.transitions.push(Transition {
+                start: back,
+                end: back + len,
+                to: base,
+            });
+            p[i] = profile;
         }
     }
+    order
+        .iter()
+        .enumerate()
+        .find_map(|(rank, &i)| conflicts(i, p, &order[..rank]).map(|(_, _, w)| w))
 }
 
 /// Splits lines and arcs into sub-pieces of at most `step` metres.
