@@ -1,0 +1,60 @@
+//! Criterion benchmark `formation`: the corridor pipeline (reference plan, smoothing, reshaping,
+//! three robots sampled) and its rapier replay, for the paper's two scenarios.
+//!
+//! ```text
+//! cargo bench --bench formation
+//! ```
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use formation::formation::plan_formation;
+use formation::obstacles::ObstacleMap;
+use formation::replay::{replay, ReplayRobot};
+use formation::scenarios::{paper_scenario, PaperScenario};
+use std::hint::black_box;
+
+fn bench(c: &mut Criterion) {
+    for which in [PaperScenario::A, PaperScenario::B] {
+        let s = paper_scenario(which);
+        let map = ObstacleMap::new(&s.grid);
+        let mut g = c.benchmark_group(format!("corridor/{}", s.name));
+        g.sample_size(20);
+        g.bench_function("plan", |b| {
+            b.iter(|| {
+                black_box(plan_formation(&map, &s.formation, s.start, s.goal, &s.options).unwrap())
+            })
+        });
+        let plan = plan_formation(&map, &s.formation, s.start, s.goal, &s.options).unwrap();
+        let robots: Vec<ReplayRobot> = s
+            .formation
+            .robots()
+            .iter()
+            .zip(&plan.samples)
+            .map(|(r, smp)| ReplayRobot {
+                name: r.name.clone(),
+                radius_m: r.radius_m,
+                limits: r.limits,
+                poses: smp
+                    .iter()
+                    .map(|x| {
+                        (
+                            x.t_s,
+                            x.state.position.x,
+                            x.state.position.y,
+                            x.state.heading_rad,
+                        )
+                    })
+                    .collect(),
+            })
+            .collect();
+        println!(
+            "REPLAY scenario={} samples_per_robot={}",
+            s.name,
+            robots[0].poses.len()
+        );
+        g.bench_function("replay", |b| b.iter(|| black_box(replay(&s.grid, &robots))));
+        g.finish();
+    }
+}
+
+criterion_group!(benches, bench);
+criterion_main!(benches);
