@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
-# The project's test command: every Rust test (unit, integration, doc) in one release build.
-# Run from anywhere; it installs nothing by hand-made state, only what cargo fetches.
+# The project's test command: every Rust test (unit, integration, doc) and every Python test.
+# It installs what it needs itself (Python packages from PyPI, the wheel it builds).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -9,6 +9,15 @@ if [ ! -d ../shared/data/movingai ]; then
   exit 1
 fi
 
-# Release: the optimality tests solve thousands of benchmark problems; one build serves all.
-cargo test --release --workspace --all-targets
-cargo test --release --workspace --doc
+# Rust: release, because the optimality tests solve thousands of benchmark problems. The default
+# members exclude the Python bindings, so this needs no Python.
+cargo test --release --all-targets
+cargo test --release --doc
+
+# Python: build the wheel (abi3, release, sharing target/ with the tests above), install it with
+# the test dependencies, run python/tests.
+python3 -m pip install --quiet --disable-pip-version-check "maturin>=1.5,<2" numpy pytest hypothesis mypy matplotlib pillow
+python3 -m maturin build --release --quiet --out target/wheels
+python3 -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps target/wheels/formation-*.whl
+# Run from outside the source tree so the installed package (with its native module) is tested.
+(cd python/tests && python3 -m pytest -q -p no:cacheprovider .)

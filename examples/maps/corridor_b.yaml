@@ -1,0 +1,7 @@
+# The paper's scenario B (formation_core::scenarios), 0.05 m cells.
+image: corridor_b.pgm
+resolution: 0.05
+origin: [0.0, 0.0, 0.0]
+negate: 0
+occupied_thresh: 0.65
+free_thresh: 0.196
