@@ -154,7 +154,7 @@ impl Formation {
     /// let q: Vec<f64> = f.robots().iter().map(|r| r.q_m).collect();
     /// assert_eq!(q, vec![0.0, 1.0, -1.0]); // R2 left, R3 right
     /// assert_eq!(f.robots()[1].p_m, -1.0);
-    /// assert!(Formation::preset(Shape::Wedge, 3, 0.3, 0.2, SpeedLimits::default()).is_err());
+    /// assert!(Formation::preset(Shape::Wedge, 3, 0.2, 0.2, SpeedLimits::default()).is_err()); // overlap
     /// ```
     pub fn preset(
         shape: Shape,
