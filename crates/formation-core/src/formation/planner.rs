@@ -408,12 +408,12 @@ fn plan_lateral(
         }
         for &(in_start, in_end, out_start, qf) in &narrow {
             let len = transition_length(r.q_m - qf);
-            profile.transitions.push(Transition {
+            profile.push(Transition {
                 start: in_start,
                 end: in_end,
                 to: qf,
             });
-            profile.transitions.push(Transition {
+            profile.push(Transition {
                 start: out_start,
                 end: out_start + len,
                 to: r.q_m,
@@ -534,12 +534,12 @@ fn respace(
             let start = (a - len - chunk).max(0.0);
             let back = b + (base - target) + chunk;
             let mut profile = OffsetProfile::constant(base, p[i].blend);
-            profile.transitions.push(Transition {
+            profile.push(Transition {
                 start,
                 end: start + len,
                 to: target,
             });
-            profile.transitions.push(Transition {
+            profile.push(Transition {
                 start: back,
                 end: back + len,
                 to: base,
@@ -658,11 +658,19 @@ fn speed_caps(
         }
         let joint = starts.get(k).copied().unwrap_or_else(|| fine.length_m());
         for (i, r) in formation.robots().iter().enumerate() {
-            let mut d = joint - p[i].base;
-            for _ in 0..4 {
-                d = joint - p[i].eval(d).0;
+            // d + p(d) increases with d (1 + p' > 0): bisect for the crossing.
+            let (lo_p, hi_p) = p[i].range(f64::NEG_INFINITY, f64::INFINITY);
+            let (mut lo, mut hi) = (joint - hi_p - 1.0, joint - lo_p + 1.0);
+            for _ in 0..100 {
+                let mid = 0.5 * (lo + hi);
+                if mid + p[i].eval(mid).0 < joint {
+                    lo = mid;
+                } else {
+                    hi = mid;
+                }
             }
-            let step = (factor(i, d + 1e-9) - factor(i, d - 1e-9)).abs();
+            let d = 0.5 * (lo + hi);
+            let step = (factor(i, d + 1e-7) - factor(i, d - 1e-7)).abs();
             if step > 1e-12 {
                 let cap = 0.5 * r.limits.a_max_mps2 * dt / step;
                 let at = piece_at(d);

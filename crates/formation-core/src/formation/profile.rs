@@ -76,6 +76,26 @@ impl OffsetProfile {
         }
     }
 
+    /// Appends a transition, moved later if needed so that it starts no earlier than the previous
+    /// one ends (overlapping transitions would make the value jump).
+    ///
+    /// ```
+    /// use formation_core::formation::{Blend, OffsetProfile, Transition};
+    /// let mut p = OffsetProfile::constant(0.0, Blend::Cubic);
+    /// p.push(Transition { start: 0.0, end: 2.0, to: -1.0 });
+    /// p.push(Transition { start: 1.0, end: 3.0, to: 0.0 });
+    /// assert_eq!(p.transitions[1], Transition { start: 2.0, end: 4.0, to: 0.0 });
+    /// ```
+    pub fn push(&mut self, t: Transition) {
+        let earliest = self.transitions.last().map_or(f64::NEG_INFINITY, |l| l.end);
+        let shift = (earliest - t.start).max(0.0);
+        self.transitions.push(Transition {
+            start: t.start + shift,
+            end: t.end + shift,
+            to: t.to,
+        });
+    }
+
     /// Value, first and second derivative at `x`.
     ///
     /// ```
