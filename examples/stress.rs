@@ -174,7 +174,10 @@ fn replay_plan(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> (us
                 let v1 = (w[2].state.position - w[1].state.position).norm() / 0.05;
                 let a = (v1 - v0) / 0.05;
                 let lim = f.robots()[i].limits;
-                let om = (w[2].state.heading_rad - w[1].state.heading_rad) / 0.05;
+                let om = ((w[2].state.heading_rad - w[1].state.heading_rad + std::f64::consts::PI)
+                    .rem_euclid(std::f64::consts::TAU)
+                    - std::f64::consts::PI)
+                    / 0.05;
                 if a.abs() > lim.a_max_mps2 * (1.0 + 1e-6)
                     || v1 > lim.v_max_mps
                     || om.abs() > lim.omega_max_radps
@@ -195,10 +198,15 @@ fn replay_plan(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> (us
 fn main() -> ExitCode {
     let mut it = std::env::args().skip(1);
     let (mut n, mut seed, mut verbose) = (1000usize, 1u64, false);
+    let mut only: Option<usize> = None;
     while let Some(a) = it.next() {
         let parsed = match a.as_str() {
             "--scenarios" => it.next().and_then(|v| v.parse().ok()).map(|v| n = v),
             "--seed" => it.next().and_then(|v| v.parse().ok()).map(|v| seed = v),
+            "--only" => it
+                .next()
+                .and_then(|v| v.parse().ok())
+                .map(|v: usize| only = Some(v)),
             "--verbose" => {
                 verbose = true;
                 Some(())
@@ -206,7 +214,7 @@ fn main() -> ExitCode {
             _ => None,
         };
         if parsed.is_none() {
-            eprintln!("usage: stress --scenarios N --seed S [--verbose]");
+            eprintln!("usage: stress --scenarios N --seed S [--verbose] [--only I]");
             return ExitCode::from(2);
         }
     }
@@ -216,6 +224,9 @@ fn main() -> ExitCode {
         (0usize, 0usize, 0usize, 0usize, 0usize);
     let mut times_us = Vec::new();
     for i in 0..n {
+        if only.is_some_and(|o| o != i) {
+            continue;
+        }
         let scenario_seed = seed.wrapping_mul(1_000_003).wrapping_add(i as u64);
         let outcome = catch_unwind(AssertUnwindSafe(|| {
             let mut rng = Rng(scenario_seed);

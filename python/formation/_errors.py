@@ -99,6 +99,10 @@ class RobotsTooCloseError(PlanningError):
     """Re-spacing along the path could not keep two robots apart."""
 
 
+class LimitExceededError(PlanningError):
+    """A robot's sampled trajectory would exceed one of its limits."""
+
+
 class InternalError(FormationError):
     """A bug in formation (a Rust panic, caught before it reached Python). Please report it."""
 

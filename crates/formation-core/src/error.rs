@@ -265,6 +265,24 @@ pub enum PlanError {
         d_m: f64,
     },
 
+    /// The sampled trajectory of a robot would exceed one of its limits (a kink the planner could
+    /// not smooth away, where a width change meets a curvature jump of the path).
+    ///
+    /// Fix: raise the robot's limits, lower its speed, or use the quintic blend; report the case.
+    #[error("robot {robot} would exceed its {what} limit at t = {t_s} s: {value} > {limit}")]
+    LimitExceeded {
+        /// The robot.
+        robot: String,
+        /// When.
+        t_s: f64,
+        /// `speed`, `turn rate` or `acceleration`.
+        what: &'static str,
+        /// The value the samples show.
+        value: f64,
+        /// The limit.
+        limit: f64,
+    },
+
     /// A map or scenario file could not be read or parsed.
     ///
     /// Fix: as the message says; it names the file, the line or field, and the problem.

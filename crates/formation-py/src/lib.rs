@@ -46,6 +46,7 @@ fn class_name(e: &PlanError) -> &'static str {
         PlanError::RobotsOverlap { .. } => "RobotsOverlapError",
         PlanError::FormationBlocked { .. } => "FormationBlockedError",
         PlanError::RobotsTooClose { .. } => "RobotsTooCloseError",
+        PlanError::LimitExceeded { .. } => "LimitExceededError",
         PlanError::MapFile { .. } => "MapFileError",
         _ => "FormationError",
     }

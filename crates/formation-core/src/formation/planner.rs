@@ -224,6 +224,10 @@ pub fn plan_formation(
         })
         .collect();
 
+    for (r, samples) in robots.iter().zip(&samples) {
+        check_limits(r, samples, opts.dt_s)?;
+    }
+
     let adjusted: Vec<usize> = (0..robots.len())
         .filter(|&i| !q_profiles[i].is_constant())
         .collect();
@@ -237,6 +241,43 @@ pub fn plan_formation(
         adjusted,
         reference_stats,
     })
+}
+
+/// The planner's own check of a robot's samples against its limits, by finite differences at the
+/// sample step (the quantities a controller running at that step would command): a plan that
+/// would exceed a limit is an error, never returned.
+fn check_limits(
+    r: &super::shape::RobotSpec,
+    samples: &[RobotSample],
+    dt: f64,
+) -> Result<(), PlanError> {
+    let tolerance = |limit: f64| limit * (1.0 + 1e-6) + 1e-9;
+    let mut last_speed: Option<f64> = None;
+    for w in samples.windows(2) {
+        let (a, b) = (&w[0].state, &w[1].state);
+        let speed = (b.position - a.position).norm() / dt;
+        let dtheta = (b.heading_rad - a.heading_rad + std::f64::consts::PI)
+            .rem_euclid(std::f64::consts::TAU)
+            - std::f64::consts::PI;
+        let accel = last_speed.map_or(0.0, |v| (speed - v) / dt);
+        last_speed = Some(speed);
+        for (what, value, limit) in [
+            ("speed", speed, r.limits.v_max_mps),
+            ("turn rate", (dtheta / dt).abs(), r.limits.omega_max_radps),
+            ("acceleration", accel.abs(), r.limits.a_max_mps2),
+        ] {
+            if value > tolerance(limit) {
+                return Err(PlanError::LimitExceeded {
+                    robot: r.name.clone(),
+                    t_s: w[1].t_s,
+                    what,
+                    value,
+                    limit,
+                });
+            }
+        }
+    }
+    Ok(())
 }
 
 /// The state of a robot at time `t`.

@@ -1,0 +1,218 @@
+//! An exact any-angle oracle for small maps: the visibility graph over the corners of occupied
+//! cells, with Dijkstra, for a point robot. Its length is the infimum over collision-free paths
+//! (they may come arbitrarily close to corners but not cross an occupied square's interior, nor
+//! squeeze through the single point where two occupied squares meet diagonally). The loose planner
+//! after Algorithm 1 must be within a stated factor of it, and never below it.
+mod common;
+use common::Rng;
+use formation_core::prelude::*;
+use nalgebra::Point2;
+
+/// Whether point `p` is in the interior of the union of occupied closed squares (outside the map
+/// counts as occupied): inside an occupied cell, on an edge between two occupied cells, or at a
+/// corner of four.
+fn in_union_interior(grid: &OccupancyGrid, p: Point2<f64>) -> bool {
+    let occ = |x: f64, y: f64| grid.is_occupied(x as i64, y as i64);
+    let (fx, fy) = (p.x.floor(), p.y.floor());
+    let (on_x, on_y) = (p.x == fx, p.y == fy);
+    match (on_x, on_y) {
+        (false, false) => occ(fx, fy),
+        (true, false) => occ(fx - 1.0, fy) && occ(fx, fy),
+        (false, true) => occ(fx, fy - 1.0) && occ(fx, fy),
+        (true, true) => {
+            occ(fx - 1.0, fy - 1.0) && occ(fx, fy) && occ(fx - 1.0, fy) && occ(fx, fy - 1.0)
+        }
+    }
+}
+
+/// A corner where exactly two diagonally opposite cells are occupied: free space meets itself in a
+/// single point there, which no collision-free path can pass.
+fn is_pinch(grid: &OccupancyGrid, cx: i64, cy: i64) -> bool {
+    let occ = |x: i64, y: i64| grid.is_occupied(x, y);
+    let (a, b, c, d) = (
+        occ(cx - 1, cy - 1),
+        occ(cx, cy),
+        occ(cx, cy - 1),
+        occ(cx - 1, cy),
+    );
+    (a && b && !c && !d) || (c && d && !a && !b)
+}
+
+/// Segment a-b (cell units) avoids the interior of the occupied union and every pinch: split it
+/// at every grid-line crossing; each open piece lies in one cell or along one grid line, so its
+/// midpoint decides it, and each crossing point is checked on its own.
+fn visible(grid: &OccupancyGrid, a: Point2<f64>, b: Point2<f64>) -> bool {
+    let d = b - a;
+    let mut ts = vec![0.0, 1.0];
+    for (p0, dp) in [(a.x, d.x), (a.y, d.y)] {
+        if dp != 0.0 {
+            let (lo, hi) = if dp > 0.0 {
+                (p0, p0 + dp)
+            } else {
+                (p0 + dp, p0)
+            };
+            let mut k = lo.ceil();
+            while k <= hi {
+                ts.push((k - p0) / dp);
+                k += 1.0;
+            }
+        }
+    }
+    ts.sort_by(f64::total_cmp);
+    ts.dedup();
+    let at = |t: f64| {
+        let p = a + d * t;
+        // Snap crossing points onto the grid line they were computed for.
+        Point2::new(
+            if (p.x - p.x.round()).abs() < 1e-12 {
+                p.x.round()
+            } else {
+                p.x
+            },
+            if (p.y - p.y.round()).abs() < 1e-12 {
+                p.y.round()
+            } else {
+                p.y
+            },
+        )
+    };
+    for w in ts.windows(2) {
+        if in_union_interior(grid, at((w[0] + w[1]) / 2.0)) {
+            return false;
+        }
+    }
+    ts.iter().all(|&t| {
+        let p = at(t);
+        !in_union_interior(grid, p)
+            && !(p.x == p.x.round() && p.y == p.y.round() && is_pinch(grid, p.x as i64, p.y as i64))
+    })
+}
+
+fn visibility_length(grid: &OccupancyGrid, s: Point2<f64>, g: Point2<f64>) -> Option<f64> {
+    let (w, h) = (grid.width() as i64, grid.height() as i64);
+    let mut vertices = vec![s, g];
+    for cy in 0..=h {
+        for cx in 0..=w {
+            let around = [
+                grid.is_occupied(cx - 1, cy - 1),
+                grid.is_occupied(cx, cy),
+                grid.is_occupied(cx, cy - 1),
+                grid.is_occupied(cx - 1, cy),
+            ];
+            let n = around.iter().filter(|&&o| o).count();
+            if n > 0 && n < 4 && !is_pinch(grid, cx, cy) {
+                vertices.push(Point2::new(cx as f64, cy as f64));
+            }
+        }
+    }
+    let n = vertices.len();
+    let mut dist = vec![f64::INFINITY; n];
+    let mut done = vec![false; n];
+    dist[0] = 0.0;
+    for _ in 0..n {
+        let u = (0..n)
+            .filter(|&i| !done[i])
+            .min_by(|&a, &b| dist[a].total_cmp(&dist[b]))?;
+        if dist[u].is_infinite() {
+            return None;
+        }
+        if u == 1 {
+            return Some(dist[1]);
+        }
+        done[u] = true;
+        for v in 0..n {
+            if !done[v] {
+                let l = (vertices[v] - vertices[u]).norm();
+                if dist[u] + l < dist[v] && visible(grid, vertices[u], vertices[v]) {
+                    dist[v] = dist[u] + l;
+                }
+            }
+        }
+    }
+    None
+}
+
+/// The stated factors, measured on these seeded maps (8-19 cells a side, 5-25 % obstacles):
+/// - exact 8-connected A* + Algorithm 1: median within 1.05 of the any-angle optimum, within 1.3
+///   on problems whose optimum is at least 8 cells, within 1.7 on all (short problems pay most
+///   for keeping to cell centres: the optimum grazes corners);
+/// - the default loose planner (ring k = 4) + Algorithm 1: median within 1.10, within 2.5 on the
+///   problems of at least 8 cells, within 5.0 on all: in clutter a ring step of 4 overshoots
+///   narrow turns and Algorithm 1 cannot remove a detour the search committed to.
+const EXACT: Bounds = Bounds {
+    median: 1.05,
+    long_max: 1.3,
+    max: 1.7,
+};
+const DEFAULT: Bounds = Bounds {
+    median: 1.10,
+    long_max: 2.5,
+    max: 5.0,
+};
+
+struct Bounds {
+    median: f64,
+    long_max: f64,
+    max: f64,
+}
+
+fn check(name: &str, v: &[(f64, f64)], b: &Bounds) {
+    let mut r: Vec<f64> = v.iter().map(|x| x.0).collect();
+    r.sort_by(f64::total_cmp);
+    let (median, max) = (r[r.len() / 2], *r.last().unwrap());
+    let long_max = v
+        .iter()
+        .filter(|x| x.1 >= 8.0)
+        .map(|x| x.0)
+        .fold(0.0, f64::max);
+    eprintln!("{name}: median {median:.4}, max {max:.4}, max with optimum >= 8 cells {long_max:.4} ({} problems)", r.len());
+    assert!(
+        median <= b.median && max <= b.max && long_max <= b.long_max,
+        "{name}: {median} {max} {long_max}"
+    );
+}
+
+#[test]
+fn loose_planner_is_within_the_stated_factor_of_the_any_angle_optimum() {
+    let mut rng = Rng(4242);
+    let (mut ratios, mut exact_ratios) = (Vec::new(), Vec::new());
+    for trial in 0..150 {
+        let (w, h) = (8 + rng.below(12), 8 + rng.below(12));
+        let density = rng.range(0.05, 0.25);
+        let cells: Vec<bool> = (0..w * h).map(|_| rng.unit() < density).collect();
+        let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let mut ws = SearchWorkspace::new(w, h).unwrap();
+        let p = |rng: &mut Rng| Point2::new(rng.below(w) as f64 + 0.5, rng.below(h) as f64 + 0.5);
+        let (s, g) = (p(&mut rng), p(&mut rng));
+        if s == g
+            || grid.is_occupied(s.x as i64, s.y as i64)
+            || grid.is_occupied(g.x as i64, g.y as i64)
+        {
+            continue;
+        }
+        let Some(optimum) = visibility_length(&grid, s, g) else {
+            assert!(
+                search(&mut ws, &map, s, g, &SearchOptions::default()).is_err(),
+                "trial {trial}: oracle found no path"
+            );
+            continue;
+        };
+        for (opts, out) in [
+            (SearchOptions::default(), &mut ratios),
+            (SearchOptions::exact_8_connected(), &mut exact_ratios),
+        ] {
+            search(&mut ws, &map, s, g, &opts).unwrap_or_else(|e| panic!("trial {trial}: {e}"));
+            ws.reduce_path(&map, 0.0).unwrap();
+            let len = polyline_length(ws.path());
+            assert!(
+                len >= optimum - 1e-9,
+                "trial {trial}: {len} below the optimum {optimum}"
+            );
+            out.push((len / optimum, optimum));
+        }
+    }
+    assert!(ratios.len() > 80, "{}", ratios.len());
+    check("default loose A*", &ratios, &DEFAULT);
+    check("exact 8-connected A*", &exact_ratios, &EXACT);
+}
