@@ -83,8 +83,9 @@ fn visible(grid: &OccupancyGrid, a: Point2<f64>, b: Point2<f64>) -> bool {
     }
     ts.iter().all(|&t| {
         let p = at(t);
-        !in_union_interior(grid, p)
-            && !(p.x == p.x.round() && p.y == p.y.round() && is_pinch(grid, p.x as i64, p.y as i64))
+        let at_pinch =
+            p.x == p.x.round() && p.y == p.y.round() && is_pinch(grid, p.x as i64, p.y as i64);
+        !(in_union_interior(grid, p) || at_pinch)
     })
 }
 
