@@ -281,10 +281,11 @@ impl ObstacleMap {
         if c == 0.0 {
             supercover(seg, |ix, iy| !self.grid.is_occupied(ix, iy))
         } else {
-            let c2 = c * c;
-            // Integers compare exactly; the factor keeps a rounded c2 on the blocked side.
-            let unsafe_below = c2 * (1.0 + 1e-12);
-            let reach = c.floor() as i64 + 1;
+            // Both comparisons keep SLACK_CELLS on the blocked side, so a segment that touches
+            // the inflated obstacle exactly (distance == clearance) stays blocked despite rounding.
+            let c2 = (c + SLACK_CELLS) * (c + SLACK_CELLS);
+            let unsafe_below = c2;
+            let reach = (c + SLACK_CELLS).floor() as i64 + 1;
             supercover(seg, |ix, iy| {
                 if self.grid.is_occupied(ix, iy) {
                     return false;

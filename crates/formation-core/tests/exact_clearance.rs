@@ -73,3 +73,26 @@ fn corner_and_edge_touches_are_blocked() {
     // Leaving the map is blocked.
     assert!(!map.segment_is_free(Point2::new(0.5, 1.5), Point2::new(-0.5, 1.5), 0.0));
 }
+
+/// Regression for fuzz finding `planner/crash-fe74b2bc`: a segment at exactly the clearance from
+/// an occupied square (a touch, so blocked) was accepted because rounding put its computed
+/// distance a few ulps above the clearance. The comparison now keeps the slack on the blocked side.
+#[test]
+fn fuzz_planner_crash_fe74b2bc_touch_at_exact_clearance() {
+    let mut cells = vec![false; 144];
+    for ix in 7..=10 {
+        cells[5 * 12 + ix] = true;
+    }
+    let res = 0.7168627450980392;
+    let origin = Point2::new(0.4157015335317005, 0.2705882352941176);
+    let grid = formation_core::grid::OccupancyGrid::new(12, 12, res, origin, &cells).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let (a, b) = (
+        Point2::new(4.358446631570915, 3.4964705882352938),
+        Point2::new(4.358446631570915, 4.930196078431372),
+    );
+    let clearance = 1.0752941176470587; // 1.5 cells: exactly the distance to cell (7, 5)
+    assert!(oracle_distance(&grid, a, b, 3.0) <= clearance);
+    assert!(!map.segment_is_free(a, b, clearance));
+    assert!(map.segment_is_free(a, b, clearance * (1.0 - 1e-6)));
+}
