@@ -8,7 +8,7 @@
 use criterion::{criterion_group, criterion_main, Criterion};
 use formation::formation::plan_formation;
 use formation::obstacles::ObstacleMap;
-use formation::replay::{replay, ReplayRobot};
+use formation::replay::{replay, robots_from_plan};
 use formation::scenarios::{paper_scenario, PaperScenario};
 use std::hint::black_box;
 
@@ -24,28 +24,7 @@ fn bench(c: &mut Criterion) {
             })
         });
         let plan = plan_formation(&map, &s.formation, s.start, s.goal, &s.options).unwrap();
-        let robots: Vec<ReplayRobot> = s
-            .formation
-            .robots()
-            .iter()
-            .zip(&plan.samples)
-            .map(|(r, smp)| ReplayRobot {
-                name: r.name.clone(),
-                radius_m: r.radius_m,
-                limits: r.limits,
-                poses: smp
-                    .iter()
-                    .map(|x| {
-                        (
-                            x.t_s,
-                            x.state.position.x,
-                            x.state.position.y,
-                            x.state.heading_rad,
-                        )
-                    })
-                    .collect(),
-            })
-            .collect();
+        let robots = robots_from_plan(&s.formation, &plan);
         println!(
             "REPLAY scenario={} samples_per_robot={}",
             s.name,

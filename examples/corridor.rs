@@ -20,7 +20,7 @@
 
 use formation::formation::{plan_formation, Formation, FormationPlan, Shape};
 use formation::obstacles::ObstacleMap;
-use formation::replay::{replay, ReplayReport, ReplayRobot};
+use formation::replay::{replay, robots_from_plan, ReplayReport, ReplayRobot};
 use formation::scenarios::{paper_limits, paper_scenario, PaperScenario, Scenario};
 use formation::smooth::Pose;
 use plotters::prelude::*;
@@ -148,7 +148,7 @@ fn run(args: &Args) -> Result<(), String> {
         let plan = plan_formation(&map, &s.formation, s.start, s.goal, &s.options)
             .map_err(|e| format!("scenario {label}: {e}"))?;
         let plan_us = t0.elapsed().as_secs_f64() * 1e6;
-        let robots = replay_robots(s, &plan);
+        let robots = robots_from_plan(&s.formation, &plan);
         let report = replay(&s.grid, &robots);
         let names: Vec<&str> = plan
             .adjusted
@@ -186,30 +186,6 @@ fn run(args: &Args) -> Result<(), String> {
         println!("{line}");
     }
     Ok(())
-}
-
-fn replay_robots(s: &Scenario, plan: &FormationPlan) -> Vec<ReplayRobot> {
-    s.formation
-        .robots()
-        .iter()
-        .zip(&plan.samples)
-        .map(|(r, samples)| ReplayRobot {
-            name: r.name.clone(),
-            radius_m: r.radius_m,
-            limits: r.limits,
-            poses: samples
-                .iter()
-                .map(|x| {
-                    (
-                        x.t_s,
-                        x.state.position.x,
-                        x.state.position.y,
-                        x.state.heading_rad,
-                    )
-                })
-                .collect(),
-        })
-        .collect()
 }
 
 fn write_plan_json(out: &mut String, label: &str, s: &Scenario, robots: &[ReplayRobot]) {

@@ -16,7 +16,7 @@ use formation::formation::{plan_formation, Formation, FormationOptions, Formatio
 use formation::grid::OccupancyGrid;
 use formation::nalgebra::Point2;
 use formation::obstacles::ObstacleMap;
-use formation::replay::{replay, ReplayRobot};
+use formation::replay::replay_plan;
 use formation::smooth::Pose;
 use formation::trajectory::SpeedLimits;
 use std::panic::{catch_unwind, AssertUnwindSafe};
@@ -135,29 +135,8 @@ fn random_formation(rng: &mut Rng) -> Formation {
         .expect("4 radii never overlap")
 }
 
-fn replay_plan(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> (usize, usize) {
-    let robots: Vec<ReplayRobot> = f
-        .robots()
-        .iter()
-        .zip(&plan.samples)
-        .map(|(r, s)| ReplayRobot {
-            name: r.name.clone(),
-            radius_m: r.radius_m,
-            limits: r.limits,
-            poses: s
-                .iter()
-                .map(|x| {
-                    (
-                        x.t_s,
-                        x.state.position.x,
-                        x.state.position.y,
-                        x.state.heading_rad,
-                    )
-                })
-                .collect(),
-        })
-        .collect();
-    let report = replay(grid, &robots);
+fn replay_counts(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> (usize, usize) {
+    let report = replay_plan(grid, f, plan);
     if report.limit_violations > 0 && std::env::var_os("STRESS_DEBUG").is_some() {
         for (r, rep) in f.robots().iter().zip(&report.robots) {
             eprintln!(
@@ -247,7 +226,7 @@ fn main() -> ExitCode {
             let t0 = Instant::now();
             let result = plan_formation(&map, &f, start, goal, &FormationOptions::default());
             let us = t0.elapsed().as_secs_f64() * 1e6;
-            result.map(|plan| (replay_plan(&grid, &f, &plan), us))
+            result.map(|plan| (replay_counts(&grid, &f, &plan), us))
         }));
         match outcome {
             Ok(Ok(((c, v), us))) => {

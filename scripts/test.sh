@@ -14,6 +14,12 @@ fi
 cargo test --release --all-targets
 cargo test --release --doc
 
+# Fuzzing: a short run of each target (long runs: see README, "Reliability").
+command -v cargo-fuzz >/dev/null 2>&1 || cargo install cargo-fuzz --locked --quiet
+for target in loaders planner formation; do
+  cargo fuzz run -s none --release "$target" -- -max_total_time=10 -print_final_stats=0 2>&1 | tail -n 1
+done
+
 # Python: build the wheel (abi3, release, sharing target/ with the tests above), install it with
 # the test dependencies, run python/tests.
 python3 -m pip install --quiet --disable-pip-version-check "maturin>=1.5,<2" numpy pytest hypothesis mypy matplotlib pillow

@@ -6,7 +6,7 @@ mod bytes;
 use bytes::Bytes;
 use formation_core::formation::{plan_formation, Formation, FormationOptions, RobotSpec};
 use formation_core::prelude::*;
-use formation_core::replay::{replay, ReplayRobot};
+use formation_core::replay::replay_plan;
 use libfuzzer_sys::fuzz_target;
 use nalgebra::Point2;
 
@@ -54,28 +54,7 @@ fuzz_target!(|data: &[u8]| {
     let Ok(plan) = plan_formation(&map, &f, start, goal, &FormationOptions::default()) else {
         return;
     };
-    let replayed: Vec<ReplayRobot> = f
-        .robots()
-        .iter()
-        .zip(&plan.samples)
-        .map(|(r, s)| ReplayRobot {
-            name: r.name.clone(),
-            radius_m: r.radius_m,
-            limits: r.limits,
-            poses: s
-                .iter()
-                .map(|x| {
-                    (
-                        x.t_s,
-                        x.state.position.x,
-                        x.state.position.y,
-                        x.state.heading_rad,
-                    )
-                })
-                .collect(),
-        })
-        .collect();
-    let report = replay(&grid, &replayed);
+    let report = replay_plan(&grid, &f, &plan);
     assert!(
         report.contacts.is_empty(),
         "contacts: {:?}",

@@ -11,6 +11,7 @@
 //! (obstacles) and the discs' centres (robots); speed, turn rate and acceleration from finite
 //! differences of the sampled poses.
 
+use crate::formation::{Formation, FormationPlan};
 use crate::grid::OccupancyGrid;
 use crate::trajectory::SpeedLimits;
 use rapier2d_f64::prelude::*;
@@ -74,6 +75,51 @@ pub struct ReplayReport {
     pub robots: Vec<RobotReport>,
     /// Samples with a limit exceeded, over all robots.
     pub limit_violations: usize,
+}
+
+/// The robots of a formation plan as the replay takes them (poses at the plan's sample step).
+pub fn robots_from_plan(formation: &Formation, plan: &FormationPlan) -> Vec<ReplayRobot> {
+    formation
+        .robots()
+        .iter()
+        .zip(&plan.samples)
+        .map(|(r, samples)| ReplayRobot {
+            name: r.name.clone(),
+            radius_m: r.radius_m,
+            limits: r.limits,
+            poses: samples
+                .iter()
+                .map(|x| {
+                    (
+                        x.t_s,
+                        x.state.position.x,
+                        x.state.position.y,
+                        x.state.heading_rad,
+                    )
+                })
+                .collect(),
+        })
+        .collect()
+}
+
+/// Replays a formation plan on `grid`: [`replay`] of [`robots_from_plan`].
+///
+/// ```
+/// use formation_core::formation::plan_formation;
+/// use formation_core::obstacles::ObstacleMap;
+/// use formation_core::replay::replay_plan;
+/// use formation_core::scenarios::{paper_scenario, PaperScenario};
+/// let s = paper_scenario(PaperScenario::B);
+/// let plan = plan_formation(&ObstacleMap::new(&s.grid), &s.formation, s.start, s.goal, &s.options).unwrap();
+/// let report = replay_plan(&s.grid, &s.formation, &plan);
+/// assert!(report.contacts.is_empty() && report.limit_violations == 0);
+/// ```
+pub fn replay_plan(
+    grid: &OccupancyGrid,
+    formation: &Formation,
+    plan: &FormationPlan,
+) -> ReplayReport {
+    replay(grid, &robots_from_plan(formation, plan))
 }
 
 /// Relative tolerance of the limit checks (finite differences of exact samples).

@@ -6,7 +6,7 @@
 //! 0.05 m cells, from (1.5, 3.0) heading east to (10.5, 3.0) heading east.
 //! - A: a wall across the map at x in [5, 7] m with a corridor 0.5 m wide: one robot wide, so the
 //!   wedge becomes a column and a wedge again.
-//! - B: walls at y >= 3.35 m and y <= 2.15 m over x in [5, 7] m: 1.2 m, narrower than the wedge's
+//! - B: walls at y >= 3.4 m and y <= 2.15 m over x in [5, 7] m: 1.25 m, narrower than the wedge's
 //!   1.5 m, and only R2's side comes closer than its offset allows, so only R2 narrows.
 
 use crate::formation::{Formation, FormationOptions, Shape};
@@ -72,7 +72,7 @@ pub fn paper_scenario(which: PaperScenario) -> Scenario {
             let in_block = c.x > 5.0 && c.x < 7.0;
             let occupied = match which {
                 PaperScenario::A => in_block && (c.y - 3.0).abs() > 0.25,
-                PaperScenario::B => in_block && (c.y > 3.35 || c.y < 2.15),
+                PaperScenario::B => in_block && (c.y > 3.4 || c.y < 2.15),
             };
             cells[iy * w + ix] = occupied;
         }

@@ -6,7 +6,7 @@ use common::Rng;
 use formation_core::formation::*;
 use formation_core::obstacles::ObstacleMap;
 use formation_core::prelude::*;
-use formation_core::replay::{replay, ContactWith, ReplayReport, ReplayRobot};
+use formation_core::replay::{replay, replay_plan, ContactWith, ReplayReport, ReplayRobot};
 use formation_core::scenarios::{paper_limits, paper_scenario, PaperScenario};
 use formation_core::smooth::{Arc, Line};
 use nalgebra::{Point2, Vector2};
@@ -190,31 +190,6 @@ fn constant_offsets_are_rigid_in_p_q() {
             }
         }
     }
-}
-
-fn replay_plan(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> ReplayReport {
-    let robots: Vec<ReplayRobot> = f
-        .robots()
-        .iter()
-        .zip(&plan.samples)
-        .map(|(r, s)| ReplayRobot {
-            name: r.name.clone(),
-            radius_m: r.radius_m,
-            limits: r.limits,
-            poses: s
-                .iter()
-                .map(|x| {
-                    (
-                        x.t_s,
-                        x.state.position.x,
-                        x.state.position.y,
-                        x.state.heading_rad,
-                    )
-                })
-                .collect(),
-        })
-        .collect();
-    replay(grid, &robots)
 }
 
 fn run_paper(which: PaperScenario) -> (FormationPlan, ReplayReport, f64) {

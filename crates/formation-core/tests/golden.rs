@@ -102,7 +102,9 @@ fn digests_repeat_within_a_run() {
     );
 }
 
-const GOLDEN_A: (usize, u64) = (8478, 4435096375636587615);
-const GOLDEN_B: (usize, u64) = (7614, 17019286215416905726);
+// Updated when exact touches at the clearance became blocked (fuzz finding planner/crash-fe74b2bc)
+// and scenario B's wall moved to y = 3.4 m so its narrowed level is not an exact touch.
+const GOLDEN_A: (usize, u64) = (8514, 6253166051708515109);
+const GOLDEN_B: (usize, u64) = (7614, 17587649532956895750);
 const GOLDEN_DEN312D: (usize, u64) = (172, 3822044473019937351);
 const GOLDEN_BERLIN_256: (usize, u64) = (154, 12507420102500268856);

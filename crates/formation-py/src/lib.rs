@@ -12,7 +12,7 @@ use formation_core::formation::{
 use formation_core::grid::OccupancyGrid;
 use formation_core::obstacles::ObstacleMap;
 use formation_core::plan::{plan_reference, PlanOptions, PlanWorkspace};
-use formation_core::replay::{replay, ContactWith, ReplayRobot};
+use formation_core::replay::{replay, robots_from_plan, ContactWith};
 use formation_core::search::{search, Children, Heuristic, SearchOptions, SearchWorkspace};
 use formation_core::smooth::Pose;
 use formation_core::trajectory::{SpeedLaw, SpeedLimits};
@@ -734,28 +734,7 @@ fn py_replay<'py>(
     map: &Map,
     plan: &PyFormationPlan,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let robots: Vec<ReplayRobot> = plan
-        .formation
-        .robots()
-        .iter()
-        .zip(&plan.plan.samples)
-        .map(|(r, s)| ReplayRobot {
-            name: r.name.clone(),
-            radius_m: r.radius_m,
-            limits: r.limits,
-            poses: s
-                .iter()
-                .map(|x| {
-                    (
-                        x.t_s,
-                        x.state.position.x,
-                        x.state.position.y,
-                        x.state.heading_rad,
-                    )
-                })
-                .collect(),
-        })
-        .collect();
+    let robots = robots_from_plan(&plan.formation, &plan.plan);
     let grid = map.map.grid().clone();
     let report = guarded_detached(py, || Ok(replay(&grid, &robots)))?;
     let d = PyDict::new(py);
