@@ -121,7 +121,17 @@ fuzz_target!(|data: &[u8]| {
                     c,
                 ),
             };
-            assert!(free, "smoothed piece collides: {p:?}");
+            if !free {
+                let model = p.is_free(&map, c);
+                let d = match p {
+                    Piece::Line(l) => common::oracle_distance(&grid, l.start, l.end, c + res),
+                    Piece::Arc(_) => f64::NAN,
+                };
+                panic!(
+                    "smoothed piece collides: {p:?} clearance {c} oracle distance {d} model says free {model} grid {w}x{h} res {res} origin {o} cells {:?}",
+                    grid.cells()
+                );
+            }
         }
     }
 });

@@ -88,7 +88,7 @@ def main():
         planner = formation.Planner(m)
         py = python_median_us(planner, pts, args.reps)
         rust = rust_median_us(rel, rows)
-        batch = pts * 4
+        batch = pts * 20
         one = min(batch_seconds(m, batch, 1) for _ in range(3))
         two = min(batch_seconds(m, batch, 2) for _ in range(3))
         print(f"| {pathlib.Path(rel).name} | {rust:.1f} | {py:.1f} | {py / rust:.3f} | {one:.3f} | {two:.3f} | {one / two:.2f}x |")

@@ -20,7 +20,7 @@ use nalgebra::Point2;
 
 /// Rounding slack of the supercover walk, in cells: a segment that passes within this distance of a
 /// cell's square is treated as touching it. It only ever makes the test more conservative.
-pub const SLACK_CELLS: f64 = 1e-9;
+pub const SLACK_CELLS: f64 = 1e-6;
 
 /// Sphere-tracing steps stop this far (cells) short of the free radius, to absorb rounding.
 const SKIP_MARGIN_CELLS: f64 = 1e-6;

@@ -43,7 +43,7 @@ fn segment_test_agrees_with_oracle() {
             } else {
                 blocked += 1;
                 assert!(
-                    d <= clearance + 1e-6 * res,
+                    d <= clearance + 2e-6 * res,
                     "trial {trial}: model says blocked, oracle distance {d} > {clearance} for {a} -> {b}"
                 );
             }
@@ -95,4 +95,32 @@ fn fuzz_planner_crash_fe74b2bc_touch_at_exact_clearance() {
     assert!(oracle_distance(&grid, a, b, 3.0) <= clearance);
     assert!(!map.segment_is_free(a, b, clearance));
     assert!(map.segment_is_free(a, b, clearance * (1.0 - 1e-6)));
+}
+
+/// Regression for fuzz finding `planner/crash-677f956c`: a smoothed line passing 1.8e-9 cells from
+/// the corner of an occupied cell. It is free by that much, but parry (the oracle) reports a
+/// touch within its tolerance; the model now keeps a slack of `SLACK_CELLS` = 1e-6 cells on the
+/// blocked side, so model and oracle agree that it is blocked.
+#[test]
+fn fuzz_planner_crash_677f956c_grazing_a_corner_within_the_slack() {
+    let mut cells = vec![false; 9];
+    cells[3] = true; // (0, 1)
+    cells[5] = true; // (2, 1)
+    let res = 0.8118989852750439;
+    let grid = formation_core::grid::OccupancyGrid::new(
+        3,
+        3,
+        res,
+        Point2::new(-1.9782558937972077, 3.0),
+        &cells,
+    )
+    .unwrap();
+    let map = ObstacleMap::new(&grid);
+    let (a, b) = (
+        Point2::new(-0.20711721005327144, 4.77114304514487),
+        Point2::new(-1.3165152894995826, 3.661712141959696),
+    );
+    assert!(oracle_distance(&grid, a, b, 2.0) <= 0.0);
+    assert!(!map.segment_is_free(a, b, 0.0));
+    assert!(formation_core::obstacles::SLACK_CELLS >= 1e-6);
 }
