@@ -122,5 +122,5 @@ fn fuzz_planner_crash_677f956c_grazing_a_corner_within_the_slack() {
     );
     assert!(oracle_distance(&grid, a, b, 2.0) <= 0.0);
     assert!(!map.segment_is_free(a, b, 0.0));
-    assert!(formation_core::obstacles::SLACK_CELLS >= 1e-6);
+    const { assert!(formation_core::obstacles::SLACK_CELLS >= 1e-6) };
 }
