@@ -10,7 +10,8 @@
 //! where `contacts` and `limit_violations` are summed over the replays of the returned plans,
 //! `panics` are caught with `catch_unwind` (counted, not hidden) and `median_us` is the median
 //! planning time of the returned plans. A non-zero `contacts`, `limit_violations` or `panics`
-//! makes the exit status 1; `--verbose` prints each failing scenario's seed.
+//! makes the exit status 1; `--verbose` prints each failing scenario's seed, `--only I` runs just
+//! scenario I, and `STRESS_DEBUG=1` prints the samples of a plan that exceeds a limit.
 
 use formation::formation::{plan_formation, Formation, FormationOptions, FormationPlan, Shape};
 use formation::grid::OccupancyGrid;
