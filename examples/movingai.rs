@@ -44,12 +44,14 @@ struct Args {
     compass: Option<Children>,
     smooth_radius_m: Option<f64>,
     dump: Option<PathBuf>,
+    block_pruning: bool,
 }
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
     let mut scen = None;
     let (mut smooth_radius_m, mut dump) = (None, None);
+    let mut block_pruning = SearchOptions::default().block_pruning;
     let defaults = SearchOptions::default();
     let (mut k, mut clearance_m) = (defaults.k, defaults.clearance_m);
     let (mut euclidean, mut weight, mut goal_stop, mut compass) =
@@ -64,6 +66,7 @@ fn parse_args() -> Result<Args, String> {
                     .map_err(|e| format!("--clearance-m: {e}"))?
             }
             "--euclidean" => euclidean = true,
+            "--block-pruning" => block_pruning = true,
             "--smooth-radius-m" => {
                 smooth_radius_m = Some(
                     value("--smooth-radius-m")?
@@ -95,6 +98,7 @@ fn parse_args() -> Result<Args, String> {
         compass,
         smooth_radius_m,
         dump,
+        block_pruning,
     })
 }
 
@@ -135,6 +139,7 @@ fn run(args: &Args) -> Result<(), String> {
         clearance_m: args.clearance_m,
         heuristic_weight: args.weight,
         goal_visibility_stop: args.goal_stop,
+        block_pruning: args.block_pruning,
         children: args.compass.unwrap_or(Children::Ring),
         heuristic: if args.euclidean {
             Heuristic::Euclidean

@@ -53,8 +53,8 @@ fn oversized_maps_are_typed_errors() {
 /// The documented memory per cell is what the workspace holds.
 #[test]
 fn workspace_memory_per_cell_is_documented() {
-    // g (f64), parent, stamp, heap position (u32), heap slot (24 B), path point (16 B).
-    assert_eq!(WORKSPACE_BYTES_PER_CELL, 8 + 4 + 4 + 4 + 24 + 16);
+    // g (f64), parent, stamp, block stamp, heap position (u32), heap slot (24 B), path point (16 B).
+    assert_eq!(WORKSPACE_BYTES_PER_CELL, 8 + 4 + 4 + 4 + 4 + 24 + 16);
 }
 
 /// The default expansion budget stops a search that would run long, with a typed error.

@@ -259,6 +259,7 @@ fn search_options(
         reduce_k,
         max_expansions,
         start_heading_rad: None,
+        block_pruning: false,
     })
 }
 

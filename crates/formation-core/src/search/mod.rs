@@ -25,7 +25,7 @@ use std::fmt;
 pub const MAX_STEP: u32 = 256;
 
 /// Memory of a [`SearchWorkspace`] per map cell, in bytes (g, parent, stamp, heap slot and position).
-pub const WORKSPACE_BYTES_PER_CELL: usize = 8 + 4 + 4 + 4 + std::mem::size_of::<Entry>() + 16;
+pub const WORKSPACE_BYTES_PER_CELL: usize = 8 + 4 + 4 + 4 + 4 + std::mem::size_of::<Entry>() + 16;
 
 /// Most attempts one query can make: `k`, `k/2`, ..., 1 for `k <= MAX_STEP`.
 pub const MAX_ATTEMPTS: usize = 10;
@@ -65,6 +65,12 @@ pub struct SearchOptions {
     /// Heading at the start for the Case-1 heuristic, radians; `None` (default) means the start has
     /// no heading and its children pay no turn.
     pub start_heading_rad: Option<f64>,
+    /// Expand at most one node per `k x k` block of cells per attempt (our addition to the paper's
+    /// rule). Ring children reach every cell, so without it the search expands about as many
+    /// nodes as 8-connected A*; with it, about `1 / k^2` as many, while children still land on any
+    /// cell, so narrow openings stay reachable. If the open list empties, `k` is reduced as
+    /// usual, and at `k = 1` a block is a cell: the search stays complete. Default `false`.
+    pub block_pruning: bool,
 }
 
 impl Default for SearchOptions {
@@ -79,6 +85,7 @@ impl Default for SearchOptions {
             reduce_k: true,
             max_expansions: 10_000_000,
             start_heading_rad: None,
+            block_pruning: false,
         }
     }
 }
@@ -223,6 +230,8 @@ pub struct SearchWorkspace {
     parent: Vec<u32>,
     /// `2 * generation` if seen in this attempt, `+ 1` if closed.
     stamp: Vec<u32>,
+    /// `generation` if a node of that `k x k` block was expanded in this attempt.
+    block_stamp: Vec<u32>,
     generation: u32,
     seq: u32,
     heap: IndexedHeap,
@@ -252,6 +261,7 @@ impl SearchWorkspace {
             g: vec![0.0; cells],
             parent: vec![NO_PARENT; cells],
             stamp: vec![0; cells],
+            block_stamp: vec![0; cells],
             generation: 0,
             seq: 0,
             heap: IndexedHeap::with_nodes(cells),
@@ -275,6 +285,7 @@ impl SearchWorkspace {
         self.generation = self.generation.wrapping_add(1);
         if self.generation == 0 || self.generation > u32::MAX / 2 - 1 {
             self.stamp.fill(0);
+            self.block_stamp.fill(0);
             self.generation = 1;
         }
         self.heap.clear();
@@ -466,9 +477,19 @@ fn attempt(
         node: start_cell as u32,
     });
 
+    let (kb, blocks_w) = (k as usize, grid.width().div_ceil(k as usize));
+    let block_of = |c: usize| (c / grid.width() / kb) * blocks_w + (c % grid.width()) / kb;
+    let prune = opts.block_pruning && k > 1;
     while let Some(top) = ws.heap.pop() {
         let n = top.node as usize;
         ws.stamp[n] = 2 * ws.generation + 1;
+        if prune {
+            let b = block_of(n);
+            if ws.block_stamp[b] == ws.generation {
+                continue;
+            }
+            ws.block_stamp[b] = ws.generation;
+        }
         stats.expansions += 1;
         stats.current().expansions += 1;
         if stats.expansions > opts.max_expansions {
@@ -498,7 +519,7 @@ fn attempt(
                 continue;
             }
             let c = (cy * w + cx) as usize;
-            if ws.closed(c) {
+            if ws.closed(c) || (prune && ws.block_stamp[block_of(c)] == ws.generation) {
                 continue;
             }
             let pc = node_pos(c);
