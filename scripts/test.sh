@@ -23,6 +23,7 @@ done
 # Python: build the wheel (abi3, release, sharing target/ with the tests above), install it with
 # the test dependencies, run python/tests.
 python3 -m pip install --quiet --disable-pip-version-check "maturin>=1.5,<2" numpy pytest hypothesis mypy matplotlib pillow
+rm -f target/wheels/formation-*.whl
 python3 -m maturin build --release --quiet --out target/wheels
 python3 -m pip install --quiet --disable-pip-version-check --force-reinstall --no-deps target/wheels/formation-*.whl
 # Run from outside the source tree so the installed package (with its native module) is tested.
