@@ -63,39 +63,21 @@ fn to_py(py: Python<'_>, e: PlanError) -> PyErr {
     raise(py, class_name(&e), e.to_string())
 }
 
-/// Runs `f`, turning a panic into `InternalError` and a `PlanError` into its exception.
-fn guarded<T>(py: Python<'_>, f: impl FnOnce() -> Result<T, PlanError>) -> PyResult<T> {
-    match catch_unwind(AssertUnwindSafe(f)) {
-        Ok(Ok(v)) => Ok(v),
-        Ok(Err(e)) => Err(to_py(py, e)),
-        Err(payload) => {
-            let what = payload
-                .downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| payload.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into());
-            Err(raise(
-                py,
-                "InternalError",
-                format!("internal error (please report): {what}"),
-            ))
-        }
-    }
+/// Runs `f` under `catch_unwind`; a panic becomes its message.
+fn unwind_guard<T>(
+    f: impl FnOnce() -> Result<T, PlanError>,
+) -> Result<Result<T, PlanError>, String> {
+    catch_unwind(AssertUnwindSafe(f)).map_err(|payload| {
+        payload
+            .downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| payload.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "unknown panic".into())
+    })
 }
 
-/// Like [`guarded`], with the GIL released for the duration of `f`.
-fn guarded_detached<T: Send>(
-    py: Python<'_>,
-    f: impl FnOnce() -> Result<T, PlanError> + Send,
-) -> PyResult<T> {
-    let outcome = py.detach(|| {
-        catch_unwind(AssertUnwindSafe(f)).map_err(|p| {
-            p.downcast_ref::<&str>()
-                .map(|s| s.to_string())
-                .or_else(|| p.downcast_ref::<String>().cloned())
-                .unwrap_or_else(|| "unknown panic".into())
-        })
-    });
+/// The one mapping of outcomes to Python: a `PlanError` to its exception, a panic to `InternalError`.
+fn to_py_result<T>(py: Python<'_>, outcome: Result<Result<T, PlanError>, String>) -> PyResult<T> {
     match outcome {
         Ok(Ok(v)) => Ok(v),
         Ok(Err(e)) => Err(to_py(py, e)),
@@ -105,6 +87,20 @@ fn guarded_detached<T: Send>(
             format!("internal error (please report): {what}"),
         )),
     }
+}
+
+/// Runs `f`, turning a panic into `InternalError` and a `PlanError` into its exception.
+fn guarded<T>(py: Python<'_>, f: impl FnOnce() -> Result<T, PlanError>) -> PyResult<T> {
+    to_py_result(py, unwind_guard(f))
+}
+
+/// Like [`guarded`], with the GIL released for the duration of `f`.
+fn guarded_detached<T: Send>(
+    py: Python<'_>,
+    f: impl FnOnce() -> Result<T, PlanError> + Send,
+) -> PyResult<T> {
+    let outcome = py.detach(|| unwind_guard(f));
+    to_py_result(py, outcome)
 }
 
 fn rows_to_array(
