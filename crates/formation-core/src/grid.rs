@@ -10,7 +10,7 @@ use nalgebra::Point2;
 /// The largest number of cells a map may have: 8192 x 8192.
 ///
 /// The search workspace needs [`crate::search::WORKSPACE_BYTES_PER_CELL`] bytes per cell, so this
-/// bounds it at about 3 GiB; larger maps are refused with [`PlanError::MapTooLarge`] instead of
+/// bounds it at about 4 GiB; larger maps are refused with [`PlanError::MapTooLarge`] instead of
 /// aborting on allocation.
 pub const MAX_CELLS: usize = 1 << 26;
 

@@ -24,7 +24,8 @@ use std::fmt;
 /// The largest loose A* step accepted.
 pub const MAX_STEP: u32 = 256;
 
-/// Memory of a [`SearchWorkspace`] per map cell, in bytes (g, parent, stamp, heap slot and position).
+/// Memory of a [`SearchWorkspace`] per map cell, in bytes: g, parent, stamp, block stamp, heap
+/// position, heap slot and path point (64).
 pub const WORKSPACE_BYTES_PER_CELL: usize = 8 + 4 + 4 + 4 + 4 + std::mem::size_of::<Entry>() + 16;
 
 /// Most attempts one query can make: `k`, `k/2`, ..., 1 for `k <= MAX_STEP`.
