@@ -1,8 +1,11 @@
 //! Algorithm 1: way-point reduction by string pulling (DESIGN.md section 4, our definition).
 //!
-//! Keep the start; from the last kept way-point jump to the farthest later way-point that is
-//! visible (exactly collision-free with the clearance); repeat to the goal. By the triangle
-//! inequality the result is never longer than the input, and every segment it adds was tested.
+//! One forward sweep: keep the start as the anchor; walk the way-points in order and, as long as
+//! the segment from the anchor to the next way-point is visible (exactly collision-free with the
+//! clearance), skip the current one; when it is not, keep the current way-point as the new anchor.
+//! Each way-point is tested once, so a path of `n` way-points costs at most `n - 2` segment tests
+//! (the old backward scan from the goal cost up to `n^2 / 2`). By the triangle inequality the
+//! result is never longer than the input, and every segment it adds was tested.
 
 use crate::error::{check_non_negative, PlanError};
 use crate::obstacles::ObstacleMap;
@@ -11,7 +14,8 @@ use nalgebra::Point2;
 /// Reduces `path` in place and returns how many way-points were removed. Allocates nothing.
 ///
 /// Every segment of the result is either one that was tested free here or a segment of the input
-/// (kept where no farther way-point is visible), so a collision-free input stays collision-free.
+/// (kept where the next way-point is not visible from the anchor), so a collision-free input stays
+/// collision-free. At most `n - 2` segment tests for `n` way-points.
 ///
 /// Errors: [`PlanError::InvalidParameter`] for a negative or non-finite clearance.
 ///
@@ -36,21 +40,20 @@ pub fn reduce_waypoints(
     if n <= 2 {
         return Ok(0);
     }
-    // Kept way-point number m goes to slot m <= its index, so reads (always past the current
-    // index) never see an overwritten slot.
+    // Kept way-point number m goes to slot m <= its index, so reads (always ahead of the write
+    // slot) never see an overwritten slot.
     let mut write = 1;
-    let mut i = 0;
-    let mut current = path[0];
-    while i < n - 1 {
-        let mut j = n - 1;
-        while j > i + 1 && !map.segment_is_free(current, path[j], clearance_m) {
-            j -= 1;
+    let mut anchor = path[0];
+    for i in 1..n - 1 {
+        // Way-point i can be skipped if the anchor sees way-point i + 1 directly.
+        if !map.segment_is_free(anchor, path[i + 1], clearance_m) {
+            anchor = path[i];
+            path[write] = anchor;
+            write += 1;
         }
-        current = path[j];
-        path[write] = current;
-        write += 1;
-        i = j;
     }
+    path[write] = path[n - 1];
+    write += 1;
     path.truncate(write);
     Ok(n - write)
 }

@@ -1,6 +1,6 @@
 //! The loose A* heuristics (DESIGN.md section 3: our definition of the paper's eq. 1, `h = d + c`).
 
-use std::f64::consts::TAU;
+use crate::smooth::primitives::case1_kernel;
 
 /// Which heuristic the loose A* uses.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -30,9 +30,8 @@ impl Default for Heuristic {
 /// vector `(tx, ty)` to `(gx, gy)` with turning radius `r`; `None` if the goal is inside both
 /// turning circles, which only happens when it is the start point itself.
 ///
-/// Closed form of DESIGN.md section 5: centre `C = P + sigma r (-ty, tx)`, `D = |G - C|`,
-/// `alpha = acos(r / D)`, arc angle `phi = mod_2pi(sigma * angle(P - C -> G - C) - alpha)`,
-/// length `r phi + sqrt(D^2 - r^2)`.
+/// The closed form is the smoothing's own kernel ([`crate::smooth::primitives::case1_kernel`]),
+/// so the heuristic and Algorithm 2 agree on every Case-1 length.
 #[inline]
 pub(crate) fn case1_length(
     px: f64,
@@ -43,25 +42,12 @@ pub(crate) fn case1_length(
     gx: f64,
     gy: f64,
 ) -> Option<f64> {
-    let mut best: Option<f64> = None;
-    for sigma in [1.0_f64, -1.0] {
-        let (cx, cy) = (px - sigma * r * ty, py + sigma * r * tx);
-        let (wx, wy) = (gx - cx, gy - cy);
-        let d2 = wx * wx + wy * wy;
-        if d2 < r * r {
-            continue;
-        }
-        let d = d2.sqrt();
-        let (ux, uy) = (px - cx, py - cy);
-        let ang = (ux * wy - uy * wx).atan2(ux * wx + uy * wy);
-        let alpha = (r / d).min(1.0).acos();
-        let phi = (sigma * ang - alpha).rem_euclid(TAU);
-        // rem_euclid can return TAU itself for a tiny negative input.
-        let phi = if phi >= TAU { 0.0 } else { phi };
-        let len = r * phi + (d2 - r * r).max(0.0).sqrt();
-        best = Some(best.map_or(len, |b: f64| b.min(len)));
+    let left = case1_kernel(px, py, tx, ty, r, 1.0, gx, gy).map(|k| k.length_m(r));
+    let right = case1_kernel(px, py, tx, ty, r, -1.0, gx, gy).map(|k| k.length_m(r));
+    match (left, right) {
+        (Some(a), Some(b)) => Some(a.min(b)),
+        (a, b) => a.or(b),
     }
-    best
 }
 
 #[cfg(test)]
@@ -99,5 +85,67 @@ mod tests {
                 assert!(l >= (gx * gx + gy * gy).sqrt() - 1e-9);
             }
         }
+    }
+
+    #[test]
+    fn agrees_with_the_smoothing_primitive() {
+        use crate::smooth::{case1, Pose, Turn};
+        let mut seed = 7u64;
+        let mut next = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((seed >> 11) as f64 / (1u64 << 53) as f64) * 20.0 - 10.0
+        };
+        let mut compared = 0;
+        for _ in 0..20_000 {
+            let (px, py, a, gx, gy) = (next(), next(), next(), next(), next());
+            let r = next().abs() / 4.0 + 0.05;
+            let (s, c) = a.sin_cos();
+            let h = case1_length(px, py, c, s, r, gx, gy);
+            let pose = Pose::new(px, py, a);
+            let g = nalgebra::Point2::new(gx, gy);
+            let smooth = [Turn::Left, Turn::Right]
+                .iter()
+                .filter_map(|&t| case1(pose, r, g, t).map(|p| p.length_m()))
+                .reduce(f64::min);
+            match (h, smooth) {
+                (Some(x), Some(y)) => {
+                    assert!((x - y).abs() < 1e-9 * (1.0 + y), "{x} vs {y}");
+                    compared += 1;
+                }
+                (None, None) => {}
+                other => panic!("one side has no path: {other:?}"),
+            }
+        }
+        assert!(compared > 19_000, "{compared}");
+    }
+
+    #[test]
+    fn a_goal_straight_ahead_costs_no_turn_on_the_grid() {
+        // The old heuristic's `rem_euclid` turned a sweep of -1e-16 into a full circle: 388 of
+        // these grid-aligned cases came out 2 pi r too long.
+        let mut cases = 0;
+        for heading in 0..8 {
+            let a = heading as f64 * std::f64::consts::FRAC_PI_4;
+            let (s, c) = a.sin_cos();
+            let (ux, uy) = (c.round(), s.round());
+            for sx in 0..30 {
+                for sy in 0..30 {
+                    let (px, py) = (sx as f64 + 0.5, sy as f64 + 0.5);
+                    for step in 1..=22 {
+                        let (gx, gy) = (px + ux * step as f64, py + uy * step as f64);
+                        let d = ((gx - px).powi(2) + (gy - py).powi(2)).sqrt();
+                        let l = case1_length(px, py, c, s, 1.0, gx, gy).unwrap();
+                        assert!(
+                            (l - d).abs() < 1e-9,
+                            "heading {a} from ({px}, {py}): {l} vs {d}"
+                        );
+                        cases += 1;
+                    }
+                }
+            }
+        }
+        assert_eq!(cases, 8 * 900 * 22);
     }
 }

@@ -3,7 +3,7 @@
 
 mod algorithm2;
 mod piece;
-mod primitives;
+pub(crate) mod primitives;
 
 pub use algorithm2::{formation_radius_floor, smooth_waypoints, SmoothOptions, SmoothStats};
 pub use piece::{Arc, Line, Piece, Pose};

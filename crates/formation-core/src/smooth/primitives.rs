@@ -77,19 +77,22 @@ pub fn case1(start: Pose, radius_m: f64, target: Point2<f64>, turn: Turn) -> Opt
         return None;
     }
     let (r, sigma, theta0) = (radius_m, turn.sigma(), start.heading_rad);
-    let center = start.position + sigma * r * left_normal(theta0);
-    let w = target - center;
-    let d = w.norm();
-    if d.is_nan() || d < r {
-        return None;
-    }
-    let beta = w.y.atan2(w.x);
-    let alpha = (r / d).min(1.0).acos();
-    let psi_t = beta - sigma * alpha;
+    let (sin0, cos0) = theta0.sin_cos();
+    let k = case1_kernel(
+        start.position.x,
+        start.position.y,
+        cos0,
+        sin0,
+        r,
+        sigma,
+        target.x,
+        target.y,
+    )?;
+    let center = Point2::new(k.center_x, k.center_y);
     let psi0 = theta0 - sigma * FRAC_PI_2;
-    let phi = mod_2pi(sigma * (psi_t - psi0));
-    // The arc ends at angle psi0 + sigma * phi, which is psi_t up to rounding; the line starts
-    // where the arc really ends so the path is continuous.
+    let phi = k.sweep_rad;
+    // The arc ends at angle psi0 + sigma * phi, which is the tangent angle up to rounding; the
+    // line starts where the arc really ends so the path is continuous.
     let arc = Arc {
         center,
         radius_m: r,
@@ -105,6 +108,64 @@ pub fn case1(start: Pose, radius_m: f64, target: Point2<f64>, turn: Turn) -> Opt
             end: target,
         },
         exit_heading_rad: arc_end_angle + sigma * FRAC_PI_2,
+    })
+}
+
+/// What [`case1_kernel`] computes for one turn direction.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct Case1Kernel {
+    /// Centre of the turning circle.
+    pub center_x: f64,
+    /// Centre of the turning circle.
+    pub center_y: f64,
+    /// Unsigned sweep of the arc, `[0, 2 pi)`, turns within rounding of a full circle snapped to 0.
+    pub sweep_rad: f64,
+    /// Length of the tangent line from the arc's end to the target.
+    pub line_m: f64,
+}
+
+impl Case1Kernel {
+    /// `r phi + L`.
+    #[inline]
+    pub fn length_m(&self, r: f64) -> f64 {
+        r * self.sweep_rad + self.line_m
+    }
+}
+
+/// The one Case-1 closed form (DESIGN.md section 5), used by [`case1`] (smoothing) and by the
+/// search heuristic, so the two cannot drift apart. From `(px, py)` heading along the unit vector
+/// `(tx, ty)`, turn `sigma` (`+1` left, `-1` right) on radius `r` toward `(gx, gy)`: centre
+/// `C = P + sigma r (-ty, tx)`, `D = |G - C|`, `alpha = acos(r / D)`, sweep
+/// `phi = mod_2pi(sigma * angle(P - C -> G - C) - alpha)`, line `sqrt(D^2 - r^2)`. `None` when the
+/// target is inside the circle (`D < r`) or an input is NaN. The sweep goes through [`mod_2pi`], so a
+/// turn that rounds to just below `2 pi` is no turn (it once added a full circle to the heuristic).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+pub(crate) fn case1_kernel(
+    px: f64,
+    py: f64,
+    tx: f64,
+    ty: f64,
+    r: f64,
+    sigma: f64,
+    gx: f64,
+    gy: f64,
+) -> Option<Case1Kernel> {
+    let (cx, cy) = (px - sigma * r * ty, py + sigma * r * tx);
+    let (wx, wy) = (gx - cx, gy - cy);
+    let d2 = wx * wx + wy * wy;
+    let d = d2.sqrt();
+    if d.is_nan() || d < r {
+        return None;
+    }
+    let (ux, uy) = (px - cx, py - cy);
+    let ang = (ux * wy - uy * wx).atan2(ux * wx + uy * wy);
+    let alpha = (r / d).min(1.0).acos();
+    Some(Case1Kernel {
+        center_x: cx,
+        center_y: cy,
+        sweep_rad: mod_2pi(sigma * ang - alpha),
+        line_m: (d2 - r * r).max(0.0).sqrt(),
     })
 }
 
