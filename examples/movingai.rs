@@ -1,16 +1,24 @@
 //! Measures the loose A* + Algorithm 1 on a Moving AI scenario file.
 //!
 //! ```text
-//! cargo run --release --example movingai -- <path/to/x.map.scen> [--k K] [--clearance-m X]
-//!     [--smooth-radius-m R] [--dump <file.jsonl>]
+//! cargo run --release --example movingai -- <path/to/x.map.scen> [--planner NAME] [--k K]
+//!     [--clearance-m X] [--smooth-radius-m R] [--dump <file.jsonl>]
 //! ```
+//!
+//! `--planner` chooses the child policy: `jps` (the default: jump point search on the clearance
+//! mask), `ring` and `compass` (the paper's loose A* with step `--k`), `exact` (8-connected A*,
+//! `SearchOptions::exact_8_connected`). `--help` lists every option.
 //!
 //! Loads the map the scenario names (next to the scen file, or in `../maps/<set>/` as the
 //! benchmark is laid out), solves every problem with a point robot and default options, and prints,
 //! as its last line:
 //!
 //! `movingai scen=<file> problems=<N> solved=<N> median_us=<X> p95_us=<X> len_ratio_median=<X> len_ratio_max=<X>`
+//! `... prepare_ms=<X> bytes_per_cell=<X>`
 //!
+//! (one line; `prepare_ms` is the time to prepare the policy's per-map state, summed over the
+//! maps, and `bytes_per_cell` the heap bytes the search workspace holds after the last query,
+//! its index included, over the cells, largest map).
 //! where `len_ratio` is the path length over the scenario's optimal 8-connected length. A problem
 //! the planner cannot solve counts as unsolved; it does not stop the run. The times are those of
 //! the search and Algorithm 1.
@@ -45,11 +53,18 @@ struct Args {
     smooth_radius_m: Option<f64>,
     dump: Option<PathBuf>,
     block_pruning: bool,
+    planner: String,
 }
+
+const USAGE: &str =
+    "usage: movingai <path/to/x.map.scen> [--planner jps|ring|compass|exact] [--k K]
+    [--clearance-m X] [--euclidean] [--weight W] [--no-goal-stop] [--compass] [--block-pruning]
+    [--smooth-radius-m R] [--dump <file.jsonl>] [--help]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
     let mut scen = None;
+    let mut planner = String::from("jps");
     let (mut smooth_radius_m, mut dump) = (None, None);
     let mut block_pruning = SearchOptions::default().block_pruning;
     let defaults = SearchOptions::default();
@@ -59,6 +74,7 @@ fn parse_args() -> Result<Args, String> {
     while let Some(a) = it.next() {
         let mut value = |name: &str| it.next().ok_or(format!("{name} needs a value"));
         match a.as_str() {
+            "--planner" => planner = value("--planner")?,
             "--k" => k = value("--k")?.parse().map_err(|e| format!("--k: {e}"))?,
             "--clearance-m" => {
                 clearance_m = value("--clearance-m")?
@@ -99,6 +115,7 @@ fn parse_args() -> Result<Args, String> {
         smooth_radius_m,
         dump,
         block_pruning,
+        planner,
     })
 }
 
@@ -114,12 +131,12 @@ fn main() -> ExitCode {
     let args = match parse_args() {
         Ok(a) => a,
         Err(e) => {
-            if !e.is_empty() {
-                eprintln!("error: {e}");
+            if e.is_empty() {
+                println!("{USAGE}");
+                return ExitCode::SUCCESS;
             }
-            eprintln!(
-                "usage: movingai <path/to/x.map.scen> [--k K] [--clearance-m X] [--smooth-radius-m R] [--dump <file.jsonl>]"
-            );
+            eprintln!("error: {e}");
+            eprintln!("{USAGE}");
             return ExitCode::from(2);
         }
     };
@@ -134,19 +151,35 @@ fn main() -> ExitCode {
 
 fn run(args: &Args) -> Result<(), String> {
     let problems = load_scenario(&args.scen).map_err(|e| e.to_string())?;
+    let children = match args.planner.as_str() {
+        "jps" => args.compass.unwrap_or(Children::Jps),
+        "ring" => Children::Ring,
+        "compass" => Children::Compass,
+        "exact" => Children::Ring,
+        other => {
+            return Err(format!(
+                "unknown planner {other:?} (expected jps, ring, compass or exact)"
+            ))
+        }
+    };
+    let base = if args.planner == "exact" {
+        SearchOptions::exact_8_connected()
+    } else {
+        SearchOptions::default()
+    };
     let opts = SearchOptions {
-        k: args.k,
+        k: if args.planner == "exact" { 1 } else { args.k },
         clearance_m: args.clearance_m,
         heuristic_weight: args.weight,
-        goal_visibility_stop: args.goal_stop,
+        goal_visibility_stop: args.goal_stop && base.goal_visibility_stop,
         block_pruning: args.block_pruning,
-        children: args.compass.unwrap_or(Children::Ring),
+        children,
         heuristic: if args.euclidean {
             Heuristic::Euclidean
         } else {
-            SearchOptions::default().heuristic
+            base.heuristic
         },
-        ..SearchOptions::default()
+        ..base
     };
     opts.validate().map_err(|e| e.to_string())?;
     let smooth_opts = args.smooth_radius_m.map(|r| SmoothOptions {
@@ -173,6 +206,10 @@ fn run(args: &Args) -> Result<(), String> {
     let mut max_abs_curvature = 0.0_f64;
     let (mut expansions, mut segment_tests) = (0u64, 0u64);
     let mut pieces: Vec<Piece> = Vec::new();
+    let (mut prepare_ms, mut bytes_per_cell) = (0.0_f64, 0.0_f64);
+    let mut note_bytes = |ws: &SearchWorkspace| {
+        bytes_per_cell = bytes_per_cell.max(ws.bytes() as f64 / (ws.width() * ws.height()) as f64);
+    };
     for (index, p) in problems.iter().enumerate() {
         if loaded.as_ref().is_none_or(|(name, _, _)| *name != p.map) {
             let path = find_scenario_map(&args.scen, &p.map).ok_or_else(|| {
@@ -189,9 +226,16 @@ fn run(args: &Args) -> Result<(), String> {
                     p.height
                 ));
             }
-            let ws =
+            if let Some((_, _, ws)) = &loaded {
+                note_bytes(ws);
+            }
+            let mut ws =
                 SearchWorkspace::new(grid.width(), grid.height()).map_err(|e| e.to_string())?;
-            loaded = Some((p.map.clone(), ObstacleMap::new(&grid), ws));
+            let map = ObstacleMap::new(&grid);
+            let t_prep = Instant::now();
+            ws.prepare(&map, &opts).map_err(|e| e.to_string())?;
+            prepare_ms += t_prep.elapsed().as_secs_f64() * 1e3;
+            loaded = Some((p.map.clone(), map, ws));
         }
         let (_, map, ws) = loaded.as_mut().expect("loaded above");
         let t0 = Instant::now();
@@ -251,6 +295,9 @@ fn run(args: &Args) -> Result<(), String> {
         out.flush()
             .map_err(|e| format!("cannot write the dump: {e}"))?;
     }
+    if let Some((_, _, ws)) = &loaded {
+        note_bytes(ws);
+    }
     times_us.sort_by(f64::total_cmp);
     ratios.sort_by(f64::total_cmp);
     smooth_ratios.sort_by(f64::total_cmp);
@@ -278,6 +325,7 @@ fn run(args: &Args) -> Result<(), String> {
             percentile(&smooth_ratios, 0.5)
         );
     }
+    line += &format!(" prepare_ms={prepare_ms:.1} bytes_per_cell={bytes_per_cell:.2}");
     println!("{line}");
     Ok(())
 }

@@ -64,6 +64,8 @@ fn last_line_and_dump_follow_the_contract() {
         "smooth_failed",
         "max_abs_curvature",
         "smooth_len_ratio_median",
+        "prepare_ms",
+        "bytes_per_cell",
     ];
     let order: Vec<&str> = last
         .split_whitespace()

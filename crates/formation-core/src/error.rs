@@ -295,6 +295,23 @@ pub enum PlanError {
         /// What is wrong.
         problem: String,
     },
+
+    /// A [`crate::search::SearchIndex`] passed to `search_with_index` was prepared for another
+    /// map or another clearance than the query's.
+    ///
+    /// Fix: prepare the index with `SearchIndex::prepare(&map, opts.clearance_m)` for this map and
+    /// clearance, or call `search`, which prepares and caches it by itself.
+    #[error(
+        "search index does not fit the query: prepared with clearance {index_clearance_m} m, query clearance {clearance_m} m, same map: {same_map}"
+    )]
+    IndexMismatch {
+        /// Whether the index comes from the query's map (or a clone of it).
+        same_map: bool,
+        /// Clearance the index was prepared for, metres.
+        index_clearance_m: f64,
+        /// Clearance of the query, metres.
+        clearance_m: f64,
+    },
 }
 
 impl PlanError {

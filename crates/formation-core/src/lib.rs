@@ -51,7 +51,8 @@ pub mod prelude {
     pub use crate::plan::{plan_reference, PlanOptions, PlanStats, PlanWorkspace};
     pub use crate::reduce::{polyline_length, reduce_waypoints};
     pub use crate::search::{
-        search, Children, Heuristic, SearchOptions, SearchStats, SearchWorkspace,
+        search, search_with_index, Children, Heuristic, PrepareStats, SearchIndex, SearchOptions,
+        SearchStats, SearchWorkspace,
     };
     pub use crate::smooth::{Piece, Pose, SmoothOptions};
     pub use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};

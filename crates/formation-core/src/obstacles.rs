@@ -75,7 +75,12 @@ pub struct ObstacleMap {
     /// Squared distance, in cells, from each cell's square to the nearest occupied square (0 for
     /// occupied cells and for cells touching one, the map border included).
     square_dist2: Vec<u32>,
+    /// Unique per [`ObstacleMap::new`] call (a clone keeps it: same content), so a search index
+    /// can tell which map it was prepared for without hashing the cells.
+    id: u64,
 }
+
+static NEXT_MAP_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
 
 impl ObstacleMap {
     /// Builds the obstacle model of `grid` (one distance transform, O(cells)).
@@ -84,7 +89,13 @@ impl ObstacleMap {
         ObstacleMap {
             grid: grid.clone(),
             square_dist2,
+            id: NEXT_MAP_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
+    }
+
+    /// Identity of this model (see the field), for caches keyed by map.
+    pub(crate) fn id(&self) -> u64 {
+        self.id
     }
 
     /// The map this model was built from.

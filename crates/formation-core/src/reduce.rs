@@ -58,6 +58,89 @@ pub fn reduce_waypoints(
     Ok(n - write)
 }
 
+/// Moves interior way-points onto obstacle corners where that shortens the path: our addition
+/// after Algorithm 1 (DESIGN.md section 4), used by the default search. A path through cell
+/// centres bends a little before each obstacle corner it rounds; the shortest path grazes the
+/// corner itself. For each interior way-point `q` (in order, with its current neighbours `a` and
+/// `b`), each convex corner of the occupied cells at a corner of `q`'s cell gives a candidate `q'`
+/// just off the corner (clearance plus 1e-3 cells, diagonally away from the one occupied cell
+/// there); the shortest candidate with `|a q'| + |q' b| < |a q| + |q b|` whose two segments are
+/// exactly free replaces `q`. So the path never lengthens and every changed segment was tested.
+/// Returns how many way-points moved. Allocates nothing.
+///
+/// Errors: [`PlanError::InvalidParameter`] for a negative or non-finite clearance.
+///
+/// ```
+/// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+/// use formation_core::reduce::{polyline_length, tighten_to_corners};
+/// use nalgebra::Point2;
+/// // One occupied cell at (1, 1); the path goes round it through the centre of cell (2, 2).
+/// let mut cells = vec![false; 16];
+/// cells[1 * 4 + 1] = true;
+/// let grid = OccupancyGrid::new(4, 4, 1.0, Point2::origin(), &cells).unwrap();
+/// let map = ObstacleMap::new(&grid);
+/// let mut path = vec![Point2::new(0.5, 2.5), Point2::new(2.5, 2.5), Point2::new(2.5, 0.5)];
+/// let before = polyline_length(&path);
+/// assert_eq!(tighten_to_corners(&map, 0.0, &mut path).unwrap(), 1);
+/// assert!(polyline_length(&path) < before - 0.5);
+/// assert!((path[1] - Point2::new(2.0, 2.0)).norm() < 0.01); // next to the corner (2, 2)
+/// assert!(path.windows(2).all(|s| map.segment_is_free(s[0], s[1], 0.0)));
+/// ```
+pub fn tighten_to_corners(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    path: &mut [Point2<f64>],
+) -> Result<usize, PlanError> {
+    check_non_negative("clearance_m", clearance_m)?;
+    let grid = map.grid();
+    let res = grid.resolution_m();
+    let offset = (clearance_m + 1e-3 * res) * std::f64::consts::FRAC_1_SQRT_2;
+    let mut moved = 0;
+    for i in 1..path.len().saturating_sub(1) {
+        let (a, q, b) = (path[i - 1], path[i], path[i + 1]);
+        let Some((ix, iy)) = grid.cell_at(q) else {
+            continue;
+        };
+        let cost = |p: Point2<f64>| (p - a).norm() + (b - p).norm();
+        let current = cost(q);
+        let mut candidates = [(f64::INFINITY, q); 4];
+        for (k, (cx, cy)) in [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().enumerate() {
+            let (cx, cy) = (ix as i64 + cx, iy as i64 + cy);
+            let around = [(cx - 1, cy - 1), (cx, cy - 1), (cx - 1, cy), (cx, cy)];
+            let occupied = around.map(|(x, y)| grid.is_occupied(x, y));
+            if occupied.iter().filter(|&&o| o).count() != 1 {
+                continue;
+            }
+            let Some(j) = occupied.iter().position(|&o| o) else {
+                continue;
+            };
+            // Away from the occupied cell: +1 where it lies below/left of the corner.
+            let (sx, sy) = (
+                if around[j].0 < cx { 1.0 } else { -1.0 },
+                if around[j].1 < cy { 1.0 } else { -1.0 },
+            );
+            let corner = grid.origin() + nalgebra::Vector2::new(cx as f64 * res, cy as f64 * res);
+            let p = corner + nalgebra::Vector2::new(sx * offset, sy * offset);
+            let c = cost(p);
+            if c < current {
+                candidates[k] = (c, p);
+            }
+        }
+        candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
+        for &(c, p) in &candidates {
+            if !c.is_finite() {
+                break;
+            }
+            if map.segment_is_free(a, p, clearance_m) && map.segment_is_free(p, b, clearance_m) {
+                path[i] = p;
+                moved += 1;
+                break;
+            }
+        }
+    }
+    Ok(moved)
+}
+
 /// Length of a polyline, metres.
 ///
 /// ```

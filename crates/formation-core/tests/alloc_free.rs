@@ -92,6 +92,14 @@ fn queries_allocate_nothing() {
                 clearance_m: grid.resolution_m() * 0.3,
                 ..*opts
             };
+            // Once prepared (index, state) and warmed (the open list and the path buffer grow to
+            // the largest query once), queries allocate nothing.
+            ws.prepare(&map, &opts).unwrap();
+            for &(s, g) in &queries {
+                if search(&mut ws, &map, s, g, &opts).is_ok() {
+                    ws.reduce_path(&map, opts.clearance_m).unwrap();
+                }
+            }
             let before = allocations();
             let mut solved = 0;
             for &(s, g) in &queries {
@@ -145,6 +153,10 @@ fn plans_allocate_nothing() {
             )
         })
         .collect();
+    // The first plan prepares the search index of this map and clearance and warms the buffers.
+    for (s, g) in &poses {
+        let _ = plan_reference(&mut ws, &map, *s, *g, &opts);
+    }
     let before = allocations();
     let mut planned = 0;
     for (s, g) in &poses {

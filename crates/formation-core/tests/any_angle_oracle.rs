@@ -137,7 +137,10 @@ fn visibility_length(grid: &OccupancyGrid, s: Point2<f64>, g: Point2<f64>) -> Op
 /// - exact 8-connected A* + Algorithm 1: median within 1.05 of the any-angle optimum, within 1.3
 ///   on problems whose optimum is at least 8 cells, within 1.7 on all (short problems pay most
 ///   for keeping to cell centres: the optimum grazes corners);
-/// - the default loose planner (ring k = 4) + Algorithm 1: median within 1.10, within 2.5 on the
+/// - the default jump point search + Algorithm 1: it returns an octile-optimal path, so its bounds
+///   are those of any octile-optimal path after string pulling: within 1.3 on problems of at least
+///   8 cells, 1.7 on all, and the median within the 1.02 the issue asks of the default;
+/// - the paper's loose planner (ring k = 4) + Algorithm 1: median within 1.10, within 2.5 on the
 ///   problems of at least 8 cells, within 5.0 on all: in clutter a ring step of 4 overshoots
 ///   narrow turns and Algorithm 1 cannot remove a detour the search committed to.
 const EXACT: Bounds = Bounds {
@@ -146,6 +149,11 @@ const EXACT: Bounds = Bounds {
     max: 1.7,
 };
 const DEFAULT: Bounds = Bounds {
+    median: 1.02,
+    long_max: 1.3,
+    max: 1.7,
+};
+const RING: Bounds = Bounds {
     median: 1.10,
     long_max: 2.5,
     max: 5.0,
@@ -176,7 +184,7 @@ fn check(name: &str, v: &[(f64, f64)], b: &Bounds) {
 #[test]
 fn loose_planner_is_within_the_stated_factor_of_the_any_angle_optimum() {
     let mut rng = Rng(4242);
-    let (mut ratios, mut exact_ratios) = (Vec::new(), Vec::new());
+    let (mut ratios, mut exact_ratios, mut ring_ratios) = (Vec::new(), Vec::new(), Vec::new());
     for trial in 0..150 {
         let (w, h) = (8 + rng.below(12), 8 + rng.below(12));
         let density = rng.range(0.05, 0.25);
@@ -202,6 +210,13 @@ fn loose_planner_is_within_the_stated_factor_of_the_any_angle_optimum() {
         for (opts, out) in [
             (SearchOptions::default(), &mut ratios),
             (SearchOptions::exact_8_connected(), &mut exact_ratios),
+            (
+                SearchOptions {
+                    children: Children::Ring,
+                    ..SearchOptions::default()
+                },
+                &mut ring_ratios,
+            ),
         ] {
             search(&mut ws, &map, s, g, &opts).unwrap_or_else(|e| panic!("trial {trial}: {e}"));
             ws.reduce_path(&map, 0.0).unwrap();
@@ -214,6 +229,7 @@ fn loose_planner_is_within_the_stated_factor_of_the_any_angle_optimum() {
         }
     }
     assert!(ratios.len() > 80, "{}", ratios.len());
-    check("default loose A*", &ratios, &DEFAULT);
+    check("default jump point search", &ratios, &DEFAULT);
+    check("paper's loose A* (ring k = 4)", &ring_ratios, &RING);
     check("exact 8-connected A*", &exact_ratios, &EXACT);
 }

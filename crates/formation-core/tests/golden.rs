@@ -106,5 +106,7 @@ fn digests_repeat_within_a_run() {
 // and scenario B's wall moved to y = 3.4 m so its narrowed level is not an exact touch.
 const GOLDEN_A: (usize, u64) = (8514, 6253166051708515109);
 const GOLDEN_B: (usize, u64) = (7614, 17587649532956895750);
-const GOLDEN_DEN312D: (usize, u64) = (172, 3822044473019937351);
-const GOLDEN_BERLIN_256: (usize, u64) = (154, 12507420102500268856);
+// The two Moving AI digests were updated when the default search became jump point search with
+// corner tightening (issue 10): different, shorter way-points.
+const GOLDEN_DEN312D: (usize, u64) = (158, 6861623642792640359);
+const GOLDEN_BERLIN_256: (usize, u64) = (160, 1213756314659423520);

@@ -1,5 +1,7 @@
 //! Exact 8-connected A* (k = 1) reproduces the published optimal length of every problem of the
-//! dao and street scenario files, within 1e-3, the way the `pathfinding` crate pins itself.
+//! dao and street scenario files, within 1e-3, the way the `pathfinding` crate pins itself; and
+//! the default planner (jump point search + Algorithm 1) is never longer than that optimum, on
+//! every shared scenario file, all buckets.
 mod common;
 use common::shared_data;
 use formation_core::io::movingai::{find_scenario_map, load_map, load_scenario};
@@ -53,4 +55,63 @@ fn street_berlin_256() {
 #[test]
 fn street_berlin_512() {
     assert_eq!(check_scenario("street/Berlin_0_512.map.scen").0, 1870);
+}
+
+/// Default options, then Algorithm 1: every problem solved without the fallback, never above the
+/// octile optimum (the jump search is octile-optimal, Algorithm 1 only shortens), never below the
+/// straight line. Returns the median ratio. `step` thins the 1-wide maze (12,120 problems).
+fn check_default(rel: &str, step: usize) -> f64 {
+    let scen = shared_data().join("movingai/scen").join(rel);
+    let problems = load_scenario(&scen).unwrap();
+    let grid = load_map(find_scenario_map(&scen, &problems[0].map).unwrap()).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let mut ws = SearchWorkspace::new(grid.width(), grid.height()).unwrap();
+    let opts = SearchOptions::default();
+    let mut ratios = Vec::new();
+    for (i, p) in problems.iter().enumerate().step_by(step) {
+        let stats = search(&mut ws, &map, p.start_point(), p.goal_point(), &opts)
+            .unwrap_or_else(|e| panic!("{rel} problem {i}: {e}"));
+        assert!(!stats.fallback, "{rel} problem {i}: fell back");
+        ws.reduce_path(&map, 0.0).unwrap();
+        let len = polyline_length(ws.path());
+        // The published optima are printed with 8 decimals.
+        assert!(
+            len <= p.optimal_length + 1e-6,
+            "{rel} problem {i}: length {len} above the optimum {}",
+            p.optimal_length
+        );
+        assert!(len >= (p.goal_point() - p.start_point()).norm() - 1e-9);
+        if p.optimal_length > 0.0 {
+            ratios.push(len / p.optimal_length);
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    ratios[ratios.len() / 2]
+}
+
+#[test]
+fn default_never_above_the_optimum_dao_and_street() {
+    for rel in [
+        "dao/arena.map.scen",
+        "dao/den312d.map.scen",
+        "dao/brc202d.map.scen",
+        "street/Berlin_0_256.map.scen",
+        "street/Berlin_0_512.map.scen",
+    ] {
+        let median = check_default(rel, 1);
+        // Measured 0.955-0.971 (all buckets); string pulling must keep paying.
+        assert!(median <= 0.975, "{rel}: median ratio {median}");
+    }
+}
+
+#[test]
+fn default_never_above_the_optimum_room_random_maze() {
+    let median = check_default("room/32room_000.map.scen", 1);
+    assert!(median <= 0.975, "room: median ratio {median}");
+    let median = check_default("random/random512-10-0.map.scen", 1);
+    assert!(median <= 0.975, "random: median ratio {median}");
+    for rel in ["maze/maze512-1-0.map.scen", "maze/maze512-1-1.map.scen"] {
+        // 1-wide corridors: nothing to pull, the ratio is 1.
+        check_default(rel, 12);
+    }
 }

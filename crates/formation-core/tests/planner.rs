@@ -15,12 +15,23 @@ fn option_sets() -> Vec<SearchOptions> {
             ..SearchOptions::default()
         },
         SearchOptions {
+            children: Children::Ring,
+            ..SearchOptions::default()
+        },
+        SearchOptions {
+            children: Children::Ring,
+            block_pruning: true,
+            ..SearchOptions::default()
+        },
+        SearchOptions {
             k: 3,
+            children: Children::Ring,
             heuristic: Heuristic::Euclidean,
             heuristic_weight: 1.5,
             ..SearchOptions::default()
         },
         SearchOptions {
+            children: Children::Ring,
             start_heading_rad: Some(1.0),
             ..SearchOptions::default()
         },
@@ -88,15 +99,24 @@ fn benchmark_maps_give_oracle_free_paths() {
         let grid = load_map(find_scenario_map(&scen, &problems[0].map).unwrap()).unwrap();
         let map = ObstacleMap::new(&grid);
         let mut ws = SearchWorkspace::new(grid.width(), grid.height()).unwrap();
-        for clearance_m in [0.0, 0.45] {
+        let compass = SearchOptions {
+            k: 8,
+            children: Children::Compass,
+            ..SearchOptions::default()
+        };
+        for (opts, clearance_m) in [
+            (SearchOptions::default(), 0.0),
+            (SearchOptions::default(), 0.45),
+            (compass, 0.0),
+            (compass, 0.45),
+        ] {
             let opts = SearchOptions {
                 clearance_m,
-                k: 8,
-                children: Children::Compass,
-                ..SearchOptions::default()
+                ..opts
             };
             for p in problems.iter().step_by(problems.len() / 25) {
-                let Ok(_) = search(&mut ws, &map, p.start_point(), p.goal_point(), &opts) else {
+                let Ok(stats) = search(&mut ws, &map, p.start_point(), p.goal_point(), &opts)
+                else {
                     assert!(
                         clearance_m > 0.0,
                         "{rel}: a point robot must always find the path"
@@ -108,9 +128,21 @@ fn benchmark_maps_give_oracle_free_paths() {
                 ws.reduce_path(&map, clearance_m).unwrap();
                 assert!(path_is_oracle_free(&grid, ws.path(), clearance_m), "{rel}");
                 assert!(polyline_length(ws.path()) <= polyline_length(&raw) + 1e-9);
-                if clearance_m == 0.0 {
-                    // Never longer than the 8-connected optimum by more than the lattice allows.
-                    assert!(polyline_length(ws.path()) < 5.0 * p.optimal_length + 20.0);
+                let len = polyline_length(ws.path());
+                if clearance_m == 0.0 && opts.children == Children::Jps {
+                    // The jump search is octile-optimal and Algorithm 1 only shortens.
+                    assert!(!stats.fallback, "{rel}: a point robot needs no fallback");
+                    assert!(
+                        len <= p.optimal_length * (1.0 + 1e-9),
+                        "{rel}: {len} above the octile optimum {}",
+                        p.optimal_length
+                    );
+                    // Never shorter than the straight line.
+                    assert!(len >= (p.goal_point() - p.start_point()).norm() - 1e-9);
+                } else if clearance_m == 0.0 {
+                    // Compass k = 8 measured up to 4.34 of the optimum on Berlin_0_256 (a
+                    // lattice of step 8 overshoots narrow turns); 4.5 catches a regression.
+                    assert!(len <= 4.5 * p.optimal_length + 1.0, "{rel}: {len}");
                 }
             }
         }
@@ -182,4 +214,47 @@ fn goal_visibility_never_lengthens_exact_search() {
         search(&mut ws, &map, p.start_point(), p.goal_point(), &opts).unwrap();
         assert!(polyline_length(ws.path()) <= p.optimal_length + 1e-3);
     }
+}
+
+/// `block_pruning` (one expansion per `k x k` block) keeps the search complete: whenever the
+/// unpruned ring search finds a path, the pruned one finds one too, and it is oracle-free.
+#[test]
+fn block_pruning_stays_complete() {
+    let mut rng = Rng(11);
+    let (mut both, mut pruned_fewer) = (0, 0);
+    for _ in 0..60 {
+        let (w, h) = (20 + rng.below(30), 20 + rng.below(30));
+        let density = rng.range(0.1, 0.35);
+        let grid = random_grid(&mut rng, w, h, density, 1.0);
+        let map = ObstacleMap::new(&grid);
+        let mut ws = SearchWorkspace::new(w, h).unwrap();
+        let p = |rng: &mut Rng| Point2::new(rng.below(w) as f64 + 0.5, rng.below(h) as f64 + 0.5);
+        let (s, g) = (p(&mut rng), p(&mut rng));
+        let ring = SearchOptions {
+            children: Children::Ring,
+            ..SearchOptions::default()
+        };
+        let Ok(plain) = search(&mut ws, &map, s, g, &ring) else {
+            continue;
+        };
+        let pruned = search(
+            &mut ws,
+            &map,
+            s,
+            g,
+            &SearchOptions {
+                block_pruning: true,
+                ..ring
+            },
+        )
+        .expect("block pruning lost a path the plain ring search found");
+        assert!(path_is_oracle_free(&grid, ws.path(), 0.0));
+        both += 1;
+        if pruned.expansions < plain.expansions {
+            pruned_fewer += 1;
+        }
+    }
+    assert!(both > 20, "{both}");
+    // It is there to save expansions: most queries must see it do so.
+    assert!(pruned_fewer * 2 > both, "{pruned_fewer} of {both}");
 }

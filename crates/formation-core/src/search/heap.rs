@@ -43,6 +43,11 @@ impl IndexedHeap {
         }
     }
 
+    /// Heap bytes held.
+    pub fn bytes(&self) -> usize {
+        self.entries.capacity() * std::mem::size_of::<Entry>() + self.pos.capacity() * 4
+    }
+
     pub fn clear(&mut self) {
         for e in &self.entries {
             self.pos[e.node as usize] = NOT_IN_HEAP;

@@ -1,16 +1,31 @@
-//! The loose ("modified", Warren 1993) A* for the reference point (DESIGN.md section 3).
+//! The search for the reference point (DESIGN.md section 3): one entry point, [`search`], and
+//! three child policies chosen by [`SearchOptions::children`].
 //!
-//! Nodes are cells. Expanding a node with step `k` generates children `k` cells away (the square
+//! - [`Children::Jps`] (the default): jump point search without corner cutting on the clearance
+//!   mask of a [`SearchIndex`] (prepared once per map and clearance, cached in the workspace),
+//!   then the exact 8-connected lattice search as a fallback when it cannot answer. See the
+//!   `jps` module's docs for why the result is exact, at most the octile optimum long (with no
+//!   clearance), and complete.
+//! - [`Children::Ring`] and [`Children::Compass`]: the paper's loose ("modified", Warren 1993)
+//!   A*, exactly as before, described next. Their buffers (64 bytes per cell,
+//!   [`WORKSPACE_BYTES_PER_CELL`]) are allocated on their first use only.
+//!
+//! Loose A*: nodes are cells. Expanding a node with step `k` generates children `k` cells away (the square
 //! ring `max(|dx|, |dy|) = k`, or only the 8 compass cells), each kept only if the segment to it is
 //! exactly collision-free with the clearance ([`crate::obstacles`]). `g` is the Euclidean length of
 //! the segments, `f = g + w h`. Every node taken off the open list first tests its segment to the
 //! goal; if it is free the search ends there, so the goal need not lie on the `k` lattice. When
 //! the open list empties, `k` is halved (then 1) and the search runs again.
 //!
-//! A [`SearchWorkspace`] is sized for one map and reused: once it exists a query allocates nothing.
+//! A [`SearchWorkspace`] is sized for one map and reused: once it has served a query of a policy
+//! on a map (and clearance), further queries allocate nothing (see [`SearchWorkspace::prepare`]).
 
 mod heap;
 mod heuristic;
+mod index;
+mod jps;
+
+pub use index::{PrepareStats, SearchIndex};
 
 pub(crate) use heuristic::case1_length;
 pub use heuristic::Heuristic;
@@ -24,8 +39,9 @@ use std::fmt;
 /// The largest loose A* step accepted.
 pub const MAX_STEP: u32 = 256;
 
-/// Memory of a [`SearchWorkspace`] per map cell, in bytes: g, parent, stamp, block stamp, heap
-/// position, heap slot and path point (64).
+/// Memory per map cell of the loose A* lattice buffers ([`Children::Ring`], [`Children::Compass`]
+/// and the fallback), in bytes: g, parent, stamp, block stamp, heap position, heap slot and path
+/// point (64). A workspace allocates them on the first query that needs them.
 pub const WORKSPACE_BYTES_PER_CELL: usize = 8 + 4 + 4 + 4 + 4 + std::mem::size_of::<Entry>() + 16;
 
 /// Most attempts one query can make: `k`, `k/2`, ..., 1 for `k <= MAX_STEP`.
@@ -33,11 +49,18 @@ pub const MAX_ATTEMPTS: usize = 10;
 
 const NO_PARENT: u32 = u32::MAX;
 
-/// Which cells a node expands to.
+/// Which cells a node expands to: the child policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Children {
-    /// Every cell on the square ring `max(|dx|, |dy|) = k`: `8k` children (the default).
+    /// The default: jump point search without corner cutting on the clearance mask (cell centres
+    /// that keep the clearance), octile costs, then the caller's Algorithm 1. `k`, the heuristic,
+    /// its weight, `goal_visibility_stop`, `reduce_k`, `start_heading_rad` and `block_pruning` do
+    /// not apply; the start-to-goal segment is tested first. Falls back to the exact 8-connected
+    /// lattice search when it cannot answer (counted in [`SearchStats::fallback`]).
     #[default]
+    Jps,
+    /// Every cell on the square ring `max(|dx|, |dy|) = k`: `8k` children (the paper's loose A*,
+    /// the default before the jump search).
     Ring,
     /// Only the 8 compass cells at distance `k` (the narrow reading of the paper's Fig. 2).
     Compass,
@@ -48,7 +71,7 @@ pub enum Children {
 pub struct SearchOptions {
     /// Step `k` in cells, `1..=MAX_STEP`. Default 4.
     pub k: u32,
-    /// Children generated per node. Default [`Children::Ring`].
+    /// Child policy. Default [`Children::Jps`]; `Ring` and `Compass` are the paper's loose A*.
     pub children: Children,
     /// Heuristic. Default [`Heuristic::Case1`] with a 1 m turning radius.
     pub heuristic: Heuristic,
@@ -78,7 +101,7 @@ impl Default for SearchOptions {
     fn default() -> Self {
         SearchOptions {
             k: 4,
-            children: Children::Ring,
+            children: Children::Jps,
             heuristic: Heuristic::default(),
             heuristic_weight: 1.0,
             clearance_m: 0.0,
@@ -105,6 +128,7 @@ impl SearchOptions {
     pub fn exact_8_connected() -> Self {
         SearchOptions {
             k: 1,
+            children: Children::Ring,
             heuristic: Heuristic::Euclidean,
             goal_visibility_stop: false,
             ..SearchOptions::default()
@@ -164,6 +188,10 @@ pub struct SearchStats {
     pub segment_tests: u64,
     /// Length of the path found, metres (0 if none).
     pub length_m: f64,
+    /// [`Children::Jps`] only: the jump search could not answer (an endpoint's cell outside the
+    /// clearance mask, a path segment not exactly free, or no path on the mask) and the exact
+    /// 8-connected lattice search ran after it.
+    pub fallback: bool,
 }
 
 impl SearchStats {
@@ -227,6 +255,11 @@ impl fmt::Display for SearchStats {
 pub struct SearchWorkspace {
     width: usize,
     height: usize,
+    /// The default policy's index, for the map and clearance of the last query.
+    index: Option<SearchIndex>,
+    jps: jps::JpsState,
+    jps_cells: Vec<(usize, usize)>,
+    // The lattice buffers below are empty until a lattice query needs them.
     g: Vec<f64>,
     parent: Vec<u32>,
     /// `2 * generation` if seen in this attempt, `+ 1` if closed.
@@ -256,20 +289,125 @@ impl SearchWorkspace {
                 height,
                 max_cells: crate::grid::MAX_CELLS,
             })?;
+        let _ = cells;
         Ok(SearchWorkspace {
             width,
             height,
-            g: vec![0.0; cells],
-            parent: vec![NO_PARENT; cells],
-            stamp: vec![0; cells],
-            block_stamp: vec![0; cells],
+            index: None,
+            jps: jps::JpsState::default(),
+            jps_cells: Vec::new(),
+            g: Vec::new(),
+            parent: Vec::new(),
+            stamp: Vec::new(),
+            block_stamp: Vec::new(),
             generation: 0,
             seq: 0,
-            heap: IndexedHeap::with_nodes(cells),
-            offsets: Vec::with_capacity(8 * MAX_STEP as usize),
-            // A chain visits each cell at most once, plus the start and the goal points.
-            path: Vec::with_capacity(cells + 2),
+            heap: IndexedHeap::with_nodes(0),
+            offsets: Vec::new(),
+            path: Vec::new(),
         })
+    }
+
+    /// Allocates now what queries with `opts` on `map` would allocate on first use: the default
+    /// policy's index (prepared for `map` and `opts.clearance_m` unless already held) and state,
+    /// or the lattice buffers. Returns the index's preparation cost when one was built.
+    ///
+    /// Errors: bad options, [`PlanError::WorkspaceMismatch`].
+    pub fn prepare(
+        &mut self,
+        map: &ObstacleMap,
+        opts: &SearchOptions,
+    ) -> Result<Option<PrepareStats>, PlanError> {
+        opts.validate()?;
+        self.check_size(map)?;
+        match opts.children {
+            Children::Jps => {
+                let built = self.ensure_index(map, opts.clearance_m)?;
+                self.jps.ensure(self.width * self.height);
+                let room = (self.width * self.height / 64).clamp(16, 1024);
+                self.jps_cells.reserve(room);
+                self.path.reserve(room);
+                Ok(built)
+            }
+            Children::Ring | Children::Compass => {
+                self.ensure_lattice();
+                Ok(None)
+            }
+        }
+    }
+
+    /// Heap bytes this workspace holds now (its cached index included).
+    pub fn bytes(&self) -> usize {
+        use std::mem::size_of;
+        self.index.as_ref().map_or(0, SearchIndex::bytes)
+            + self.jps.bytes()
+            + self.jps_cells.capacity() * size_of::<(usize, usize)>()
+            + self.g.capacity() * 8
+            + (self.parent.capacity() + self.stamp.capacity() + self.block_stamp.capacity()) * 4
+            + self.heap.bytes()
+            + self.offsets.capacity() * size_of::<(i32, i32)>()
+            + self.path.capacity() * size_of::<Point2<f64>>()
+    }
+
+    /// The index cached by the last default-policy query, if any.
+    pub fn index(&self) -> Option<&SearchIndex> {
+        self.index.as_ref()
+    }
+
+    fn check_size(&self, map: &ObstacleMap) -> Result<(), PlanError> {
+        let grid = map.grid();
+        if self.width != grid.width() || self.height != grid.height() {
+            return Err(PlanError::WorkspaceMismatch {
+                ws_width: self.width,
+                ws_height: self.height,
+                width: grid.width(),
+                height: grid.height(),
+            });
+        }
+        Ok(())
+    }
+
+    fn ensure_index(
+        &mut self,
+        map: &ObstacleMap,
+        clearance_m: f64,
+    ) -> Result<Option<PrepareStats>, PlanError> {
+        let fits = self
+            .index
+            .as_ref()
+            .is_some_and(|i| i.is_for(map) && i.clearance_m().to_bits() == clearance_m.to_bits());
+        if fits {
+            return Ok(None);
+        }
+        self.index = None;
+        let (index, stats) = SearchIndex::prepare(map, clearance_m)?;
+        self.index = Some(index);
+        Ok(Some(stats))
+    }
+
+    fn ensure_lattice(&mut self) {
+        let cells = self.width * self.height;
+        if self.g.len() != cells {
+            self.g = vec![0.0; cells];
+            self.parent = vec![NO_PARENT; cells];
+            self.stamp = vec![0; cells];
+            self.block_stamp = vec![0; cells];
+            self.generation = 0;
+            self.heap = IndexedHeap::with_nodes(cells);
+            self.offsets = Vec::with_capacity(8 * MAX_STEP as usize);
+            // A chain visits each cell at most once, plus the start and the goal points.
+            self.path.reserve(cells + 2);
+        }
+    }
+
+    /// Width of the maps this workspace serves, cells.
+    pub fn width(&self) -> usize {
+        self.width
+    }
+
+    /// Height of the maps this workspace serves, cells.
+    pub fn height(&self) -> usize {
+        self.height
     }
 
     /// The way-points of the last successful query, start first and goal last, metres.
@@ -304,7 +442,13 @@ impl SearchWorkspace {
     }
 }
 
-/// Runs the loose A* from `start` to `goal` (metres); the path is left in [`SearchWorkspace::path`].
+/// Finds a path from `start` to `goal` (metres) with the policy of `opts.children`; the path is
+/// left in [`SearchWorkspace::path`] (start first, goal last), for Algorithm 1
+/// ([`SearchWorkspace::reduce_path`]).
+///
+/// With the default policy the workspace prepares the [`SearchIndex`] for `map` and
+/// `opts.clearance_m` on the first query (or after a change of map or clearance) and keeps it;
+/// [`search_with_index`] takes one explicitly.
 ///
 /// Errors: bad options ([`SearchOptions::validate`]), [`PlanError::WorkspaceMismatch`],
 /// [`PlanError::NonFinitePoint`], [`PlanError::OutsideMap`], [`PlanError::EndpointBlocked`],
@@ -317,17 +461,215 @@ pub fn search(
     opts: &SearchOptions,
 ) -> Result<SearchStats, PlanError> {
     opts.validate()?;
-    let grid = map.grid();
-    if ws.width != grid.width() || ws.height != grid.height() {
-        return Err(PlanError::WorkspaceMismatch {
-            ws_width: ws.width,
-            ws_height: ws.height,
-            width: grid.width(),
-            height: grid.height(),
+    ws.check_size(map)?;
+    if opts.children == Children::Jps {
+        let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
+        let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
+        ws.ensure_index(map, opts.clearance_m)?;
+        let index = ws.index.take().expect("ensured above");
+        let result = search_jps(ws, map, &index, start, start_cell, goal, goal_cell, opts);
+        ws.index = Some(index);
+        return result;
+    }
+    search_lattice(ws, map, start, goal, opts)
+}
+
+/// [`search`] with the default policy's index passed explicitly (prepared by
+/// [`SearchIndex::prepare`] for this map and `opts.clearance_m`). With `opts.children` a lattice
+/// policy the index is not used.
+///
+/// Errors: those of [`search`], and [`PlanError::IndexMismatch`] for an index of another map or
+/// clearance.
+///
+/// ```
+/// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+/// use formation_core::search::{search_with_index, SearchIndex, SearchOptions, SearchWorkspace};
+/// use nalgebra::Point2;
+/// let grid = OccupancyGrid::new(30, 30, 1.0, Point2::origin(), &[false; 900]).unwrap();
+/// let map = ObstacleMap::new(&grid);
+/// let (index, cost) = SearchIndex::prepare(&map, 0.0).unwrap();
+/// assert!(cost.bytes < 900 / 2);
+/// let mut ws = SearchWorkspace::new(30, 30).unwrap();
+/// let stats = search_with_index(&mut ws, &map, &index, Point2::new(0.5, 0.5),
+///                               Point2::new(20.5, 10.5), &SearchOptions::default()).unwrap();
+/// assert_eq!(ws.path().len(), 2); // the start sees the goal
+/// assert!((stats.length_m - 20.0f64.hypot(10.0)).abs() < 1e-12);
+/// ```
+pub fn search_with_index(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    index: &SearchIndex,
+    start: Point2<f64>,
+    goal: Point2<f64>,
+    opts: &SearchOptions,
+) -> Result<SearchStats, PlanError> {
+    opts.validate()?;
+    ws.check_size(map)?;
+    if opts.children != Children::Jps {
+        return search_lattice(ws, map, start, goal, opts);
+    }
+    if !index.is_for(map) || index.clearance_m().to_bits() != opts.clearance_m.to_bits() {
+        return Err(PlanError::IndexMismatch {
+            same_map: index.is_for(map),
+            index_clearance_m: index.clearance_m(),
+            clearance_m: opts.clearance_m,
         });
     }
     let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
     let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
+    search_jps(ws, map, index, start, start_cell, goal, goal_cell, opts)
+}
+
+/// The default policy: direct segment, then the jump search, then the lattice fallback.
+#[allow(clippy::too_many_arguments)]
+fn search_jps(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    index: &SearchIndex,
+    start: Point2<f64>,
+    start_cell: usize,
+    goal: Point2<f64>,
+    goal_cell: usize,
+    opts: &SearchOptions,
+) -> Result<SearchStats, PlanError> {
+    let clearance = opts.clearance_m;
+    let grid = map.grid();
+    let w = grid.width();
+    ws.jps.ensure(w * grid.height());
+    let mut stats = SearchStats::default();
+    stats.begin_attempt(1);
+    ws.path.clear();
+    let tested = |stats: &mut SearchStats, a: Point2<f64>, b: Point2<f64>| {
+        stats.segment_tests += 1;
+        stats.current().segment_tests += 1;
+        map.segment_is_free(a, b, clearance)
+    };
+    if start == goal || tested(&mut stats, start, goal) {
+        ws.path.push(start);
+        if goal != start {
+            ws.path.push(goal);
+        }
+        stats.k_succeeded = Some(1);
+        stats.length_m = crate::reduce::polyline_length(&ws.path);
+        return Ok(stats);
+    }
+    let (s, t) = (
+        (start_cell % w, start_cell / w),
+        (goal_cell % w, goal_cell / w),
+    );
+    let (cs, ct) = (grid.cell_center(s.0, s.1), grid.cell_center(t.0, t.1));
+    let joins_free = index.cell_is_walkable(s.0, s.1)
+        && index.cell_is_walkable(t.0, t.1)
+        && (start == cs || tested(&mut stats, start, cs))
+        && (goal == ct || tested(&mut stats, ct, goal));
+    if joins_free {
+        ws.jps_cells.clear();
+        let mut expansions = 0;
+        let outcome = ws.jps.run(
+            index,
+            s,
+            t,
+            opts.max_expansions,
+            &mut expansions,
+            &mut ws.jps_cells,
+        );
+        stats.expansions += expansions;
+        stats.current().expansions += expansions;
+        match outcome {
+            jps::JpsOutcome::Budget => {
+                return Err(PlanError::ExpansionBudget {
+                    max_expansions: opts.max_expansions,
+                    stats: Box::new(stats),
+                })
+            }
+            jps::JpsOutcome::Found => {
+                ws.path.push(start);
+                for &(x, y) in ws.jps_cells.iter().rev() {
+                    let p = grid.cell_center(x, y);
+                    if ws.path.last() != Some(&p) {
+                        ws.path.push(p);
+                    }
+                }
+                if ws.path.last() != Some(&goal) {
+                    ws.path.push(goal);
+                }
+                // Mask moves are exact with no clearance; with clearance every segment is tested.
+                let exact = clearance == 0.0
+                    || (1..ws.path.len()).all(|i| tested(&mut stats, ws.path[i - 1], ws.path[i]));
+                if exact {
+                    // String pulling, then onto the corners, then pulling again (both never
+                    // lengthen and test every new segment).
+                    crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)?;
+                    crate::reduce::tighten_to_corners(map, clearance, &mut ws.path)?;
+                    crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)?;
+                    stats.k_succeeded = Some(1);
+                    stats.length_m = crate::reduce::polyline_length(&ws.path);
+                    return Ok(stats);
+                }
+            }
+            jps::JpsOutcome::NoPath => {}
+        }
+    }
+    // The exact 8-connected lattice search: complete for the cell graph.
+    let fallback = SearchOptions {
+        k: 1,
+        children: Children::Ring,
+        heuristic: Heuristic::Euclidean,
+        heuristic_weight: 1.0,
+        goal_visibility_stop: true,
+        reduce_k: false,
+        start_heading_rad: None,
+        block_pruning: false,
+        ..*opts
+    };
+    let budget_left = opts.max_expansions.saturating_sub(stats.expansions);
+    let result = search_lattice(
+        ws,
+        map,
+        start,
+        goal,
+        &SearchOptions {
+            max_expansions: budget_left,
+            ..fallback
+        },
+    );
+    let merge = |lattice: SearchStats| {
+        let mut merged = stats;
+        merged.fallback = true;
+        for a in lattice.attempts() {
+            merged.begin_attempt(a.k);
+            *merged.current() = *a;
+        }
+        merged.expansions += lattice.expansions;
+        merged.segment_tests += lattice.segment_tests;
+        merged.k_succeeded = lattice.k_succeeded;
+        merged.length_m = lattice.length_m;
+        merged
+    };
+    match result {
+        Ok(lattice) => Ok(merge(lattice)),
+        Err(PlanError::NoPath { stats: l }) => Err(PlanError::NoPath {
+            stats: Box::new(merge(*l)),
+        }),
+        Err(PlanError::ExpansionBudget { stats: l, .. }) => Err(PlanError::ExpansionBudget {
+            max_expansions: opts.max_expansions,
+            stats: Box::new(merge(*l)),
+        }),
+        Err(e) => Err(e),
+    }
+}
+
+/// The paper's loose A* (ring or compass children), `k` halved when the open list empties.
+fn search_lattice(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    start: Point2<f64>,
+    goal: Point2<f64>,
+    opts: &SearchOptions,
+) -> Result<SearchStats, PlanError> {
+    let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
+    let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
+    ws.ensure_lattice();
     ws.path.clear();
 
     let mut stats = SearchStats::default();
@@ -393,7 +735,8 @@ fn check_endpoint(
 fn fill_offsets(offsets: &mut Vec<(i32, i32)>, k: i32, children: Children) {
     offsets.clear();
     match children {
-        Children::Ring => {
+        // The jump search has no offsets; its fallback uses the ring.
+        Children::Ring | Children::Jps => {
             // Counter-clockwise around the ring, starting east.
             for dy in -k + 1..=k {
                 offsets.push((k, dy));
