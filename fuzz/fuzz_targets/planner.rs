@@ -37,10 +37,10 @@ fuzz_target!(|data: &[u8]| {
     let (s, g) = (point(&mut b), point(&mut b));
     let opts = SearchOptions {
         k: b.u8() as u32 % 12,
-        children: if b.u8() % 2 == 0 {
-            Children::Ring
-        } else {
-            Children::Compass
+        children: match b.u8() % 3 {
+            0 => Children::Ring,
+            1 => Children::Compass,
+            _ => Children::Jps,
         },
         heuristic: if b.u8() % 2 == 0 {
             Heuristic::Euclidean

@@ -1,0 +1,264 @@
+//! The arc test: a swept disc along a circular arc (DESIGN.md section 2).
+
+use super::geometry::point_box_dist2;
+use super::*;
+
+impl ObstacleMap {
+    /// Whether a disc of radius `clearance_m` swept along a circular arc stays clear of every
+    /// occupied square; exact up to [`SLACK_CELLS`], in the conservative direction.
+    ///
+    /// The arc has centre `center`, radius `radius_m`, starts at polar angle `start_angle_rad`
+    /// around the centre and turns by `sweep_rad` (positive counter-clockwise). It is tested by
+    /// sphere tracing along its length on the distance transform, with exact arc-to-square
+    /// distances where obstacles are near; never by sampling points.
+    ///
+    /// ```
+    /// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+    /// use nalgebra::Point2;
+    /// use std::f64::consts::PI;
+    /// let mut cells = vec![false; 100];
+    /// cells[5 * 10 + 5] = true; // cell (5, 5) covers [5, 6] x [5, 6]
+    /// let grid = OccupancyGrid::new(10, 10, 1.0, Point2::origin(), &cells).unwrap();
+    /// let map = ObstacleMap::new(&grid);
+    /// let c = Point2::new(5.5, 5.5);
+    /// // A full circle of radius 2 around the obstacle clears it by 1.5 m at most corners.
+    /// assert!(map.arc_is_free(c, 2.0, 0.0, 2.0 * PI, 0.0));
+    /// assert!(!map.arc_is_free(c, 2.0, 0.0, 2.0 * PI, 1.5));
+    /// // Half a circle of radius 0.7 passes through the occupied cell.
+    /// assert!(!map.arc_is_free(c, 0.7, 0.0, PI, 0.0));
+    /// ```
+    pub fn arc_is_free(
+        &self,
+        center: Point2<f64>,
+        radius_m: f64,
+        start_angle_rad: f64,
+        sweep_rad: f64,
+        clearance_m: f64,
+    ) -> bool {
+        let res = self.grid.resolution_m();
+        let (cu, cv) = self.grid.to_cell_units(center);
+        let (r, c) = (radius_m / res, clearance_m / res);
+        let finite = cu.is_finite()
+            && cv.is_finite()
+            && start_angle_rad.is_finite()
+            && sweep_rad.is_finite();
+        if !(finite && r.is_finite() && r >= 0.0 && c.is_finite() && c >= 0.0) {
+            return false;
+        }
+        let length = r * sweep_rad.abs();
+        let dir = if sweep_rad >= 0.0 { 1.0 } else { -1.0 };
+        let angle_at = |sigma: f64| {
+            if r > 0.0 {
+                start_angle_rad + dir * sigma / r
+            } else {
+                start_angle_rad
+            }
+        };
+        let mut sigma = 0.0_f64;
+        loop {
+            let a = angle_at(sigma);
+            let (pu, pv) = (cu + r * a.cos(), cv + r * a.sin());
+            let free_radius = match self.dist2_at(floor_i64(pu), floor_i64(pv)) {
+                Some(d2) => (d2 as f64).sqrt() - c - SKIP_MARGIN_CELLS,
+                None => return false,
+            };
+            // Arc length bounds the distance along the arc, so a free disc covers that much arc.
+            if free_radius >= MIN_SKIP_CELLS {
+                if sigma + free_radius >= length {
+                    return true;
+                }
+                sigma += free_radius;
+            } else {
+                let end = (sigma + EXACT_STRETCH_CELLS).min(length);
+                let arc = CellArc {
+                    cu,
+                    cv,
+                    r,
+                    a0: a,
+                    sweep: dir * (end - sigma) / r.max(f64::MIN_POSITIVE),
+                };
+                let arc = if r > 0.0 {
+                    arc
+                } else {
+                    CellArc { sweep: 0.0, ..arc }
+                };
+                if !self.exact_arc_is_free(&arc, c) {
+                    return false;
+                }
+                if end >= length {
+                    return true;
+                }
+                sigma = end;
+            }
+        }
+    }
+
+    /// Exact test of a short arc (cell units) against every occupied square near its bounding box.
+    fn exact_arc_is_free(&self, arc: &CellArc, c: f64) -> bool {
+        let (lo_u, lo_v, hi_u, hi_v) = arc.bounding_box();
+        let pad = c + SLACK_CELLS;
+        let (x0, x1) = (floor_i64(lo_u - pad) - 1, floor_i64(hi_u + pad) + 1);
+        let (y0, y1) = (floor_i64(lo_v - pad) - 1, floor_i64(hi_v + pad) + 1);
+        let limit = c + SLACK_CELLS;
+        for jy in y0..=y1 {
+            for jx in x0..=x1 {
+                if self.grid.is_occupied(jx, jy)
+                    && arc.square_distance(jx as f64, jy as f64) <= limit
+                {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+/// A circular arc in cell units: centre, radius, start angle and signed sweep (radians).
+#[derive(Debug, Clone, Copy)]
+pub(super) struct CellArc {
+    pub(super) cu: f64,
+    pub(super) cv: f64,
+    pub(super) r: f64,
+    pub(super) a0: f64,
+    pub(super) sweep: f64,
+}
+
+/// Angular tolerance of "this angle lies on the arc"; it only widens the arc (conservative).
+pub(super) const ANGLE_SLACK_RAD: f64 = 1e-12;
+
+impl CellArc {
+    fn point(&self, a: f64) -> (f64, f64) {
+        (self.cu + self.r * a.cos(), self.cv + self.r * a.sin())
+    }
+
+    /// The arc as counter-clockwise: (start angle, non-negative sweep).
+    fn ccw(&self) -> (f64, f64) {
+        if self.sweep >= 0.0 {
+            (self.a0, self.sweep)
+        } else {
+            (self.a0 + self.sweep, -self.sweep)
+        }
+    }
+
+    fn contains_angle(&self, a: f64) -> bool {
+        let (start, sweep) = self.ccw();
+        let d = (a - start).rem_euclid(std::f64::consts::TAU);
+        d <= sweep + ANGLE_SLACK_RAD || d >= std::f64::consts::TAU - ANGLE_SLACK_RAD
+    }
+
+    fn endpoints(&self) -> [(f64, f64); 2] {
+        [self.point(self.a0), self.point(self.a0 + self.sweep)]
+    }
+
+    /// The circle's axis-extreme points that lie on the arc (at most 4, `None` for the others).
+    fn axis_extremes(&self) -> [Option<(f64, f64)>; 4] {
+        let mut out = [None; 4];
+        for (i, (a, du, dv)) in [
+            (0.0, 1.0, 0.0),
+            (0.5, 0.0, 1.0),
+            (1.0, -1.0, 0.0),
+            (1.5, 0.0, -1.0),
+        ]
+        .into_iter()
+        .enumerate()
+        {
+            if self.contains_angle(a * std::f64::consts::PI) {
+                out[i] = Some((self.cu + self.r * du, self.cv + self.r * dv));
+            }
+        }
+        out
+    }
+
+    fn bounding_box(&self) -> (f64, f64, f64, f64) {
+        let mut bb = (
+            f64::INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::NEG_INFINITY,
+        );
+        let points = self
+            .endpoints()
+            .into_iter()
+            .chain(self.axis_extremes().into_iter().flatten());
+        for (u, v) in points {
+            bb = (bb.0.min(u), bb.1.min(v), bb.2.max(u), bb.3.max(v));
+        }
+        bb
+    }
+
+    /// Exact distance from the arc to the closed unit square `[x, x+1] x [y, y+1]` (cells).
+    ///
+    /// 0 if they meet. Otherwise the closest pair has an arc endpoint, or a square corner (whose
+    /// nearest arc point is radial or an endpoint), or a point inside an edge, where the pair is
+    /// perpendicular to that axis-aligned edge and, being radial too, an axis-extreme arc point.
+    fn square_distance(&self, x: f64, y: f64) -> f64 {
+        let (x1, y1) = (x + 1.0, y + 1.0);
+        let ends = self.endpoints();
+        for &(u, v) in &ends {
+            if (x..=x1).contains(&u) && (y..=y1).contains(&v) {
+                return 0.0;
+            }
+        }
+        if self.crosses_box_edge(x, y, x1, y1) {
+            return 0.0;
+        }
+        let mut best2 = f64::INFINITY;
+        for (u, v) in ends
+            .into_iter()
+            .chain(self.axis_extremes().into_iter().flatten())
+        {
+            best2 = best2.min(point_box_dist2(u, v, x, y, x1, y1));
+        }
+        let mut best = best2.sqrt();
+        for (qx, qy) in [(x, y), (x1, y), (x, y1), (x1, y1)] {
+            let (du, dv) = (qx - self.cu, qy - self.cv);
+            let dc = (du * du + dv * dv).sqrt();
+            let d = if self.contains_angle(dv.atan2(du)) {
+                (dc - self.r).abs()
+            } else {
+                ends.iter()
+                    .map(|&(u, v)| ((qx - u).powi(2) + (qy - v).powi(2)).sqrt())
+                    .fold(f64::INFINITY, f64::min)
+            };
+            best = best.min(d);
+        }
+        best
+    }
+
+    /// Whether the arc crosses one of the four edges of the box.
+    fn crosses_box_edge(&self, x0: f64, y0: f64, x1: f64, y1: f64) -> bool {
+        let r2 = self.r * self.r;
+        // Vertical edges x = const, y in [y0, y1]; then horizontal ones.
+        for (fixed, lo, hi, vertical) in [
+            (x0, y0, y1, true),
+            (x1, y0, y1, true),
+            (y0, x0, x1, false),
+            (y1, x0, x1, false),
+        ] {
+            let (cf, co) = if vertical {
+                (self.cu, self.cv)
+            } else {
+                (self.cv, self.cu)
+            };
+            let d = fixed - cf;
+            let h2 = r2 - d * d;
+            if h2 < 0.0 {
+                continue;
+            }
+            let h = h2.sqrt();
+            for other in [co - h, co + h] {
+                if other >= lo && other <= hi {
+                    let (du, dv) = if vertical {
+                        (d, other - co)
+                    } else {
+                        (other - co, d)
+                    };
+                    if self.contains_angle(dv.atan2(du)) {
+                        return true;
+                    }
+                }
+            }
+        }
+        false
+    }
+}

@@ -1,0 +1,201 @@
+//! Exact clearance queries: does a disc of radius `clearance_m` swept along a segment touch an
+//! occupied cell? (DESIGN.md section 2.)
+//!
+//! "Touch" is the closed test: a segment is blocked when its distance to some occupied closed square
+//! is `<= clearance_m`. With `clearance_m = 0` a segment through the corner shared by an occupied
+//! square is blocked, which is the Moving AI rule (no corner cutting). Outside the map is occupied.
+//!
+//! How it is exact and fast:
+//! - Broad phase: a walk over every cell whose closed square the segment meets (a supercover, in
+//!   column or row strips, conservative by [`SLACK_CELLS`] so rounding never drops a touched cell).
+//! - Per cell, the exact squared distance in cells from the cell's square to the nearest occupied
+//!   square, precomputed once per map by an exact Euclidean distance transform (Felzenszwalb and
+//!   Huttenlocher) of the occupancy dilated by one cell. A cell farther than the clearance from
+//!   every obstacle is accepted without more work; an occupied cell rejects.
+//! - Narrow phase, only for the cells in between: the exact distance from the segment to each
+//!   occupied square within reach.
+
+mod arc;
+mod distance_transform;
+mod geometry;
+mod segment;
+
+use crate::grid::OccupancyGrid;
+use distance_transform::square_distance_transform;
+use nalgebra::Point2;
+
+/// Rounding slack of the supercover walk, in cells: a segment that passes within this distance of a
+/// cell's square is treated as touching it. It only ever makes the test more conservative.
+pub const SLACK_CELLS: f64 = 1e-6;
+
+/// Sphere-tracing steps stop this far (cells) short of the free radius, to absorb rounding.
+const SKIP_MARGIN_CELLS: f64 = 1e-6;
+/// Below this free radius (cells) the walk switches to the exact cell-by-cell test.
+const MIN_SKIP_CELLS: f64 = 1.0;
+/// Length (cells) of one exact stretch of the walk.
+const EXACT_STRETCH_CELLS: f64 = 2.0;
+
+/// `floor` for values well inside the i64 range, without a libm call.
+#[inline]
+fn floor_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) > x {
+        t - 1
+    } else {
+        t
+    }
+}
+
+/// `ceil` for values well inside the i64 range, without a libm call.
+#[inline]
+fn ceil_i64(x: f64) -> i64 {
+    let t = x as i64;
+    if (t as f64) < x {
+        t + 1
+    } else {
+        t
+    }
+}
+
+/// The obstacle model of one map: occupancy plus the exact square-to-square distance transform.
+///
+/// Build it once per map; every query borrows it immutably, so many threads may share one.
+///
+/// ```
+/// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+/// use nalgebra::Point2;
+/// // 3 x 3 free map with the centre cell occupied, 1 m cells.
+/// let mut cells = [false; 9];
+/// cells[4] = true;
+/// let grid = OccupancyGrid::new(3, 3, 1.0, Point2::origin(), &cells).unwrap();
+/// let map = ObstacleMap::new(&grid);
+/// // Along the bottom row: free with clearance 0.4 m, blocked with 0.5 m (it touches).
+/// assert!(map.segment_is_free(Point2::new(0.5, 0.5), Point2::new(2.5, 0.5), 0.4));
+/// assert!(!map.segment_is_free(Point2::new(0.5, 0.5), Point2::new(2.5, 0.5), 0.5));
+/// // A diagonal through the occupied cell's corner is blocked even with no clearance.
+/// assert!(!map.segment_is_free(Point2::new(0.5, 0.5), Point2::new(1.0, 1.0), 0.0));
+/// ```
+#[derive(Debug, Clone)]
+pub struct ObstacleMap {
+    grid: OccupancyGrid,
+    /// Squared distance, in cells, from each cell's square to the nearest occupied square (0 for
+    /// occupied cells and for cells touching one, the map border included).
+    square_dist2: Vec<u32>,
+    /// Unique per [`ObstacleMap::new`] call (a clone keeps it: same content), so a search index
+    /// can tell which map it was prepared for without hashing the cells.
+    id: u64,
+}
+
+static NEXT_MAP_ID: std::sync::atomic::AtomicU64 = std::sync::atomic::AtomicU64::new(1);
+
+impl ObstacleMap {
+    /// Builds the obstacle model of `grid` (one distance transform, O(cells)).
+    pub fn new(grid: &OccupancyGrid) -> Self {
+        let square_dist2 = square_distance_transform(grid);
+        ObstacleMap {
+            grid: grid.clone(),
+            square_dist2,
+            id: NEXT_MAP_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
+        }
+    }
+
+    /// Identity of this model (see the field), for caches keyed by map.
+    pub(crate) fn id(&self) -> u64 {
+        self.id
+    }
+
+    /// The map this model was built from.
+    pub fn grid(&self) -> &OccupancyGrid {
+        &self.grid
+    }
+
+    /// Exact distance in metres from cell `(ix, iy)`'s square to the nearest occupied square or the
+    /// map border (0 when they touch).
+    pub fn cell_clearance_m(&self, ix: usize, iy: usize) -> f64 {
+        let d2 = self.square_dist2[iy * self.grid.width() + ix];
+        (d2 as f64).sqrt() * self.grid.resolution_m()
+    }
+
+    /// Whether a disc of radius `clearance_m` centred at `p` stays clear of every occupied square
+    /// (touching counts as blocked).
+    pub fn point_is_free(&self, p: Point2<f64>, clearance_m: f64) -> bool {
+        self.segment_is_free(p, p, clearance_m)
+    }
+
+    /// Squared square distance of cell (ix, iy), `None` outside the map.
+    #[inline]
+    fn dist2_at(&self, ix: i64, iy: i64) -> Option<u32> {
+        let (w, h) = (self.grid.width() as i64, self.grid.height() as i64);
+        if ix < 0 || iy < 0 || ix >= w || iy >= h {
+            return None;
+        }
+        Some(self.square_dist2[(iy * w + ix) as usize])
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::geometry::Seg;
+    use super::segment::supercover;
+    use super::*;
+
+    fn brute_square_dist2(grid: &OccupancyGrid, ix: i64, iy: i64) -> i64 {
+        let mut best = i64::MAX;
+        for jy in -1..=grid.height() as i64 {
+            for jx in -1..=grid.width() as i64 {
+                if grid.is_occupied(jx, jy) {
+                    let dx = ((ix - jx).abs() - 1).max(0);
+                    let dy = ((iy - jy).abs() - 1).max(0);
+                    best = best.min(dx * dx + dy * dy);
+                }
+            }
+        }
+        best
+    }
+
+    #[test]
+    fn distance_transform_matches_brute_force() {
+        let mut seed = 12345u64;
+        for trial in 0..30 {
+            let (w, h) = (3 + trial % 17, 2 + (trial * 7) % 19);
+            let cells: Vec<bool> = (0..w * h)
+                .map(|_| {
+                    seed = seed
+                        .wrapping_mul(6364136223846793005)
+                        .wrapping_add(1442695040888963407);
+                    (seed >> 33) % 100 < 6
+                })
+                .collect();
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+            let map = ObstacleMap::new(&grid);
+            for iy in 0..h {
+                for ix in 0..w {
+                    assert_eq!(
+                        map.square_dist2[iy * w + ix] as i64,
+                        brute_square_dist2(&grid, ix as i64, iy as i64),
+                        "cell ({ix}, {iy}) of trial {trial}"
+                    );
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn supercover_includes_corner_touches() {
+        let seg = Seg {
+            u0: 0.5,
+            v0: 0.5,
+            u1: 1.5,
+            v1: 1.5,
+        };
+        let mut cells = Vec::new();
+        supercover(&seg, |i, j| {
+            cells.push((i, j));
+            true
+        });
+        for c in [(0, 0), (1, 0), (0, 1), (1, 1)] {
+            assert!(cells.contains(&c), "{c:?} missing from {cells:?}");
+        }
+        assert_eq!(cells.len(), 4);
+    }
+}

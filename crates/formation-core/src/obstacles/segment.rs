@@ -1,0 +1,150 @@
+//! The segment test: supercover walk, distance-transform skip, exact narrow phase (DESIGN.md
+//! section 2).
+
+use super::geometry::{segment_square_dist2, Seg};
+use super::*;
+
+impl ObstacleMap {
+    /// Whether a disc of radius `clearance_m` swept from `a` to `b` stays clear of every occupied
+    /// square; exact up to [`SLACK_CELLS`], in the conservative direction.
+    ///
+    /// A non-finite point or clearance gives `false`.
+    pub fn segment_is_free(&self, a: Point2<f64>, b: Point2<f64>, clearance_m: f64) -> bool {
+        let (u0, v0) = self.grid.to_cell_units(a);
+        let (u1, v1) = self.grid.to_cell_units(b);
+        let c = clearance_m / self.grid.resolution_m();
+        let finite = u0.is_finite() && v0.is_finite() && u1.is_finite() && v1.is_finite();
+        if !(finite && c.is_finite() && c >= 0.0) {
+            return false;
+        }
+        let (du, dv) = (u1 - u0, v1 - v0);
+        let len = (du * du + dv * dv).sqrt();
+        // Sphere tracing on the distance transform: every point within `D - c` of a point whose
+        // cell is `D` from all obstacles is free, so skip that stretch without looking at cells.
+        // Where the free radius is small, test the next stretch exactly cell by cell.
+        let mut t = 0.0_f64;
+        loop {
+            let (pu, pv) = (u0 + t * du, v0 + t * dv);
+            let (ix, iy) = (floor_i64(pu), floor_i64(pv));
+            let free_radius = match self.dist2_at(ix, iy) {
+                Some(d2) => (d2 as f64).sqrt() - c - SKIP_MARGIN_CELLS,
+                None => return false, // outside the map
+            };
+            if free_radius >= MIN_SKIP_CELLS {
+                if t * len + free_radius >= len {
+                    return true;
+                }
+                t += free_radius / len;
+            } else {
+                let t1 = if len > EXACT_STRETCH_CELLS {
+                    (t + EXACT_STRETCH_CELLS / len).min(1.0)
+                } else {
+                    1.0
+                };
+                let seg = Seg {
+                    u0: pu,
+                    v0: pv,
+                    u1: if t1 >= 1.0 { u1 } else { u0 + t1 * du },
+                    v1: if t1 >= 1.0 { v1 } else { v0 + t1 * dv },
+                };
+                if !self.exact_segment_is_free(&seg, c) {
+                    return false;
+                }
+                if t1 >= 1.0 {
+                    return true;
+                }
+                t = t1;
+            }
+        }
+    }
+
+    /// The exact supercover test of one segment (cell units, clearance `c` in cells).
+    fn exact_segment_is_free(&self, seg: &Seg, c: f64) -> bool {
+        if c == 0.0 {
+            supercover(seg, |ix, iy| !self.grid.is_occupied(ix, iy))
+        } else {
+            // Both comparisons keep SLACK_CELLS on the blocked side, so a segment that touches
+            // the inflated obstacle exactly (distance == clearance) stays blocked despite rounding.
+            let c2 = (c + SLACK_CELLS) * (c + SLACK_CELLS);
+            let unsafe_below = c2;
+            let reach = (c + SLACK_CELLS).floor() as i64 + 1;
+            supercover(seg, |ix, iy| {
+                if self.grid.is_occupied(ix, iy) {
+                    return false;
+                }
+                let d2 = self.square_dist2[iy as usize * self.grid.width() + ix as usize];
+                if d2 as f64 > unsafe_below {
+                    return true;
+                }
+                self.narrow_phase_clear(seg, ix, iy, reach, c2)
+            })
+        }
+    }
+
+    /// Exact test of the segment against every occupied square within `reach` cells of (ix, iy).
+    fn narrow_phase_clear(&self, seg: &Seg, ix: i64, iy: i64, reach: i64, c2: f64) -> bool {
+        for jy in iy - reach..=iy + reach {
+            for jx in ix - reach..=ix + reach {
+                if self.grid.is_occupied(jx, jy)
+                    && segment_square_dist2(seg, jx as f64, jy as f64) <= c2
+                {
+                    return false;
+                }
+            }
+        }
+        true
+    }
+}
+
+/// Visits every cell `(ix, iy)` whose closed square meets the segment, from its start towards its
+/// end, until `visit` returns `false`; returns `false` then, `true` if every cell passed.
+#[inline]
+pub(super) fn supercover(seg: &Seg, mut visit: impl FnMut(i64, i64) -> bool) -> bool {
+    let (du, dv) = (seg.u1 - seg.u0, seg.v1 - seg.v0);
+    if du.abs() >= dv.abs() {
+        strips(seg.u0, seg.v0, seg.u1, seg.v1, &mut visit)
+    } else {
+        strips(seg.v0, seg.u0, seg.v1, seg.u1, |j, i| visit(i, j))
+    }
+}
+
+/// Supercover in strips along the major axis `a` (|da| >= |db|): for each unit strip of `a` the
+/// segment crosses, the range of `b` it covers there.
+#[inline]
+pub(super) fn strips(
+    a0: f64,
+    b0: f64,
+    a1: f64,
+    b1: f64,
+    mut visit: impl FnMut(i64, i64) -> bool,
+) -> bool {
+    let (da, db) = (a1 - a0, b1 - b0);
+    let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
+    let first = ceil_i64(amin - SLACK_CELLS) - 1;
+    let last = floor_i64(amax + SLACK_CELLS);
+    let b_at = |a: f64| {
+        if da == 0.0 {
+            b0
+        } else {
+            b0 + (a - a0) * db / da
+        }
+    };
+    let column = |i: i64, visit: &mut dyn FnMut(i64, i64) -> bool| -> bool {
+        let lo = (i as f64).clamp(amin, amax);
+        let hi = ((i + 1) as f64).clamp(amin, amax);
+        let (bl, bh) = (b_at(lo), b_at(hi));
+        let (bmin, bmax) = if bl <= bh { (bl, bh) } else { (bh, bl) };
+        let jfirst = ceil_i64(bmin - SLACK_CELLS) - 1;
+        let jlast = floor_i64(bmax + SLACK_CELLS);
+        if db >= 0.0 {
+            (jfirst..=jlast).all(|j| visit(i, j))
+        } else {
+            (jfirst..=jlast).rev().all(|j| visit(i, j))
+        }
+    };
+    if da >= 0.0 {
+        (first..=last).all(|i| column(i, &mut visit))
+    } else {
+        (first..=last).rev().all(|i| column(i, &mut visit))
+    }
+}
