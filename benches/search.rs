@@ -1,41 +1,93 @@
-//! Criterion benchmark `search`: the loose A* + Algorithm 1 against exact grid A* peers on the
-//! longest bucket of standard Moving AI maps, all in the same run.
+//! Criterion benchmark `search`: our planners against grid and any-angle peers on Moving AI maps,
+//! all in the same run (issue 10, item 7).
 //!
 //! ```text
-//! cargo bench --bench search
+//! cargo bench --bench search                 # full run
+//! cargo bench --bench search -- --quick      # criterion's quick mode
+//! FORMATION_EXTRA_MAPS=/work/extra_maps cargo bench --bench search
 //! ```
 //!
-//! Planners, per map (each iteration solves every problem of the longest bucket once):
-//! - `loose_default`: [`SearchOptions::default`] (ring children, k = 4, Case-1 heuristic) + Algorithm 1;
-//! - `loose_compass_k8`: compass children, k = 8, otherwise default, + Algorithm 1;
-//! - `own_astar_k1`: our exact 8-connected A* ([`SearchOptions::exact_8_connected`]);
-//! - `pathfinding_astar`: the `pathfinding` crate's `astar`, 8-connected, octile heuristic, no corner cutting;
-//! - `grid_pathfinding_jps`: the `grid_pathfinding` crate's JPS. It lets diagonal moves cut blocked
-//!   corners, an easier problem than the others solve, and its paths are not comparable in length.
+//! Problems: per map, the 50 problems of the 5 longest buckets of its scenario. Maps: street
+//! (`Berlin_0_256`, `Berlin_0_512`), room (`32room_000`, `8room_000`), random (`random512-10-0`,
+//! `random512-40-0`), maze (`maze512-1-0`, `maze512-32-0`), game (`dao/brc202d`, `dao/den312d`).
+//! The shared set is read from `../shared/data/movingai`; `8room_000`, `random512-40-0` and
+//! `maze512-32-0` from the directory named by the environment variable `FORMATION_EXTRA_MAPS`
+//! (laid out as `maps/<set>/` and `scen/<set>/`, as `cargo run --example gen_maps` writes it).
+//! A map whose files are missing is skipped with a printed `SKIP` line.
+//! `FORMATION_BENCH_MAPS=Berlin_0_256,maze512-32-0` restricts the run to the maps named, and
+//! `FORMATION_BENCH_PLANNERS=polyanya,pathfinding_astar` to the planners named.
 //!
-//! Before timing, each planner's median and maximum length ratio to the scenario optimum are printed
-//! as `RATIO map=.. planner=.. median=.. max=.. solved=../..` lines.
+//! Planners (every row of ours is search + Algorithm 1, [`SearchWorkspace::reduce_path`]):
+//! - `ours_default_alg1`: [`SearchOptions::default`];
+//! - `ours_ring_k4_alg1`: the paper's ring children with `k = 4`, otherwise default (skipped,
+//!   with a note, while it is the same options as the default);
+//! - `ours_compass_k8_alg1`: the paper's compass children with `k = 8`, otherwise default;
+//! - `ours_exact8_alg1`: our exact 8-connected A* ([`SearchOptions::exact_8_connected`]);
+//! - `pathfinding_astar`: the `pathfinding` crate's `astar`, 8-connected, octile heuristic, no
+//!   corner cutting, with a successor function that allocates nothing (a fixed array, filtered);
+//! - `grid_pathfinding_jps`: the `grid_pathfinding` crate's JPS. It lets diagonal moves cut
+//!   blocked corners, an easier problem than the others solve, so its lengths can be shorter than
+//!   the scenario's optimum;
+//! - `polyanya`: the `polyanya` crate (any-angle, optimal on its mesh, `f32`). Its navigation mesh
+//!   is built here from the grid: free cells merged greedily into rectangles, every rectangle edge
+//!   split at the corners of its neighbours (T-junctions) so polygons share whole edges.
+//!
+//! Before timing, per map and planner, the run prints
+//! - `BUILD map=.. planner=.. ms=..`: what a planner builds once per map (our obstacle map and
+//!   workspace, the JPS grid with its components, the polyanya mesh), not part of the query times;
+//! - `RATIO map=.. planner=.. median=.. max=.. solved=../..`: path length over the scenario's
+//!   optimal 8-connected length;
+//! - `TIME map=.. planner=.. median_us=.. p95_us=..`: each problem timed once, as the `movingai`
+//!   example times it (median per query).
+//!
+//! Criterion then times each planner solving all 50 problems (throughput in problems), with
+//! `sample_size(10)` and a short measurement time. A full run takes about 15 minutes on a 2-vCPU VM
+//! (the paper's ring `k = 4` on the mazes dominates).
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 use formation::io::movingai::{find_scenario_map, load_map, load_scenario, ScenarioProblem};
 use formation::prelude::*;
+use glam::Vec2;
 use grid_pathfinding::PathingGrid;
 use grid_util::grid::ValueGrid;
 use grid_util::point::Point;
+use std::collections::HashMap;
 use std::hint::black_box;
 use std::path::{Path, PathBuf};
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
-const MAPS: [&str; 5] = [
-    "street/Berlin_0_512.map.scen",
-    "dao/brc202d.map.scen",
-    "room/32room_000.map.scen",
-    "random/random512-10-0.map.scen",
-    "maze/maze512-1-0.map.scen",
+/// Where a map's files live.
+#[derive(Clone, Copy)]
+enum Source {
+    Shared,
+    Extra,
+}
+
+const MAPS: [(Source, &str, &str); 10] = [
+    (Source::Shared, "street", "Berlin_0_256"),
+    (Source::Shared, "street", "Berlin_0_512"),
+    (Source::Shared, "room", "32room_000"),
+    (Source::Extra, "room", "8room_000"),
+    (Source::Shared, "random", "random512-10-0"),
+    (Source::Extra, "random", "random512-40-0"),
+    (Source::Shared, "maze", "maze512-1-0"),
+    (Source::Extra, "maze", "maze512-32-0"),
+    (Source::Shared, "dao", "brc202d"),
+    (Source::Shared, "dao", "den312d"),
 ];
 
-fn shared() -> PathBuf {
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/movingai/scen")
+/// Problems per map: those of the longest `LONGEST_BUCKETS` buckets.
+const LONGEST_BUCKETS: usize = 5;
+
+fn scen_root(source: Source) -> Option<PathBuf> {
+    match source {
+        Source::Shared => {
+            Some(Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/movingai/scen"))
+        }
+        Source::Extra => {
+            std::env::var_os("FORMATION_EXTRA_MAPS").map(|d| PathBuf::from(d).join("scen"))
+        }
+    }
 }
 
 struct Case {
@@ -44,55 +96,49 @@ struct Case {
     problems: Vec<ScenarioProblem>,
 }
 
-fn load_case(rel: &str) -> Case {
-    let scen = shared().join(rel);
-    let all = load_scenario(&scen).unwrap_or_else(|e| panic!("{e}"));
-    let last = all.iter().map(|p| p.bucket).max().expect("no problems");
-    let problems: Vec<_> = all.into_iter().filter(|p| p.bucket == last).collect();
-    let grid =
-        load_map(find_scenario_map(&scen, &problems[0].map).expect("map not found")).unwrap();
-    let name = Path::new(rel)
-        .file_name()
-        .unwrap()
-        .to_string_lossy()
-        .replace(".map.scen", "");
-    Case {
-        name,
+/// The map and the problems of its longest buckets, or why they cannot be loaded.
+fn load_case(source: Source, set: &str, name: &str) -> Result<Case, String> {
+    let root = scen_root(source).ok_or("FORMATION_EXTRA_MAPS is not set")?;
+    let scen = root.join(set).join(format!("{name}.map.scen"));
+    let all = load_scenario(&scen).map_err(|e| e.to_string())?;
+    let mut buckets: Vec<u32> = all.iter().map(|p| p.bucket).collect();
+    buckets.sort_unstable();
+    buckets.dedup();
+    let first = buckets[buckets.len().saturating_sub(LONGEST_BUCKETS)..]
+        .first()
+        .copied()
+        .ok_or("no problems")?;
+    let problems: Vec<_> = all.into_iter().filter(|p| p.bucket >= first).collect();
+    let map = find_scenario_map(&scen, &problems[0].map)
+        .ok_or_else(|| format!("map `{}` of {} not found", problems[0].map, scen.display()))?;
+    let grid = load_map(map).map_err(|e| e.to_string())?;
+    Ok(Case {
+        name: name.to_string(),
         grid,
         problems,
-    }
+    })
 }
 
-/// Cell (x, text row) of a scenario point, in the peers' coordinates (y down, as the text).
+/// Cell (x, text row) of a scenario point, in the grid peers' coordinates (y down, as the text).
 fn cell(p: (usize, usize)) -> (i32, i32) {
     (p.0 as i32, p.1 as i32)
 }
 
-struct Peers {
+/// The free cells in text-row order (y down), as the grid peers index them.
+struct FreeCells {
     free: Vec<bool>,
     w: i32,
     h: i32,
-    jps: PathingGrid,
 }
 
-impl Peers {
+impl FreeCells {
     fn new(grid: &OccupancyGrid) -> Self {
         let (w, h) = (grid.width() as i32, grid.height() as i32);
-        // Text-row order (y down) as the scenario files count.
-        let free: Vec<bool> = (0..h)
+        let free = (0..h)
             .flat_map(|r| (0..w).map(move |x| (x, r)))
             .map(|(x, r)| !grid.is_occupied(x as i64, (h - 1 - r) as i64))
             .collect();
-        let mut jps = PathingGrid::new(w as usize, h as usize, false);
-        for r in 0..h {
-            for x in 0..w {
-                if !free[(r * w + x) as usize] {
-                    jps.set(x, r, true);
-                }
-            }
-        }
-        jps.generate_components();
-        Peers { free, w, h, jps }
+        FreeCells { free, w, h }
     }
 
     fn is_free(&self, x: i32, y: i32) -> bool {
@@ -103,6 +149,16 @@ impl Peers {
     fn pathfinding_astar(&self, s: (i32, i32), g: (i32, i32)) -> Option<f64> {
         const STRAIGHT: u64 = 1_000_000;
         const DIAGONAL: u64 = 1_414_214;
+        const MOVES: [(i32, i32); 8] = [
+            (1, 0),
+            (-1, 0),
+            (0, 1),
+            (0, -1),
+            (1, 1),
+            (1, -1),
+            (-1, 1),
+            (-1, -1),
+        ];
         let octile = |&(x, y): &(i32, i32)| {
             let (dx, dy) = (
                 (x - g.0).unsigned_abs() as u64,
@@ -112,132 +168,303 @@ impl Peers {
             // Floor of the exact octile distance keeps the heuristic admissible.
             lo * 1_414_213 + (hi - lo) * STRAIGHT
         };
+        // A fixed array filtered lazily: no allocation per expansion.
         let successors = |&(x, y): &(i32, i32)| {
-            let mut out = Vec::with_capacity(8);
-            for (dx, dy) in [
-                (1, 0),
-                (-1, 0),
-                (0, 1),
-                (0, -1),
-                (1, 1),
-                (1, -1),
-                (-1, 1),
-                (-1, -1),
-            ] {
+            MOVES.into_iter().filter_map(move |(dx, dy)| {
                 let (nx, ny) = (x + dx, y + dy);
                 if !self.is_free(nx, ny) {
-                    continue;
+                    return None;
                 }
-                if dx != 0 && dy != 0 {
-                    if !(self.is_free(x + dx, y) && self.is_free(x, y + dy)) {
-                        continue;
-                    }
-                    out.push(((nx, ny), DIAGONAL));
-                } else {
-                    out.push(((nx, ny), STRAIGHT));
+                if dx == 0 || dy == 0 {
+                    return Some(((nx, ny), STRAIGHT));
                 }
-            }
-            out
+                (self.is_free(x + dx, y) && self.is_free(x, y + dy)).then_some(((nx, ny), DIAGONAL))
+            })
         };
         let (path, _) = pathfinding::directed::astar::astar(&s, successors, octile, |p| *p == g)?;
-        Some(cells_length(path.iter().copied()))
-    }
-
-    fn jps(&self, s: (i32, i32), g: (i32, i32)) -> Option<f64> {
-        let path =
-            self.jps
-                .get_path_single_goal(Point::new(s.0, s.1), Point::new(g.0, g.1), false)?;
-        Some(cells_length(path.iter().map(|p| (p.x, p.y))))
+        Some(cells_length(&path))
     }
 }
 
-fn cells_length(cells: impl Iterator<Item = (i32, i32)>) -> f64 {
-    let pts: Vec<(i32, i32)> = cells.collect();
-    pts.windows(2)
+fn jps_grid(free: &FreeCells) -> PathingGrid {
+    let mut jps = PathingGrid::new(free.w as usize, free.h as usize, false);
+    for r in 0..free.h {
+        for x in 0..free.w {
+            if !free.is_free(x, r) {
+                jps.set(x, r, true);
+            }
+        }
+    }
+    jps.generate_components();
+    jps
+}
+
+fn jps(grid: &PathingGrid, s: (i32, i32), g: (i32, i32)) -> Option<f64> {
+    let path = grid.get_path_single_goal(Point::new(s.0, s.1), Point::new(g.0, g.1), false)?;
+    let cells: Vec<(i32, i32)> = path.iter().map(|p| (p.x, p.y)).collect();
+    Some(cells_length(&cells))
+}
+
+fn cells_length(cells: &[(i32, i32)]) -> f64 {
+    cells
+        .windows(2)
         .map(|w| (((w[1].0 - w[0].0).pow(2) + (w[1].1 - w[0].1).pow(2)) as f64).sqrt())
         .sum()
 }
 
-fn loose(
+/// A polyanya navigation mesh of the free cells (x right, y up, one unit per cell, as the
+/// world frame of [`load_map`]): greedy maximal rectangles, with the edges split at T-junctions.
+fn polyanya_mesh(grid: &OccupancyGrid) -> Result<polyanya::Mesh, String> {
+    let (w, h) = (grid.width(), grid.height());
+    let mut used = vec![false; w * h];
+    let open = |used: &[bool], x: usize, y: usize| {
+        !used[y * w + x] && !grid.is_occupied(x as i64, y as i64)
+    };
+    // Rectangles [x0, x1) x [y0, y1) in cells.
+    let mut rects: Vec<[usize; 4]> = Vec::new();
+    for y0 in 0..h {
+        for x0 in 0..w {
+            if !open(&used, x0, y0) {
+                continue;
+            }
+            let mut x1 = x0 + 1;
+            while x1 < w && open(&used, x1, y0) {
+                x1 += 1;
+            }
+            let mut y1 = y0 + 1;
+            while y1 < h && (x0..x1).all(|x| open(&used, x, y1)) {
+                y1 += 1;
+            }
+            for y in y0..y1 {
+                used[y * w + x0..y * w + x1].fill(true);
+            }
+            rects.push([x0, y0, x1, y1]);
+        }
+    }
+    let mut index: HashMap<(usize, usize), u32> = HashMap::new();
+    for &[x0, y0, x1, y1] in &rects {
+        for corner in [(x0, y0), (x1, y0), (x1, y1), (x0, y1)] {
+            let next = index.len() as u32;
+            index.entry(corner).or_insert(next);
+        }
+    }
+    let mut vertex_polygons: Vec<Vec<u32>> = vec![Vec::new(); index.len()];
+    let mut polygons = Vec::with_capacity(rects.len());
+    for (p, &[x0, y0, x1, y1]) in rects.iter().enumerate() {
+        // Counter-clockwise boundary, every lattice point on it that is some rectangle's corner.
+        let boundary = (x0..x1)
+            .map(|x| (x, y0))
+            .chain((y0..y1).map(|y| (x1, y)))
+            .chain((x0 + 1..=x1).rev().map(|x| (x, y1)))
+            .chain((y0 + 1..=y1).rev().map(|y| (x0, y)));
+        let vertices: Vec<u32> = boundary.filter_map(|q| index.get(&q).copied()).collect();
+        for &v in &vertices {
+            vertex_polygons[v as usize].push(p as u32);
+        }
+        polygons.push(vertices);
+    }
+    // A polygon with at most one neighbour across an edge is a dead end ("one way").
+    let mut edges: HashMap<(u32, u32), u32> = HashMap::new();
+    for vs in &polygons {
+        for i in 0..vs.len() {
+            let (a, b) = (vs[i], vs[(i + 1) % vs.len()]);
+            *edges.entry((a.min(b), a.max(b))).or_default() += 1;
+        }
+    }
+    let polygons: Vec<polyanya::Polygon> = polygons
+        .into_iter()
+        .map(|vs| {
+            let shared = (0..vs.len())
+                .filter(|&i| {
+                    let (a, b) = (vs[i], vs[(i + 1) % vs.len()]);
+                    edges[&(a.min(b), a.max(b))] == 2
+                })
+                .count();
+            polyanya::Polygon::new(vs, shared <= 1)
+        })
+        .collect();
+    let mut coords = vec![Vec2::ZERO; index.len()];
+    for (&(x, y), &v) in &index {
+        coords[v as usize] = Vec2::new(x as f32, y as f32);
+    }
+    let vertices = coords
+        .into_iter()
+        .zip(vertex_polygons)
+        .map(|(c, ps)| polyanya::Vertex::new(c, ps))
+        .collect();
+    let mut mesh = polyanya::Mesh::new(vertices, polygons).map_err(|e| e.to_string())?;
+    // Orders each vertex's polygons counter-clockwise and marks the obstacle gaps between them.
+    mesh.reorder_neighbors_ccw_and_fix_corners();
+    Ok(mesh)
+}
+
+fn polyanya_length(mesh: &polyanya::Mesh, p: &ScenarioProblem) -> Option<f64> {
+    let (s, g) = (p.start_point(), p.goal_point());
+    let path = mesh.path(
+        Vec2::new(s.x as f32, s.y as f32),
+        Vec2::new(g.x as f32, g.y as f32),
+    )?;
+    Some(path.length as f64)
+}
+
+fn ours(
     map: &ObstacleMap,
     ws: &mut SearchWorkspace,
     p: &ScenarioProblem,
     opts: &SearchOptions,
-    reduce: bool,
 ) -> Option<f64> {
     search(ws, map, p.start_point(), p.goal_point(), opts).ok()?;
-    if reduce {
-        ws.reduce_path(map, opts.clearance_m).ok()?;
-    }
+    ws.reduce_path(map, opts.clearance_m).ok()?;
     Some(polyline_length(ws.path()))
 }
 
+fn median_max(mut v: Vec<f64>) -> (f64, f64) {
+    v.sort_by(f64::total_cmp);
+    (
+        v.get(v.len() / 2).copied().unwrap_or(f64::NAN),
+        v.last().copied().unwrap_or(f64::NAN),
+    )
+}
+
 fn report_ratios(case: &str, planner: &str, lengths: &[Option<f64>], problems: &[ScenarioProblem]) {
-    let mut r: Vec<f64> = lengths
+    let r: Vec<f64> = lengths
         .iter()
         .zip(problems)
         .filter_map(|(l, p)| l.map(|l| l / p.optimal_length))
         .collect();
-    r.sort_by(f64::total_cmp);
-    let median = r.get(r.len() / 2).copied().unwrap_or(f64::NAN);
+    let solved = r.len();
+    let (median, max) = median_max(r);
     println!(
-        "RATIO map={case} planner={planner} median={median:.4} max={:.4} solved={}/{}",
-        r.last().copied().unwrap_or(f64::NAN),
-        r.len(),
+        "RATIO map={case} planner={planner} median={median:.4} max={max:.4} solved={solved}/{}",
         problems.len()
     );
+}
+
+fn report_times(case: &str, planner: &str, plan: &mut Planner<'_>, n: usize) {
+    let mut us: Vec<f64> = (0..n)
+        .map(|i| {
+            let t0 = Instant::now();
+            black_box(plan(i));
+            t0.elapsed().as_secs_f64() * 1e6
+        })
+        .collect();
+    us.sort_by(f64::total_cmp);
+    let p95 = us[((us.len() - 1) as f64 * 0.95).round() as usize];
+    println!(
+        "TIME map={case} planner={planner} median_us={:.1} p95_us={p95:.1}",
+        us[us.len() / 2]
+    );
+}
+
+/// Runs `build`, printing its wall time as a `BUILD` line.
+fn timed_build<T>(case: &str, planner: &str, build: impl FnOnce() -> T) -> T {
+    let t0 = Instant::now();
+    let out = build();
+    println!(
+        "BUILD map={case} planner={planner} ms={:.1}",
+        t0.elapsed().as_secs_f64() * 1e3
+    );
+    out
 }
 
 /// A planner under test: problem index to path length (`None` if unsolved).
 type Planner<'a> = Box<dyn FnMut(usize) -> Option<f64> + 'a>;
 
 fn bench_search(c: &mut Criterion) {
-    let compass = SearchOptions {
+    let default = SearchOptions::default();
+    let ring_k4 = SearchOptions {
+        children: Children::Ring,
+        k: 4,
+        ..SearchOptions::default()
+    };
+    let compass_k8 = SearchOptions {
         children: Children::Compass,
         k: 8,
         ..SearchOptions::default()
     };
     let exact = SearchOptions::exact_8_connected();
-    for rel in MAPS {
-        let case = load_case(rel);
-        let map = ObstacleMap::new(&case.grid);
-        let new_ws = || SearchWorkspace::new(case.grid.width(), case.grid.height()).unwrap();
-        let (mut ws1, mut ws2, mut ws3) = (new_ws(), new_ws(), new_ws());
-        let peers = Peers::new(&case.grid);
+    if ring_k4 == default {
+        println!("NOTE ours_ring_k4_alg1 is SearchOptions::default() today: reported as ours_default_alg1");
+    }
+    let only = std::env::var("FORMATION_BENCH_MAPS").ok();
+    for (source, set, name) in MAPS {
+        if only
+            .as_deref()
+            .is_some_and(|o| !o.split(',').any(|m| m == name))
+        {
+            continue;
+        }
+        let case = match load_case(source, set, name) {
+            Ok(case) => case,
+            Err(e) => {
+                println!("SKIP map={name}: {e}");
+                continue;
+            }
+        };
+        let cn = case.name.as_str();
+        let (w, h) = (case.grid.width(), case.grid.height());
+        let map = timed_build(cn, "ours_obstacle_map", || ObstacleMap::new(&case.grid));
+        let new_ws = || SearchWorkspace::new(w, h).expect("a Moving AI map fits a workspace");
+        let first = timed_build(cn, "ours_workspace", new_ws);
+        let mut wss = [first, new_ws(), new_ws(), new_ws()];
+        let free = FreeCells::new(&case.grid);
+        let jps_grid = timed_build(cn, "grid_pathfinding_jps", || jps_grid(&free));
+        let mesh = match timed_build(cn, "polyanya", || polyanya_mesh(&case.grid)) {
+            Ok(m) => Some(m),
+            Err(e) => {
+                println!("SKIP map={cn} planner=polyanya: mesh rejected: {e}");
+                None
+            }
+        };
         let ps = &case.problems;
         let ends: Vec<_> = ps.iter().map(|p| (cell(p.start), cell(p.goal))).collect();
 
-        let planners: [(&str, Planner<'_>); 5] = [
-            (
-                "loose_default",
-                Box::new(|i| loose(&map, &mut ws1, &ps[i], &SearchOptions::default(), true)),
-            ),
-            (
-                "loose_compass_k8",
-                Box::new(|i| loose(&map, &mut ws2, &ps[i], &compass, true)),
-            ),
-            (
-                "own_astar_k1",
-                Box::new(|i| loose(&map, &mut ws3, &ps[i], &exact, false)),
-            ),
-            (
-                "pathfinding_astar",
-                Box::new(|i| peers.pathfinding_astar(ends[i].0, ends[i].1)),
-            ),
-            (
-                "grid_pathfinding_jps",
-                Box::new(|i| peers.jps(ends[i].0, ends[i].1)),
-            ),
-        ];
-        let mut group = c.benchmark_group(format!("search/{}", case.name));
+        let [ws1, ws2, ws3, ws4] = &mut wss;
+        let mut planners: Vec<(&str, Planner<'_>)> = vec![(
+            "ours_default_alg1",
+            Box::new(|i| ours(&map, ws1, &ps[i], &default)),
+        )];
+        if ring_k4 != default {
+            planners.push((
+                "ours_ring_k4_alg1",
+                Box::new(|i| ours(&map, ws2, &ps[i], &ring_k4)),
+            ));
+        }
+        planners.push((
+            "ours_compass_k8_alg1",
+            Box::new(|i| ours(&map, ws3, &ps[i], &compass_k8)),
+        ));
+        planners.push((
+            "ours_exact8_alg1",
+            Box::new(|i| ours(&map, ws4, &ps[i], &exact)),
+        ));
+        planners.push((
+            "pathfinding_astar",
+            Box::new(|i| free.pathfinding_astar(ends[i].0, ends[i].1)),
+        ));
+        planners.push((
+            "grid_pathfinding_jps",
+            Box::new(|i| jps(&jps_grid, ends[i].0, ends[i].1)),
+        ));
+        if let Some(mesh) = &mesh {
+            planners.push(("polyanya", Box::new(|i| polyanya_length(mesh, &ps[i]))));
+        }
+
+        let mut group = c.benchmark_group(format!("search/{cn}"));
         group.throughput(Throughput::Elements(ps.len() as u64));
         group.sample_size(10);
-        group.warm_up_time(Duration::from_millis(500));
-        group.measurement_time(Duration::from_secs(3));
-        for (name, mut plan) in planners {
+        group.warm_up_time(Duration::from_millis(300));
+        group.measurement_time(Duration::from_secs(2));
+        let keep = std::env::var("FORMATION_BENCH_PLANNERS").ok();
+        planners.retain(|(planner, _)| {
+            keep.as_deref()
+                .is_none_or(|k| k.split(',').any(|p| p == *planner))
+        });
+        for (planner, mut plan) in planners {
             let lengths: Vec<Option<f64>> = (0..ps.len()).map(&mut plan).collect();
-            report_ratios(&case.name, name, &lengths, ps);
-            group.bench_function(BenchmarkId::new(name, ps.len()), |b| {
+            report_ratios(cn, planner, &lengths, ps);
+            report_times(cn, planner, &mut plan, ps.len());
+            group.bench_function(BenchmarkId::new(planner, ps.len()), |b| {
                 b.iter(|| {
                     for i in 0..ps.len() {
                         black_box(plan(i));

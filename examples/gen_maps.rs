@@ -2,7 +2,7 @@
 //! 40 % obstacles, mazes with wide corridors, and small rooms (DESIGN.md section 2 for the format).
 //!
 //! ```text
-//! cargo run --release --example gen_maps -- [--out DIR] [--seed S] [--only NAME]
+//! cargo run --release --example gen_maps -- [--out DIR] [--seed S] [--only NAME] [--verify-every N]
 //! ```
 //!
 //! Writes `DIR/maps/<set>/<name>.map` and `DIR/scen/<set>/<name>.map.scen` (default `DIR` is
@@ -17,9 +17,11 @@
 //! Every map is 512 x 512, `type octile`, `.` free and `@` blocked. A scenario holds problems
 //! between distinct free cells of the largest connected component, in buckets `floor(optimal / 4)`
 //! with 10 problems each, every bucket from 0 up to the longest one that could be filled. The
-//! optimal length (8-connected, diagonals sqrt 2, no corner cutting) is that of our exact search
-//! ([`SearchOptions::exact_8_connected`]); it must agree with the generator's own Dijkstra to
-//! 1e-6, and every 50th problem also with the `pathfinding` crate's A*, or the run fails.
+//! optimal length (8-connected, diagonals sqrt 2, no corner cutting) is that of the generator's
+//! Dijkstra, checked against our exact search ([`SearchOptions::exact_8_connected`]) to 1e-6 on
+//! every problem of the 5 longest buckets and every `N`-th other one (default `N = 1`: all), and
+//! every 50th checked problem also against the `pathfinding` crate's A*; a mismatch fails the run.
+//! (`N = 1` takes about 20 minutes for a wide-corridor maze, whose buckets run to about 800.)
 //! Everything is deterministic from the seed (default 1).
 
 use formation::io::movingai::{parse_map, ScenarioProblem};
@@ -431,7 +433,13 @@ const SPECS: [Spec; 6] = [
     },
 ];
 
-fn generate(out: &Path, seed: u64, index: usize, spec: &Spec) -> Result<String, String> {
+fn generate(
+    out: &Path,
+    seed: u64,
+    index: usize,
+    spec: &Spec,
+    verify_every: usize,
+) -> Result<String, String> {
     let t0 = Instant::now();
     let mut rng = Rng(seed ^ (index as u64 + 1).wrapping_mul(0xA24B_AED4_963E_E407));
     let map = (spec.build)(&mut rng);
@@ -445,9 +453,22 @@ fn generate(out: &Path, seed: u64, index: usize, spec: &Spec) -> Result<String, 
     let mut ws = SearchWorkspace::new(SIDE, SIDE).map_err(|e| e.to_string())?;
     let exact = SearchOptions::exact_8_connected();
     let mut scen = String::from("version 1\n");
-    let mut count = 0;
+    let (mut count, mut checked) = (0, 0);
+    let long = buckets.len().saturating_sub(5);
     for (b, problems) in buckets.iter().enumerate() {
-        for &(s, g, dijkstra_len) in problems {
+        for &(s, g, len) in problems {
+            count += 1;
+            let _ = writeln!(
+                scen,
+                "{b}\t{file}\t{SIDE}\t{SIDE}\t{}\t{}\t{}\t{}\t{len:.8}",
+                s % SIDE,
+                s / SIDE,
+                g % SIDE,
+                g / SIDE
+            );
+            if b < long && (count - 1) % verify_every != 0 {
+                continue;
+            }
             let p = ScenarioProblem {
                 bucket: b as u32,
                 map: file.clone(),
@@ -459,14 +480,14 @@ fn generate(out: &Path, seed: u64, index: usize, spec: &Spec) -> Result<String, 
             };
             let stats = search(&mut ws, &obstacles, p.start_point(), p.goal_point(), &exact)
                 .map_err(|e| format!("{}: exact search failed: {e}", spec.name))?;
-            let len = stats.length_m;
-            if (len - dijkstra_len).abs() > 1e-6 {
+            let exact_len = stats.length_m;
+            if (exact_len - len).abs() > 1e-6 {
                 return Err(format!(
-                    "{}: {:?} -> {:?}: exact search {len} but Dijkstra {dijkstra_len}",
+                    "{}: {:?} -> {:?}: exact search {exact_len} but Dijkstra {len}",
                     spec.name, p.start, p.goal
                 ));
             }
-            if count % 50 == 0 {
+            if checked % 50 == 0 {
                 let pf = pathfinding_length(&map, s, g).ok_or("pathfinding found no path")?;
                 if (pf - len).abs() > 1e-3 {
                     return Err(format!(
@@ -475,12 +496,7 @@ fn generate(out: &Path, seed: u64, index: usize, spec: &Spec) -> Result<String, 
                     ));
                 }
             }
-            count += 1;
-            let _ = writeln!(
-                scen,
-                "{b}\t{file}\t{SIDE}\t{SIDE}\t{}\t{}\t{}\t{}\t{len:.8}",
-                p.start.0, p.start.1, p.goal.0, p.goal.1
-            );
+            checked += 1;
         }
     }
     let map_path = out.join("maps").join(spec.set).join(&file);
@@ -492,7 +508,7 @@ fn generate(out: &Path, seed: u64, index: usize, spec: &Spec) -> Result<String, 
     }
     let free = map.blocked.iter().filter(|b| !**b).count();
     Ok(format!(
-        "{} free={:.3} component={:.3} problems={count} buckets={} longest_optimal={:.2} seconds={:.1}\n{}",
+        "{} free={:.3} component={:.3} problems={count} checked_by_exact_search={checked} buckets={} longest_optimal={:.2} seconds={:.1}\n{}",
         map_path.display(),
         free as f64 / (SIDE * SIDE) as f64,
         comp.len() as f64 / (SIDE * SIDE) as f64,
@@ -509,6 +525,7 @@ fn generate(out: &Path, seed: u64, index: usize, spec: &Spec) -> Result<String, 
 fn main() -> ExitCode {
     let mut it = std::env::args().skip(1);
     let (mut out, mut seed, mut only) = (PathBuf::from("extra_maps"), 1u64, None);
+    let mut verify_every = 1usize;
     while let Some(a) = it.next() {
         let value = it.next();
         match (a.as_str(), value) {
@@ -521,9 +538,16 @@ fn main() -> ExitCode {
                 }
             },
             ("--only", Some(v)) => only = Some(v),
+            ("--verify-every", Some(v)) => match v.parse() {
+                Ok(n) if n >= 1 => verify_every = n,
+                _ => {
+                    eprintln!("error: --verify-every `{v}` is not a whole number >= 1");
+                    return ExitCode::from(2);
+                }
+            },
             _ => {
                 eprintln!(
-                    "usage: gen_maps [--out DIR] [--seed S] [--only NAME]  (names: {})",
+                    "usage: gen_maps [--out DIR] [--seed S] [--only NAME] [--verify-every N]  (names: {})",
                     SPECS.map(|s| s.name).join(", ")
                 );
                 return ExitCode::from(2);
@@ -534,7 +558,7 @@ fn main() -> ExitCode {
         if only.as_deref().is_some_and(|o| o != spec.name) {
             continue;
         }
-        match generate(&out, seed, i, spec) {
+        match generate(&out, seed, i, spec, verify_every) {
             Ok(line) => println!("{line}"),
             Err(e) => {
                 eprintln!("error: {e}");
