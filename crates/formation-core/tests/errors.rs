@@ -270,6 +270,7 @@ fn no_path_reports_every_k_tried() {
         G,
         &SearchOptions {
             k: 4,
+            children: Children::Ring,
             ..Default::default()
         },
     )
@@ -289,6 +290,7 @@ fn no_path_reports_every_k_tried() {
         G,
         &SearchOptions {
             reduce_k: false,
+            children: Children::Ring,
             ..Default::default()
         },
     )

@@ -108,5 +108,5 @@ const GOLDEN_A: (usize, u64) = (8514, 6253166051708515109);
 const GOLDEN_B: (usize, u64) = (7614, 17587649532956895750);
 // The two Moving AI digests were updated when the default search became jump point search with
 // corner tightening (issue 10): different, shorter way-points.
-const GOLDEN_DEN312D: (usize, u64) = (158, 6861623642792640359);
-const GOLDEN_BERLIN_256: (usize, u64) = (160, 1213756314659423520);
+const GOLDEN_DEN312D: (usize, u64) = (158, 12590921860856487459);
+const GOLDEN_BERLIN_256: (usize, u64) = (160, 17675208866787009506);

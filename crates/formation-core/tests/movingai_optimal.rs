@@ -74,9 +74,9 @@ fn check_default(rel: &str, step: usize) -> f64 {
         assert!(!stats.fallback, "{rel} problem {i}: fell back");
         ws.reduce_path(&map, 0.0).unwrap();
         let len = polyline_length(ws.path());
-        // The published optima are printed with 8 decimals.
+        // The published optima are rounded to 4-8 decimals (arena: 1.41421, den312d: 13.4142).
         assert!(
-            len <= p.optimal_length + 1e-6,
+            len <= p.optimal_length + 1e-4,
             "{rel} problem {i}: length {len} above the optimum {}",
             p.optimal_length
         );

@@ -133,7 +133,8 @@ fn benchmark_maps_give_oracle_free_paths() {
                     // The jump search is octile-optimal and Algorithm 1 only shortens.
                     assert!(!stats.fallback, "{rel}: a point robot needs no fallback");
                     assert!(
-                        len <= p.optimal_length * (1.0 + 1e-9),
+                        // The published optima are rounded to 4 decimals (den312d: 13.4142).
+                        len <= p.optimal_length + 1e-4,
                         "{rel}: {len} above the octile optimum {}",
                         p.optimal_length
                     );
@@ -222,9 +223,9 @@ fn goal_visibility_never_lengthens_exact_search() {
 fn block_pruning_stays_complete() {
     let mut rng = Rng(11);
     let (mut both, mut pruned_fewer) = (0, 0);
-    for _ in 0..60 {
+    for _ in 0..200 {
         let (w, h) = (20 + rng.below(30), 20 + rng.below(30));
-        let density = rng.range(0.1, 0.35);
+        let density = rng.range(0.05, 0.3);
         let grid = random_grid(&mut rng, w, h, density, 1.0);
         let map = ObstacleMap::new(&grid);
         let mut ws = SearchWorkspace::new(w, h).unwrap();
@@ -254,7 +255,7 @@ fn block_pruning_stays_complete() {
             pruned_fewer += 1;
         }
     }
-    assert!(both > 20, "{both}");
+    assert!(both > 40, "{both}");
     // It is there to save expansions: most queries must see it do so.
     assert!(pruned_fewer * 2 > both, "{pruned_fewer} of {both}");
 }

@@ -80,15 +80,16 @@ fn default_search_state_fits_16_bytes_per_cell() {
         }
         let held = live() - before;
         let per_cell = held as f64 / cells;
-        eprintln!(
-            "{rel}: {held} bytes held, {per_cell:.2} per cell ({} queries)",
-            queries.len()
-        );
         assert!(per_cell <= 16.0, "{rel}: {per_cell} bytes per cell");
         // The workspace's own account agrees with what was allocated.
         assert_eq!(ws.bytes() as i64, held, "{rel}");
         drop(ws);
         assert_eq!(live(), before, "{rel}: the workspace frees what it took");
+        // Printed last: the first write to stderr allocates a buffer of its own.
+        eprintln!(
+            "{rel}: {held} bytes held, {per_cell:.2} per cell ({} queries)",
+            queries.len()
+        );
     }
 }
 

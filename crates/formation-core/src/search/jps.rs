@@ -17,8 +17,8 @@
 //!   so ([`super::SearchStats::fallback`]).
 //!
 //! Memory: 12 bytes per cell (`g` and a stamp that also holds the direction of the parent), an
-//! open list with room for a sixteenth of the cells (it grows only past that, once), and the index's
-//! 2 bits per cell.
+//! open list of 16-byte entries with room for a sixteenth of the cells and a stack for a 256th
+//! (both grow only past that, once), and the index's 2 bits per cell.
 
 use super::index::SearchIndex;
 use std::cmp::Ordering;
@@ -37,10 +37,12 @@ const DIRS: [(i64, i64); 8] = [
     (1, -1),
 ];
 
+/// An open-list entry, 16 bytes. `g` only breaks ties (deeper first). No stale check is needed
+/// beyond "closed": with a consistent heuristic an improved entry always pops before the old one.
 #[derive(Debug, Clone, Copy)]
 struct Open {
     f: f64,
-    g: f64,
+    g: f32,
     node: u32,
 }
 
@@ -74,6 +76,10 @@ pub(crate) struct JpsState {
     stamp: Vec<u32>,
     generation: u32,
     open: BinaryHeap<Open>,
+    /// Cells reached with the same `f` as the cell being expanded: that is the minimum, so they
+    /// are expanded next without going through the heap (with a consistent heuristic any order
+    /// among the minimal cells keeps the search optimal).
+    now: Vec<u32>,
 }
 
 /// Outcome of one jump search.
@@ -93,6 +99,7 @@ impl JpsState {
             self.stamp = vec![0; cells];
             self.generation = 0;
             self.open = BinaryHeap::with_capacity((cells / 16).max(64));
+            self.now = Vec::with_capacity((cells / 256).max(64));
         }
     }
 
@@ -100,6 +107,7 @@ impl JpsState {
         self.g.capacity() * 8
             + self.stamp.capacity() * 4
             + self.open.capacity() * std::mem::size_of::<Open>()
+            + self.now.capacity() * 4
     }
 
     fn next_generation(&mut self) {
@@ -109,6 +117,7 @@ impl JpsState {
             self.generation = 1;
         }
         self.open.clear();
+        self.now.clear();
     }
 
     #[inline]
@@ -142,14 +151,16 @@ impl JpsState {
         let start = id(s.0, s.1);
         self.g[start] = 0.0;
         self.stamp[start] = self.generation << 4;
-        self.open.push(Open {
-            f: octile(s.0, s.1),
-            g: 0.0,
-            node: start as u32,
-        });
-        while let Some(top) = self.open.pop() {
-            let n = top.node as usize;
-            if self.closed(n) || top.g != self.g[n] {
+        self.now.push(start as u32);
+        loop {
+            let n = if let Some(n) = self.now.pop() {
+                n as usize
+            } else if let Some(top) = self.open.pop() {
+                top.node as usize
+            } else {
+                break;
+            };
+            if self.closed(n) {
                 continue;
             }
             self.stamp[n] |= 8;
@@ -186,6 +197,7 @@ impl JpsState {
                 )
             };
             let gn = self.g[n];
+            let fn_ = gn + octile(x, y);
             for &dir in &dirs[..count] {
                 let Some((jx, jy)) = jump(index, x, y, dir, t) else {
                     continue;
@@ -198,11 +210,16 @@ impl JpsState {
                 }
                 self.g[j] = gj;
                 self.stamp[j] = self.generation << 4 | dir as u32;
-                self.open.push(Open {
-                    f: gj + octile(jx, jy),
-                    g: gj,
-                    node: j as u32,
-                });
+                let fj = gj + octile(jx, jy);
+                if fj <= fn_ {
+                    self.now.push(j as u32);
+                } else {
+                    self.open.push(Open {
+                        f: fj,
+                        g: gj as f32,
+                        node: j as u32,
+                    });
+                }
             }
         }
         JpsOutcome::NoPath

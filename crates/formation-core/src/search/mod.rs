@@ -488,7 +488,7 @@ pub fn search(
 /// let grid = OccupancyGrid::new(30, 30, 1.0, Point2::origin(), &[false; 900]).unwrap();
 /// let map = ObstacleMap::new(&grid);
 /// let (index, cost) = SearchIndex::prepare(&map, 0.0).unwrap();
-/// assert!(cost.bytes < 900 / 2);
+/// assert_eq!(cost.bytes, 2 * 30 * 8); // one 64-bit word per row and one per column
 /// let mut ws = SearchWorkspace::new(30, 30).unwrap();
 /// let stats = search_with_index(&mut ws, &map, &index, Point2::new(0.5, 0.5),
 ///                               Point2::new(20.5, 10.5), &SearchOptions::default()).unwrap();
