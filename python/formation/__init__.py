@@ -17,7 +17,8 @@ Example::
 
 from __future__ import annotations
 
-from typing import Tuple, Union
+import hashlib
+from typing import Any, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
@@ -25,11 +26,14 @@ from . import _errors
 from ._errors import *  # noqa: F401,F403  (the exception tree)
 from ._errors import FormationError, InvalidArrayError, InvalidParameterError
 from ._formation import (
+    MAX_SAMPLES,
+    MIN_DT_S,
     Formation,
     FormationPlan,
     Map,
     Planner,
     __version__,
+    _plan_batch,
     paper_scenario,
     plan_formation,
     replay,
@@ -62,8 +66,59 @@ def map_from_array(
 
 
 def load_map(path: Union[str, "os.PathLike[str]"]) -> Map:  # noqa: F821
-    """Loads a Moving AI ``.map`` or a ROS map_server ``.yaml`` (with its ``.pgm``/``.png``)."""
+    """Loads a Moving AI ``.map`` (1 m per cell, cell ``(0, 0)``'s corner at the origin, the
+    file's first row at the top) or a ROS map_server ``.yaml`` (with its ``.pgm``/``.png``)."""
     return Map.from_file(path)
+
+
+def _route_ends(name: str, value: Any) -> np.ndarray:
+    try:
+        a = np.ascontiguousarray(np.asarray(value, dtype=np.float64))
+    except (TypeError, ValueError) as e:
+        raise InvalidArrayError(f"{name} must be an (N, 3) array or a sequence of (x_m, y_m, theta_rad): {e}") from None
+    if a.ndim == 1 and a.size == 0:
+        a = a.reshape(0, 3)
+    if a.ndim != 2 or a.shape[1] != 3:
+        raise InvalidArrayError(f"{name} must have shape (N, 3): x_m, y_m, theta_rad; got {a.shape}")
+    return a
+
+
+def plan_batch(
+    map: Map,
+    formation: Formation,
+    starts: Union[np.ndarray, Sequence[Tuple[float, float, float]]],
+    goals: Union[np.ndarray, Sequence[Tuple[float, float, float]]],
+    *,
+    threads: Optional[int] = None,
+    **options: Any,
+) -> List[Union[FormationPlan, FormationError]]:
+    """Plans ``formation`` along every route ``starts[i] -> goals[i]`` on ``threads`` threads
+    (default: one per core), releasing the GIL once for the whole batch.
+
+    ``starts`` and ``goals`` are ``(N, 3)`` arrays of ``x_m, y_m, theta_rad`` or sequences of
+    such tuples; ``options`` are those of :func:`plan_formation`. Returns one entry per route, in
+    order: its :class:`FormationPlan`, or the :class:`FormationError` instance that route raised
+    (a bad option raises for the whole batch instead). Every plan is bit for bit the one
+    :func:`plan_formation` returns for its route.
+    """
+    return _plan_batch(map, formation, _route_ends("starts", starts), _route_ends("goals", goals), threads=threads, **options)
+
+
+def batch_digest(results: Sequence[Union[FormationPlan, BaseException]]) -> str:
+    """A hex digest over every plan's samples in route order (SHA-256, first 16 hex digits):
+    each plan adds its robots' ``(M, 8)`` float64 samples in robot order, each failed route
+    its error's class name. Equal digests mean bit-identical batches."""
+    h = hashlib.sha256()
+    for i, r in enumerate(results):
+        h.update(f"route {i}:".encode())
+        if isinstance(r, FormationPlan):
+            samples = r.samples
+            for name in r.names:
+                h.update(name.encode())
+                h.update(np.ascontiguousarray(samples[name], dtype="<f8").tobytes())
+        else:
+            h.update(f"error {type(r).__name__}".encode())
+    return h.hexdigest()[:16]
 
 
 def _check_finite(name: str, *values: float) -> None:
@@ -73,14 +128,18 @@ def _check_finite(name: str, *values: float) -> None:
 
 
 __all__ = [
+    "MAX_SAMPLES",
+    "MIN_DT_S",
     "Formation",
     "FormationPlan",
     "Map",
     "Planner",
     "__version__",
+    "batch_digest",
     "load_map",
     "map_from_array",
     "paper_scenario",
+    "plan_batch",
     "plan_formation",
     "replay",
 ] + list(_errors.__all__)

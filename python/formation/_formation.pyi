@@ -5,11 +5,20 @@ from typing import Any, Dict, List, Optional, Tuple, Union
 
 import numpy as np
 import numpy.typing as npt
-from typing_extensions import final
+from typing_extensions import Literal, final
 
-__all__ = ["Formation", "FormationPlan", "Map", "Planner", "__version__", "_panic_for_test", "paper_scenario", "plan_formation", "replay"]
+__all__ = ["MAX_SAMPLES", "MIN_DT_S", "Formation", "FormationPlan", "Map", "Planner", "__version__", "_panic_for_test", "_plan_batch", "paper_scenario", "plan_formation", "replay"]
 
 __version__: str
+MIN_DT_S: float
+"""The smallest ``dt_s`` accepted, seconds (1 ms)."""
+MAX_SAMPLES: int
+"""The most samples per robot a plan may have (``duration_s / dt_s + 1``)."""
+
+_Children = Literal["ring", "compass"]
+_Heuristic = Literal["case1", "euclidean"]
+_BlendName = Literal["cubic", "quintic"]
+_ShapeName = Literal["wedge", "line", "column", "square", "diamond"]
 
 @final
 class Map:
@@ -40,10 +49,14 @@ class Map:
         """The cells as a ``(height, width)`` bool array, row 0 at the bottom."""
     def segment_is_free(self, a: Tuple[float, float], b: Tuple[float, float], clearance_m: float = 0.0) -> bool:
         """Whether a disc of radius ``clearance_m`` (m) swept from ``a`` to ``b`` (m) touches no occupied cell."""
+    def point_is_free(self, p: Tuple[float, float], clearance_m: float = 0.0) -> bool:
+        """Whether a disc of radius ``clearance_m`` (m) at ``p`` (m) touches no occupied cell."""
+    def __reduce__(self) -> Tuple[Any, ...]: ...
 
 @final
 class Planner:
-    """Owns the workspaces for one map: repeated queries allocate nothing in the core."""
+    """Owns workspace pools for one map: repeated queries allocate nothing in the core, and one
+    planner may be used from many threads at once."""
 
     def __new__(cls, map: Map) -> "Planner": ...
     def search(
@@ -52,8 +65,8 @@ class Planner:
         goal: Tuple[float, float],
         *,
         k: int = 4,
-        children: str = "ring",
-        heuristic: str = "case1",
+        children: _Children = "ring",
+        heuristic: _Heuristic = "case1",
         turning_radius_m: float = 1.0,
         heuristic_weight: float = 1.0,
         clearance_m: float = 0.0,
@@ -79,11 +92,46 @@ class Planner:
         constant_speed_mps: Optional[float] = None,
         dt_s: float = 0.05,
         k: int = 4,
-        children: str = "ring",
-        heuristic: str = "case1",
+        children: _Children = "ring",
+        heuristic: _Heuristic = "case1",
         max_expansions: int = 10_000_000,
     ) -> Dict[str, Any]:
         """Search, Algorithm 1, Algorithm 2 and the speed law between poses ``(x_m, y_m, theta_rad)``."""
+    def search_batch(
+        self,
+        starts: List[Tuple[float, float]],
+        goals: List[Tuple[float, float]],
+        *,
+        threads: Optional[int] = None,
+        k: int = 4,
+        children: _Children = "ring",
+        heuristic: _Heuristic = "case1",
+        turning_radius_m: float = 1.0,
+        heuristic_weight: float = 1.0,
+        clearance_m: float = 0.0,
+        goal_visibility_stop: bool = True,
+        reduce_k: bool = True,
+        max_expansions: int = 10_000_000,
+        reduce: bool = True,
+    ) -> List[Union[Tuple[npt.NDArray[np.float64], Dict[str, Any]], Exception]]:
+        """``search`` for every query on ``threads`` threads (default: one per core), one GIL release;
+        per query ``(waypoints, stats)`` or the ``FormationError`` instance it raised."""
+    def plan_formation(
+        self,
+        formation: "Formation",
+        start: Tuple[float, float, float],
+        goal: Tuple[float, float, float],
+        *,
+        margin_m: float = 0.05,
+        dt_s: float = 0.05,
+        blend: _BlendName = "cubic",
+        turning_radius_m: float = 1.0,
+        min_turning_radius_m: float = 0.1,
+        k: int = 4,
+        children: _Children = "ring",
+        max_expansions: int = 10_000_000,
+    ) -> "FormationPlan":
+        """``plan_formation`` on this planner's map."""
 
 @final
 class Formation:
@@ -92,7 +140,7 @@ class Formation:
     def __new__(cls, robots: List[Dict[str, Any]], shape_name: str = "custom") -> "Formation": ...
     @staticmethod
     def preset(
-        shape: str,
+        shape: _ShapeName,
         n: int = 3,
         spacing_m: float = 0.6,
         robot_radius_m: float = 0.15,
@@ -108,10 +156,25 @@ class Formation:
     def robots(self) -> List[Dict[str, Any]]:
         """The robots as dicts (``name``, ``p_m``, ``q_m``, ``radius_m``, limits, ``priority``)."""
     def __len__(self) -> int: ...
+    def __reduce__(self) -> Tuple[Any, ...]: ...
 
 @final
 class FormationPlan:
-    """A planned formation."""
+    """A planned formation (pickles exactly)."""
+
+    @property
+    def formation(self) -> Formation:
+        """The formation this plan is for."""
+    def __reduce__(self) -> Tuple[Any, ...]: ...
+    @staticmethod
+    def _restore(
+        formation: Formation,
+        samples: List[bytes],
+        shapes: List[str],
+        adjusted: List[str],
+        duration_s: float,
+        reference_length_m: float,
+    ) -> "FormationPlan": ...
 
     @property
     def names(self) -> List[str]:
@@ -140,14 +203,32 @@ def plan_formation(
     *,
     margin_m: float = 0.05,
     dt_s: float = 0.05,
-    blend: str = "cubic",
+    blend: _BlendName = "cubic",
     turning_radius_m: float = 1.0,
     min_turning_radius_m: float = 0.1,
     k: int = 4,
-    children: str = "ring",
+    children: _Children = "ring",
     max_expansions: int = 10_000_000,
 ) -> FormationPlan:
     """Plans ``formation`` between reference poses ``(x_m, y_m, theta_rad)``."""
+
+def _plan_batch(
+    map: Map,
+    formation: Formation,
+    starts: npt.NDArray[np.float64],
+    goals: npt.NDArray[np.float64],
+    *,
+    threads: Optional[int] = None,
+    margin_m: float = 0.05,
+    dt_s: float = 0.05,
+    blend: _BlendName = "cubic",
+    turning_radius_m: float = 1.0,
+    min_turning_radius_m: float = 0.1,
+    k: int = 4,
+    children: _Children = "ring",
+    max_expansions: int = 10_000_000,
+) -> List[Union[FormationPlan, Exception]]:
+    """The native half of ``formation.plan_batch`` (``(N, 3)`` float64 arrays)."""
 
 def replay(map: Map, plan: FormationPlan) -> Dict[str, Any]:
     """Replays ``plan`` in rapier2d: contacts, minimum clearances (m) and per-robot extremes."""

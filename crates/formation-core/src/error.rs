@@ -295,6 +295,19 @@ pub enum PlanError {
         /// What is wrong.
         problem: String,
     },
+
+    /// A batch could not start its thread pool: the thread count is 0, or the operating system
+    /// refused to start the threads.
+    ///
+    /// Fix: pass a thread count of at least 1 (the number of cores is a good default), or fewer
+    /// threads if the system is out of resources.
+    #[error("cannot run the batch on {threads} threads: {reason}")]
+    BatchThreads {
+        /// The thread count asked for.
+        threads: usize,
+        /// Why the pool could not start.
+        reason: String,
+    },
 }
 
 impl PlanError {

@@ -11,6 +11,7 @@
 //! - [`trajectory`]: the reference path and its speed law (section 6).
 //! - [`plan`]: the whole pipeline from a start pose to a goal pose.
 //! - [`formation`]: formations, their trajectories and reshaping (sections 7 and 8).
+//! - [`batch`]: many routes over a thread pool (section 12).
 //!
 //! ```
 //! use formation_core::prelude::*;
@@ -26,6 +27,7 @@
 #![forbid(unsafe_code)]
 #![warn(missing_docs)]
 
+pub mod batch;
 pub mod error;
 pub mod formation;
 pub mod grid;
@@ -45,11 +47,15 @@ pub use nalgebra;
 
 /// The types most programs need.
 pub mod prelude {
+    pub use crate::batch::{plan_batch, search_batch, SearchResult};
     pub use crate::error::{Endpoint, PlanError};
+    pub use crate::formation::{plan_formation, Formation, FormationOptions, FormationPlan, Shape};
     pub use crate::grid::OccupancyGrid;
+    pub use crate::io::load_map;
     pub use crate::obstacles::ObstacleMap;
     pub use crate::plan::{plan_reference, PlanOptions, PlanStats, PlanWorkspace};
     pub use crate::reduce::{polyline_length, reduce_waypoints};
+    pub use crate::replay::{replay, replay_plan, ReplayReport};
     pub use crate::search::{
         search, Children, Heuristic, SearchOptions, SearchStats, SearchWorkspace,
     };
