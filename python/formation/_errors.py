@@ -75,6 +75,10 @@ class MapFileError(InvalidInputError):
     """A map or scenario file could not be read or parsed."""
 
 
+class ScenarioFileError(InvalidInputError):
+    """A scenario file (TOML) is malformed: the message names the file, the line and the key."""
+
+
 class PlanningError(FormationError):
     """The input was valid but no plan was found."""
 

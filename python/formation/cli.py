@@ -50,9 +50,29 @@ FORMATION_KEYS = {"shape", "robots", "spacing_m", "robot_radius_m", "v_max_mps",
 PLANNER_KEYS = {"margin_m", "dt_s", "blend", "turning_radius_m", "min_turning_radius_m"}
 
 
-def _pose(value: Any, key: str, file: str) -> tuple:
-    if not (isinstance(value, list) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value)):
-        raise _errors.MapFileError(f"{file}: {key} must be [x_m, y_m, theta_rad], got {value!r}")
+def _line_of(text: str, key: str, table: Optional[str] = None) -> Optional[int]:
+    """The 1-based line where ``key`` is set (in ``[table]``, or at the top level), if found."""
+    current: Optional[str] = None
+    for n, line in enumerate(text.splitlines(), 1):
+        stripped = line.strip()
+        if stripped.startswith("["):
+            current = stripped.strip("[]").strip()
+        elif current == table and stripped.split("=", 1)[0].strip() == key and "=" in stripped:
+            return n
+    return None
+
+
+def _scenario_error(file: str, text: str, key: str, problem: str, table: Optional[str] = None) -> _errors.ScenarioFileError:
+    """A ScenarioFileError naming the file, the line (when the key is in the file) and the key."""
+    line = _line_of(text, key, table)
+    where = f"line {line}: " if line is not None else ""
+    name = f"[{table}] {key}" if table else key
+    return _errors.ScenarioFileError(f"{file}: {where}key {name!r}: {problem}")
+
+
+def _pose(value: Any, key: str, file: str, text: str) -> tuple:
+    if not (isinstance(value, list) and len(value) == 3 and all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in value)):
+        raise _scenario_error(file, text, key, f"must be [x_m, y_m, theta_rad], got {value!r}")
     return tuple(float(v) for v in value)
 
 
@@ -60,27 +80,35 @@ def load_scenario(path: str) -> Dict[str, Any]:
     """Reads and checks a scenario file; the map path becomes absolute."""
     try:
         with open(path, "rb") as f:
-            data = tomllib.load(f)
+            raw = f.read()
     except OSError as e:
-        raise _errors.MapFileError(f"{path}: cannot read: {e}") from e
+        raise _errors.ScenarioFileError(f"{path}: cannot read: {e}") from e
+    text = raw.decode("utf-8", errors="replace")
+    try:
+        data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as e:
-        raise _errors.MapFileError(f"{path}: invalid TOML: {e}") from e
+        raise _errors.ScenarioFileError(f"{path}: invalid TOML: {e}") from e
     for key in ("map", "start", "goal"):
         if key not in data:
-            raise _errors.MapFileError(f"{path}: missing key {key!r}")
-    unknown = set(data) - {"name", "map", "start", "goal", "formation", "planner"}
-    if unknown:
-        raise _errors.MapFileError(f"{path}: unknown keys {sorted(unknown)}")
+            raise _errors.ScenarioFileError(f"{path}: key {key!r}: missing (required: map, start, goal)")
+    for key in sorted(set(data) - {"name", "map", "start", "goal", "formation", "planner"}):
+        raise _scenario_error(path, text, key, "unknown key (known: name, map, start, goal, [formation], [planner])")
     for table, allowed in (("formation", FORMATION_KEYS), ("planner", PLANNER_KEYS)):
-        extra = set(data.get(table, {})) - allowed
-        if extra:
-            raise _errors.MapFileError(f"{path}: unknown keys in [{table}]: {sorted(extra)}")
+        if not isinstance(data.get(table, {}), dict):
+            raise _scenario_error(path, text, table, "must be a table")
+        for key in sorted(set(data.get(table, {})) - allowed):
+            raise _scenario_error(path, text, key, f"unknown key (known: {', '.join(sorted(allowed))})", table)
+    if not isinstance(data["map"], str):
+        raise _scenario_error(path, text, "map", f"must be a path string, got {data['map']!r}")
     base = os.path.dirname(os.path.abspath(path))
+    map_path = os.path.join(base, data["map"])
+    if not os.path.exists(map_path):
+        raise _scenario_error(path, text, "map", f"{map_path} does not exist (map paths are relative to the scenario file's folder, {base})")
     return {
         "name": str(data.get("name", os.path.splitext(os.path.basename(path))[0])),
-        "map": os.path.join(base, str(data["map"])),
-        "start": _pose(data["start"], "start", path),
-        "goal": _pose(data["goal"], "goal", path),
+        "map": map_path,
+        "start": _pose(data["start"], "start", path, text),
+        "goal": _pose(data["goal"], "goal", path, text),
         "formation": dict(data.get("formation", {})),
         "planner": dict(data.get("planner", {})),
     }
@@ -125,13 +153,14 @@ def run_scenario(path: str, out: str, figures: bool = True) -> Dict[str, Any]:
         "replay": report["robots"],
     }
     written: List[str] = []
+    summary["figures_skipped"] = None
     if figures:
         try:
             from .plot import save_figures
 
             written = save_figures(plan, m, out, radii=[r["radius_m"] for r in formation.robots])
         except ImportError:
-            written = []
+            summary["figures_skipped"] = "matplotlib is missing; install it with: pip install '.[plot]'"
     summary["figures"] = [os.path.basename(p) for p in written]
     with open(os.path.join(out, "summary.json"), "w") as fh:
         json.dump(summary, fh, indent=2)
@@ -162,5 +191,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         print(f"error: {type(e).__name__}: {e}", file=sys.stderr)
         return 1
     print(f"wrote {os.path.join(args.out, 'trajectories.csv')}, summary.json and {len(s['figures'])} figures")
+    if s["figures_skipped"]:
+        print(f"note: no figures: {s['figures_skipped']}", file=sys.stderr)
     print(summary_line(s))
     return 0
