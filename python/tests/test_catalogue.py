@@ -7,6 +7,7 @@ import pytest
 
 import formation
 from formation import _errors as E
+from formation import cli
 
 TABLE = pathlib.Path(__file__).resolve().parents[2] / "docs" / "bad-inputs.md"
 OPEN = np.zeros((20, 30), dtype=bool)
@@ -81,6 +82,17 @@ CASES = {
     "ros-yaw": lambda tmp: formation.load_map(write(tmp, "y.yaml", "image: x.pgm\norigin: [0, 0, 0.5]\n" + YAML)),
     "ros-bad-image": lambda tmp: (write(tmp, "bad.pgm", b"not an image"), formation.load_map(write(tmp, "b.yaml", "image: bad.pgm\norigin: [0, 0, 0]\n" + YAML))),
     "unknown-format": lambda tmp: formation.load_map(write(tmp, "map.txt", "")),
+    "batch-zero-threads": lambda tmp: formation.Planner(formation.map_from_array(OPEN)).search_batch([(0.5, 0.5)], [(2.5, 1.5)], threads=0),
+    "py-k-negative": lambda tmp: open_planner().search((0.5, 0.5), (2.5, 1.5), k=-1),
+    "py-k-float": lambda tmp: open_planner().search((0.5, 0.5), (2.5, 1.5), k=2.5),
+    "py-priority-range": lambda tmp: formation.Formation([{"p_m": 0.0, "q_m": 0.0, "priority": 2**40}]),
+    "py-n-negative": lambda tmp: formation.Formation.preset("wedge", n=-1),
+    "py-dt-tiny": lambda tmp: formation.plan_formation(*formation.paper_scenario("B"), dt_s=1e-9),
+    "py-too-many-samples": lambda tmp: open_planner().plan((0.5, 0.5, 0), (2.5, 1.5, 0), dt_s=formation.MIN_DT_S, constant_speed_mps=1e-6),
+    "py-batch-shape": lambda tmp: formation.plan_batch(formation.map_from_array(OPEN), formation.Formation.preset("wedge"), np.zeros((1, 2)), np.zeros((1, 2))),
+    "scenario-missing-key": lambda tmp: cli.load_scenario(str(write(tmp, "s.toml", 'map = "m.map"\nstart = [0, 0, 0]\n'))),
+    "scenario-unknown-key": lambda tmp: cli.load_scenario(str(write(tmp, "s.toml", 'map = "m.map"\nstart = [0, 0, 0]\ngoal = [1, 1, 0]\nspeed = 3\n'))),
+    "scenario-missing-map": lambda tmp: cli.load_scenario(str(write(tmp, "s.toml", 'map = "m.map"\nstart = [0, 0, 0]\ngoal = [1, 1, 0]\n'))),
 }
 
 

@@ -266,6 +266,11 @@ fn case(id: &str) -> Option<PlanError> {
             .unwrap_err()
         }
         "unknown-format" => formation_core::io::load_map(temp_file("map.txt", b"")).unwrap_err(),
+        "batch-zero-threads" => {
+            let (map, _) = open_map();
+            let q = [(Point2::new(0.5, 0.5), Point2::new(2.5, 1.5))];
+            formation_core::batch::search_batch(&map, &q, &d(), false, 0).unwrap_err()
+        }
         _ => return None,
     })
 }
