@@ -38,13 +38,20 @@
 //! - `RATIO map=.. planner=.. median=.. max=.. solved=../..`: path length over the scenario's
 //!   optimal 8-connected length;
 //! - `TIME map=.. planner=.. median_us=.. p95_us=..`: each problem timed once, as the `movingai`
-//!   example times it (median per query).
+//!   example times it (median per query);
+//! - `CHECK map=.. planner=polyanya segments_through_occupied_cells=.. segments_between_diagonal_obstacles=..`:
+//!   polyanya's paths tested exactly against the grid (both should be 0: its lengths are then
+//!   those of valid any-angle paths, which may touch obstacle corners).
 //!
-//! Criterion then times each planner solving all 50 problems (throughput in problems), with
-//! `sample_size(10)` and a short measurement time. A full run takes about 15 minutes on a 2-vCPU VM
-//! (the paper's ring `k = 4` on the mazes dominates).
+//! Criterion then times each planner solving all 50 problems (throughput in problems), 10 samples
+//! of equal iteration counts (flat sampling) and a short measurement time. `scripts/search_bench_table.py`
+//! turns the output into a markdown table. With `-- --quick` the whole run took 24 minutes on a
+//! loaded 2-vCPU VM (load average 4-6); a full run does about 10 iterations per planner instead of
+//! 1-3 and takes several times longer: the paper's ring `k = 4` (today's default) dominates.
 
-use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
+use criterion::{
+    criterion_group, criterion_main, BenchmarkId, Criterion, SamplingMode, Throughput,
+};
 use formation::io::movingai::{find_scenario_map, load_map, load_scenario, ScenarioProblem};
 use formation::prelude::*;
 use glam::Vec2;
@@ -298,13 +305,108 @@ fn polyanya_mesh(grid: &OccupancyGrid) -> Result<polyanya::Mesh, String> {
     Ok(mesh)
 }
 
-fn polyanya_length(mesh: &polyanya::Mesh, p: &ScenarioProblem) -> Option<f64> {
+/// The polyanya path from the problem's start, as points (x right, y up).
+fn polyanya_path(mesh: &polyanya::Mesh, p: &ScenarioProblem) -> Option<Vec<(f64, f64)>> {
     let (s, g) = (p.start_point(), p.goal_point());
     let path = mesh.path(
         Vec2::new(s.x as f32, s.y as f32),
         Vec2::new(g.x as f32, g.y as f32),
     )?;
-    Some(path.length as f64)
+    let rest = path.path.iter().map(|v| (v.x as f64, v.y as f64));
+    Some(std::iter::once((s.x, s.y)).chain(rest).collect())
+}
+
+fn points_length(pts: &[(f64, f64)]) -> f64 {
+    pts.windows(2)
+        .map(|w| (w[1].0 - w[0].0).hypot(w[1].1 - w[0].1))
+        .sum()
+}
+
+/// Whether the segment `a b` meets the open interior of cell `(ix, iy)`: the midpoint of its
+/// chord through the closed cell (Liang-Barsky) is strictly inside, as a chord of a convex set
+/// is either on its boundary or inside it.
+fn segment_enters_cell(a: (f64, f64), b: (f64, f64), ix: i64, iy: i64) -> bool {
+    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+    let (mut t0, mut t1) = (0.0_f64, 1.0_f64);
+    for (p, q) in [
+        (-dx, a.0 - ix as f64),
+        (dx, ix as f64 + 1.0 - a.0),
+        (-dy, a.1 - iy as f64),
+        (dy, iy as f64 + 1.0 - a.1),
+    ] {
+        if p == 0.0 {
+            if q < 0.0 {
+                return false;
+            }
+        } else if p < 0.0 {
+            t0 = t0.max(q / p);
+        } else {
+            t1 = t1.min(q / p);
+        }
+    }
+    if t0 > t1 {
+        return false;
+    }
+    let t = 0.5 * (t0 + t1);
+    let (x, y) = (a.0 + t * dx - ix as f64, a.1 + t * dy - iy as f64);
+    const EPS: f64 = 1e-4;
+    x > EPS && x < 1.0 - EPS && y > EPS && y < 1.0 - EPS
+}
+
+/// Segments of `pts` that pass through a cell corner whose two occupied cells touch only there
+/// (one diagonal occupied, the other free): such a path slips between them, which the 8-connected
+/// rules (no corner cutting) forbid. Lattice points within a cell of a sample point every quarter
+/// cell are tested exactly (distance to the segment below 1e-6).
+fn diagonal_squeezes(grid: &OccupancyGrid, pts: &[(f64, f64)]) -> usize {
+    let squeeze = |ix: i64, iy: i64| {
+        let occ = |dx: i64, dy: i64| grid.is_occupied(ix + dx, iy + dy);
+        let (sw, se, nw, ne) = (occ(-1, -1), occ(0, -1), occ(-1, 0), occ(0, 0));
+        (sw && ne && !se && !nw) || (se && nw && !sw && !ne)
+    };
+    pts.windows(2)
+        .filter(|w| {
+            let (a, b) = (w[0], w[1]);
+            let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+            let len2 = dx * dx + dy * dy;
+            let n = (len2.sqrt() * 4.0).ceil() as usize + 1;
+            (0..=n).any(|k| {
+                let t = k as f64 / n as f64;
+                let (ix, iy) = ((a.0 + t * dx).round() as i64, (a.1 + t * dy).round() as i64);
+                let u = if len2 > 0.0 {
+                    (((ix as f64 - a.0) * dx + (iy as f64 - a.1) * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let d = (a.0 + u * dx - ix as f64).hypot(a.1 + u * dy - iy as f64);
+                d < 1e-6 && squeeze(ix, iy)
+            })
+        })
+        .count()
+}
+
+/// Segments of `pts` that cross the interior of an occupied cell (touching a corner or running
+/// along a wall is allowed, as in polyanya's model). Every cell within one of a sample point every
+/// quarter cell is tested exactly.
+fn segments_through_walls(grid: &OccupancyGrid, pts: &[(f64, f64)]) -> usize {
+    pts.windows(2)
+        .filter(|w| {
+            let (a, b) = (w[0], w[1]);
+            let n = ((b.0 - a.0).hypot(b.1 - a.1) * 4.0).ceil() as usize + 1;
+            (0..=n).any(|k| {
+                let t = k as f64 / n as f64;
+                let (cx, cy) = (
+                    (a.0 + t * (b.0 - a.0)).floor() as i64,
+                    (a.1 + t * (b.1 - a.1)).floor() as i64,
+                );
+                (-1..=1).any(|ox| {
+                    (-1..=1).any(|oy| {
+                        let (ix, iy) = (cx + ox, cy + oy);
+                        grid.is_occupied(ix, iy) && segment_enters_cell(a, b, ix, iy)
+                    })
+                })
+            })
+        })
+        .count()
 }
 
 fn ours(
@@ -367,10 +469,31 @@ fn timed_build<T>(case: &str, planner: &str, build: impl FnOnce() -> T) -> T {
     out
 }
 
+/// The path checks of the `CHECK` line can fail: on a 2 x 2 grid whose occupied cells touch only
+/// at a corner, a path between the free ones through that corner is a squeeze and not a crossing,
+/// and a path into an occupied cell is a crossing.
+fn self_check_path_tests() {
+    let grid = OccupancyGrid::new(
+        2,
+        2,
+        1.0,
+        formation::nalgebra::Point2::origin(),
+        &[true, false, false, true],
+    )
+    .expect("a valid 2 x 2 grid");
+    let squeeze = [(1.5, 0.5), (0.5, 1.5)];
+    assert_eq!(diagonal_squeezes(&grid, &squeeze), 1);
+    assert_eq!(segments_through_walls(&grid, &squeeze), 0);
+    let crossing = [(1.5, 0.5), (0.7, 0.2)];
+    assert_eq!(segments_through_walls(&grid, &crossing), 1);
+    assert_eq!(diagonal_squeezes(&grid, &crossing), 0);
+}
+
 /// A planner under test: problem index to path length (`None` if unsolved).
 type Planner<'a> = Box<dyn FnMut(usize) -> Option<f64> + 'a>;
 
 fn bench_search(c: &mut Criterion) {
+    self_check_path_tests();
     let default = SearchOptions::default();
     let ring_k4 = SearchOptions {
         children: Children::Ring,
@@ -447,12 +570,29 @@ fn bench_search(c: &mut Criterion) {
             Box::new(|i| jps(&jps_grid, ends[i].0, ends[i].1)),
         ));
         if let Some(mesh) = &mesh {
-            planners.push(("polyanya", Box::new(|i| polyanya_length(mesh, &ps[i]))));
+            let paths: Vec<_> = ps.iter().map(|p| polyanya_path(mesh, p)).collect();
+            let through: usize = paths
+                .iter()
+                .flatten()
+                .map(|pts| segments_through_walls(&case.grid, pts))
+                .sum();
+            let squeezes: usize = paths
+                .iter()
+                .flatten()
+                .map(|pts| diagonal_squeezes(&case.grid, pts))
+                .sum();
+            println!("CHECK map={cn} planner=polyanya segments_through_occupied_cells={through} segments_between_diagonal_obstacles={squeezes}");
+            planners.push((
+                "polyanya",
+                Box::new(|i| polyanya_path(mesh, &ps[i]).map(|pts| points_length(&pts))),
+            ));
         }
 
         let mut group = c.benchmark_group(format!("search/{cn}"));
         group.throughput(Throughput::Elements(ps.len() as u64));
         group.sample_size(10);
+        // Ten samples of the same iteration count, not criterion's 1 + 2 + ... + 10 iterations.
+        group.sampling_mode(SamplingMode::Flat);
         group.warm_up_time(Duration::from_millis(300));
         group.measurement_time(Duration::from_secs(2));
         let keep = std::env::var("FORMATION_BENCH_PLANNERS").ok();
