@@ -14,6 +14,7 @@
 //! `maze512-32-0` from the directory named by the environment variable `FORMATION_EXTRA_MAPS`
 //! (laid out as `maps/<set>/` and `scen/<set>/`, as `cargo run --example gen_maps` writes it).
 //! A map whose files are missing is skipped with a printed `SKIP` line.
+//! Run as a test (`cargo test --all-targets`, no `--bench` argument) it does only `den312d`.
 //! `FORMATION_BENCH_MAPS=Berlin_0_256,maze512-32-0` restricts the run to the maps named, and
 //! `FORMATION_BENCH_PLANNERS=polyanya,pathfinding_astar` to the planners named.
 //!
@@ -509,7 +510,12 @@ fn bench_search(c: &mut Criterion) {
     if ring_k4 == default {
         println!("NOTE ours_ring_k4_alg1 is SearchOptions::default() today: reported as ours_default_alg1");
     }
-    let only = std::env::var("FORMATION_BENCH_MAPS").ok();
+    // `cargo test --all-targets` (CI) runs this binary without `--bench`, and criterion then runs
+    // each benchmark once: keep that a smoke test on the smallest map.
+    let benching = std::env::args().any(|a| a == "--bench");
+    let only = std::env::var("FORMATION_BENCH_MAPS")
+        .ok()
+        .or((!benching).then(|| "den312d".to_string()));
     for (source, set, name) in MAPS {
         if only
             .as_deref()
