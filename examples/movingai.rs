@@ -308,6 +308,12 @@ fn write_dump_line(
                 "{sep}{{\"kind\": \"arc\", \"center\": [{:?}, {:?}], \"radius\": {:?}, \"start_angle\": {:?}, \"sweep\": {:?}}}",
                 a.center.x, a.center.y, a.radius_m, a.start_angle_rad, a.sweep_rad
             )?,
+            // Algorithm 2 (the paper's smoothing, used here) makes no clothoids.
+            Piece::Clothoid(c) => write!(
+                out,
+                "{sep}{{\"kind\": \"clothoid\", \"start\": [{:?}, {:?}, {:?}], \"curvature\": {:?}, \"sharpness\": {:?}, \"length\": {:?}}}",
+                c.start.position.x, c.start.position.y, c.start.heading_rad, c.curvature_start, c.sharpness, c.length_m
+            )?,
         }
     }
     writeln!(out, "]}}")

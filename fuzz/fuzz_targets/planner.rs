@@ -121,12 +121,14 @@ fuzz_target!(|data: &[u8]| {
                     a.sweep_rad,
                     c,
                 ),
+                // plan_reference uses the paper's smoothing: no clothoids.
+                Piece::Clothoid(_) => unreachable!("plan_reference makes no clothoids"),
             };
             if !free {
                 let model = p.is_free(&map, c);
                 let d = match p {
                     Piece::Line(l) => common::oracle_distance(&grid, l.start, l.end, c + res),
-                    Piece::Arc(_) => f64::NAN,
+                    Piece::Arc(_) | Piece::Clothoid(_) => f64::NAN,
                 };
                 panic!(
                     "smoothed piece collides: {p:?} clearance {c} oracle distance {d} model says free {model} grid {w}x{h} res {res} origin {o} cells {:?}",

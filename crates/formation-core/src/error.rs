@@ -295,6 +295,71 @@ pub enum PlanError {
         /// What is wrong.
         problem: String,
     },
+
+    /// Start and goal are the same point: there is no path to follow (a formation cannot turn in
+    /// place, its offset robots would have to drive around the reference point).
+    ///
+    /// Fix: give a goal apart from the start; to turn the formation, plan to a point a few metres
+    /// away and back.
+    #[error("start and goal coincide at ({x_m:.3}, {y_m:.3}) m: give a goal apart from the start")]
+    StartIsGoal {
+        /// x, metres.
+        x_m: f64,
+        /// y, metres.
+        y_m: f64,
+    },
+
+    /// The formation does not fit at its start or goal even as a column (every robot on the
+    /// reference path).
+    ///
+    /// Fix: move that end into more open space, or turn its heading so that the robots behind the
+    /// reference point stand in free space (or leave the heading out: along the path).
+    #[error("the formation does not fit at its {at} even as a column: robot {robot} at ({x_m:.3}, {y_m:.3}) m touches an obstacle; move the {at} into open space or change its heading (levels tried: {levels})")]
+    FormationDoesNotFit {
+        /// Start or goal.
+        at: Endpoint,
+        /// The robot that does not fit.
+        robot: String,
+        /// Where its centre would be, x, metres.
+        x_m: f64,
+        /// y, metres.
+        y_m: f64,
+        /// The levels tried, e.g. `nominal, narrowed, column`.
+        levels: &'static str,
+    },
+
+    /// The sampling step would make more samples than [`crate::formation::MAX_SAMPLES`] per robot.
+    ///
+    /// Fix: use a larger `dt_s` (the plan itself does not depend on it).
+    #[error("dt_s = {dt_s} s over a {duration_s:.3} s plan makes {samples} samples per robot, more than {max}: use a larger dt_s")]
+    TooManySamples {
+        /// The step asked for, seconds.
+        dt_s: f64,
+        /// The plan's duration, seconds.
+        duration_s: f64,
+        /// Samples it would make.
+        samples: f64,
+        /// The cap.
+        max: usize,
+    },
+
+    /// A robot's offset reaches the centre of the reference's curvature (`q K -> 1`): it would
+    /// stop or reverse there.
+    ///
+    /// Fix: plan with a larger turning radius floor, or narrow the formation there.
+    #[error("robot {robot} at lateral offset {q_m:.3} m reaches the centre of a turn of radius {radius_m:.3} m near ({x_m:.3}, {y_m:.3}) m (q K -> 1)")]
+    OffsetAtTurnCentre {
+        /// The robot.
+        robot: String,
+        /// Its lateral offset, metres.
+        q_m: f64,
+        /// The turn's radius, metres.
+        radius_m: f64,
+        /// x, metres.
+        x_m: f64,
+        /// y, metres.
+        y_m: f64,
+    },
 }
 
 impl PlanError {

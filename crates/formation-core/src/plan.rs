@@ -4,7 +4,7 @@
 use crate::error::PlanError;
 use crate::obstacles::ObstacleMap;
 use crate::search::{search, SearchOptions, SearchStats, SearchWorkspace};
-use crate::smooth::{smooth_waypoints, Pose, SmoothOptions, SmoothStats};
+use crate::smooth::{smooth_waypoints, smooth_waypoints_cc, Pose, SmoothOptions, SmoothStats};
 use crate::trajectory::{ReferenceTrajectory, SpeedLaw};
 
 /// Pieces a [`PlanWorkspace`] holds without allocating: paths of up to 2047 way-points.
@@ -119,6 +119,166 @@ pub fn plan_reference(
         &opts.smooth,
         path.pieces_mut(),
     )?;
+    path.recompute();
+    ws.trajectory.compute_profile(opts.speed)?;
+    Ok(PlanStats {
+        search: search_stats,
+        waypoints_searched,
+        waypoints_reduced: ws.search.path().len(),
+        smooth,
+        length_m: ws.trajectory.path().length_m(),
+        duration_s: ws.trajectory.duration_s(),
+    })
+}
+
+/// One end of a route: a position and, optionally, a heading. `heading_rad: None` means "along
+/// the first leg of the path" at the start and "along the last leg" at the goal.
+///
+/// ```
+/// use formation_core::plan::RouteEnd;
+/// use formation_core::smooth::Pose;
+/// let e: RouteEnd = Pose::new(1.0, 2.0, 0.5).into();
+/// assert_eq!(e, RouteEnd { x_m: 1.0, y_m: 2.0, heading_rad: Some(0.5) });
+/// assert_eq!(RouteEnd::free(1.0, 2.0).heading_rad, None);
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouteEnd {
+    /// x, metres.
+    pub x_m: f64,
+    /// y, metres.
+    pub y_m: f64,
+    /// Heading, radians; `None`: along the path.
+    pub heading_rad: Option<f64>,
+}
+
+impl RouteEnd {
+    /// A route end without a heading.
+    pub fn free(x_m: f64, y_m: f64) -> Self {
+        RouteEnd {
+            x_m,
+            y_m,
+            heading_rad: None,
+        }
+    }
+
+    /// The position.
+    pub fn position(&self) -> nalgebra::Point2<f64> {
+        nalgebra::Point2::new(self.x_m, self.y_m)
+    }
+}
+
+impl From<Pose> for RouteEnd {
+    fn from(p: Pose) -> Self {
+        RouteEnd {
+            x_m: p.position.x,
+            y_m: p.position.y,
+            heading_rad: Some(p.heading_rad),
+        }
+    }
+}
+
+/// How the way-points are smoothed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Smoothing {
+    /// The paper's Algorithm 2: arcs and lines (curvature jumps at every joint).
+    Paper,
+    /// Continuous curvature: clothoid-arc-clothoid turns ([`crate::smooth::smooth_waypoints_cc`]).
+    #[default]
+    ContinuousCurvature,
+}
+
+/// Options of [`plan_reference_between`] beyond [`PlanOptions`].
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct RouteOptions {
+    /// The smoothing.
+    pub smoothing: Smoothing,
+    /// Sharpness `dK/ds` of the clothoids, 1/m^2 (continuous curvature only).
+    pub sharpness_per_m2: f64,
+    /// Extra clearance of the search and Algorithm 1 beyond the smoothing clearance, metres: room
+    /// for the turns to leave the polyline. If the search fails with it, it runs again without.
+    pub extra_search_margin_m: f64,
+}
+
+/// [`plan_reference`] between two [`RouteEnd`]s with the smoothing of `route`; the heading a free
+/// end takes is the first (last) leg's. Returns the statistics.
+///
+/// Errors: as [`plan_reference`]; [`PlanError::StartIsGoal`] when start and goal coincide.
+pub fn plan_reference_between(
+    ws: &mut PlanWorkspace,
+    map: &ObstacleMap,
+    start: RouteEnd,
+    goal: RouteEnd,
+    opts: &PlanOptions,
+    route: &RouteOptions,
+) -> Result<PlanStats, PlanError> {
+    opts.smooth.validate()?;
+    crate::error::check_non_negative("extra_search_margin_m", route.extra_search_margin_m)?;
+    if start.position() == goal.position() {
+        return Err(PlanError::StartIsGoal {
+            x_m: start.x_m,
+            y_m: start.y_m,
+        });
+    }
+    let clearance = opts.smooth.clearance_m;
+    let mut extra = route.extra_search_margin_m;
+    let search_stats = loop {
+        let search_opts = SearchOptions {
+            clearance_m: clearance + extra,
+            start_heading_rad: start.heading_rad,
+            ..opts.search
+        };
+        match search(
+            &mut ws.search,
+            map,
+            start.position(),
+            goal.position(),
+            &search_opts,
+        ) {
+            Ok(s) => break s,
+            Err(_) if extra > 0.0 => extra = 0.0,
+            Err(e) => return Err(e),
+        }
+    };
+    let waypoints_searched = ws.search.path().len();
+    ws.search.reduce_path(map, clearance + extra)?;
+    let wps = ws.search.path();
+    let leg = |a: nalgebra::Point2<f64>, b: nalgebra::Point2<f64>| (b.y - a.y).atan2(b.x - a.x);
+    let n = wps.len();
+    let start_heading = match start.heading_rad {
+        Some(h) => h,
+        None if n >= 2 => leg(wps[0], wps[1]),
+        None => 0.0,
+    };
+    let path = ws.trajectory.path_mut();
+    let smooth = match route.smoothing {
+        Smoothing::Paper => {
+            let goal_heading = match goal.heading_rad {
+                Some(h) => h,
+                None if n >= 2 => leg(wps[n - 2], wps[n - 1]),
+                None => 0.0,
+            };
+            smooth_waypoints(
+                map,
+                wps,
+                start_heading,
+                goal_heading,
+                &opts.smooth,
+                path.pieces_mut(),
+            )?
+        }
+        Smoothing::ContinuousCurvature => {
+            smooth_waypoints_cc(
+                map,
+                wps,
+                start_heading,
+                goal.heading_rad,
+                route.sharpness_per_m2,
+                &opts.smooth,
+                path.pieces_mut(),
+            )?
+            .0
+        }
+    };
     path.recompute();
     ws.trajectory.compute_profile(opts.speed)?;
     Ok(PlanStats {

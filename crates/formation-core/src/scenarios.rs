@@ -95,3 +95,70 @@ pub fn paper_scenario(which: PaperScenario) -> Scenario {
         options,
     }
 }
+
+/// Distance from a route's start and goal to the nearest blocked cell, metres: "open space" in the
+/// routes of [`open_space_routes`].
+pub const OPEN_SPACE_M: f64 = 2.5;
+
+/// Up to `count` routes on `map`, drawn deterministically from `seed`: start and goal at cell
+/// centres with no blocked cell within `open_space_m` (the issue's routes use [`OPEN_SPACE_M`]), at least `min_length_m` apart, headings
+/// along the straight line from start to goal. Whether a route is drivable is not checked here
+/// (callers plan a single robot first). Returns fewer routes when the map has too little open
+/// space (a maze of one-cell corridors has none).
+///
+/// ```
+/// use formation_core::grid::OccupancyGrid;
+/// use formation_core::obstacles::ObstacleMap;
+/// use formation_core::scenarios::{open_space_routes, OPEN_SPACE_M};
+/// use nalgebra::Point2;
+/// let grid = OccupancyGrid::new(40, 40, 1.0, Point2::origin(), &[false; 1600]).unwrap();
+/// let map = ObstacleMap::new(&grid);
+/// let routes = open_space_routes(&map, 3, 1, 10.0, OPEN_SPACE_M);
+/// assert_eq!(routes.len(), 3);
+/// for (a, b) in &routes {
+///     assert!((a.position - b.position).norm() >= 10.0);
+///     assert!(map.point_is_free(a.position, 2.5) && map.point_is_free(b.position, 2.5));
+/// }
+/// assert_eq!(routes, open_space_routes(&map, 3, 1, 10.0, OPEN_SPACE_M)); // deterministic
+/// ```
+pub fn open_space_routes(
+    map: &crate::obstacles::ObstacleMap,
+    count: usize,
+    seed: u64,
+    min_length_m: f64,
+    open_space_m: f64,
+) -> Vec<(Pose, Pose)> {
+    let grid = map.grid();
+    let open: Vec<Point2<f64>> = (0..grid.height())
+        .flat_map(|iy| (0..grid.width()).map(move |ix| (ix, iy)))
+        .map(|(ix, iy)| grid.cell_center(ix, iy))
+        .filter(|&c| map.point_is_free(c, open_space_m))
+        .collect();
+    let mut state = seed;
+    // SplitMix64, so the routes are the same on every machine.
+    let mut next = || {
+        state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+        let mut z = state;
+        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+        z ^ (z >> 31)
+    };
+    let mut routes = Vec::new();
+    if open.len() < 2 {
+        return routes;
+    }
+    for _ in 0..count * 50 {
+        if routes.len() == count {
+            break;
+        }
+        let a = open[(next() % open.len() as u64) as usize];
+        let b = open[(next() % open.len() as u64) as usize];
+        let d = b - a;
+        if d.norm() < min_length_m {
+            continue;
+        }
+        let heading = d.y.atan2(d.x);
+        routes.push((Pose::new(a.x, a.y, heading), Pose::new(b.x, b.y, heading)));
+    }
+    routes
+}

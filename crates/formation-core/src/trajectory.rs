@@ -2,8 +2,8 @@
 //! over arc length `s in [0, S]`, and a speed law that turns it into pose(t).
 //!
 //! Speed laws: constant speed (the paper), or the fastest profile under limits on speed, `|omega|`
-//! and acceleration. Curvature is constant on each piece, so the fastest profile is exact and
-//! piecewise: on each piece `v <= min(v_max, omega_max / |K|)`, at each joint the lower of the two
+//! and acceleration. The fastest profile is piecewise: on each piece
+//! `v <= min(v_max, omega_max / max |K|)` (exact on lines and arcs, conservative on clothoids), at each joint the lower of the two
 //! pieces' limits, and `v^2` changes by at most `2 a_max ds` (a forward pass from rest at the start
 //! and a backward pass to rest at the goal). Each stretch of constant acceleration is one
 //! [`ProfileSegment`], so time lookups are closed forms.
@@ -106,14 +106,14 @@ impl ReferencePath {
     /// Curvature `K_r(s)` at arc length `s_m`, 1/m (positive to the left).
     pub fn curvature_at(&self, s_m: f64) -> f64 {
         self.locate(s_m)
-            .map_or(0.0, |(i, _)| self.pieces[i].curvature())
+            .map_or(0.0, |(i, ds)| self.pieces[i].curvature_at(ds))
     }
 
     /// Largest `|K_r|` over the path, 1/m.
     pub fn max_abs_curvature(&self) -> f64 {
         self.pieces
             .iter()
-            .map(|p| p.curvature().abs())
+            .map(|p| p.max_abs_curvature())
             .fold(0.0, f64::max)
     }
 }
@@ -308,7 +308,7 @@ impl ReferenceTrajectory {
             SpeedLaw::Fastest(lim) => {
                 lim.validate()?;
                 let limit = |i: usize| {
-                    let k = self.path.pieces[i].curvature().abs();
+                    let k = self.path.pieces[i].max_abs_curvature();
                     let cap = caps.map_or(f64::INFINITY, |c| c[i]);
                     if k > 0.0 {
                         lim.v_max_mps.min(lim.omega_max_radps / k).min(cap)

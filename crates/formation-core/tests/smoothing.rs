@@ -234,6 +234,7 @@ fn algorithm2_paths_are_continuous_bounded_and_free() {
                             *sweep_rad,
                             clearance_m,
                         ),
+                        Piece::Clothoid(_) => panic!("the paper's smoothing makes no clothoids"),
                     };
                     assert!(free, "trial {trial}: piece {p:?} collides");
                 }

@@ -7,7 +7,10 @@ mod profile;
 mod shape;
 mod track;
 
-pub use planner::{plan_formation, FormationOptions, FormationPlan, RobotSample};
+pub use planner::{
+    plan_formation, plan_formation_in, FormationOptions, FormationPlan, FormationWorkspace,
+    RobotSample, MAX_SAMPLES,
+};
 pub use profile::{Blend, OffsetProfile, Transition};
 pub use shape::{Formation, RobotSpec, Shape};
 pub use track::RobotState;

@@ -20,10 +20,14 @@
 use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::Formation;
 use super::track::{RobotState, Track};
+use crate::error::Endpoint;
 use crate::error::{check_non_negative, check_positive, PlanError};
 use crate::obstacles::ObstacleMap;
-use crate::plan::{plan_reference, PlanOptions, PlanStats, PlanWorkspace};
-use crate::smooth::{formation_radius_floor, Arc, Line, Piece, Pose};
+use crate::plan::{
+    plan_reference_between, PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions,
+    Smoothing,
+};
+use crate::smooth::formation_radius_floor;
 use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
 use nalgebra::Vector2;
 
@@ -43,6 +47,16 @@ pub struct FormationOptions {
     pub chunk_m: Option<f64>,
     /// Longest sub-piece of the reference for the speed caps, metres (`> 0`). Default 0.25.
     pub cap_step_m: f64,
+    /// The smoothing of the reference. Default [`Smoothing::ContinuousCurvature`]: every robot's
+    /// speed and turn rate are then continuous.
+    pub smoothing: Smoothing,
+    /// Sharpness of the clothoids, 1/m^2; `None` (default) from the robots' limits:
+    /// `min a_max / (2 max(|q|, 0.25 m) v_max^2)`, so that the speed change `q dK/dt` an offset
+    /// robot sees in a turn costs at most half its acceleration budget at full speed.
+    pub sharpness_per_m2: Option<f64>,
+    /// Extra clearance of the search beyond the reference robot's, metres (`>= 0`): room for
+    /// the turns to leave the polyline. Default 0.1.
+    pub extra_search_margin_m: f64,
 }
 
 impl Default for FormationOptions {
@@ -54,6 +68,9 @@ impl Default for FormationOptions {
             dt_s: 0.05,
             chunk_m: None,
             cap_step_m: 0.25,
+            smoothing: Smoothing::ContinuousCurvature,
+            sharpness_per_m2: None,
+            extra_search_margin_m: 0.1,
         }
     }
 }
@@ -88,20 +105,72 @@ pub struct FormationPlan {
 
 const LEVELS: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
 
-/// Plans `formation` from `start` to `goal` (poses of the reference point).
+/// Extra clearance of the smoothed reference over the band tests, metres (see its use).
+const REFERENCE_SLACK_M: f64 = 0.005;
+
+/// A curvature step smaller than this (1/m) is rounding, not a joint.
+const CURVATURE_JUMP: f64 = 1e-9;
+
+/// Most samples per robot a plan may have ([`PlanError::TooManySamples`] beyond).
+pub const MAX_SAMPLES: usize = 4_000_000;
+
+/// Everything [`plan_formation_in`] needs for one map size, reused across calls.
+#[derive(Debug, Clone)]
+pub struct FormationWorkspace {
+    plan: PlanWorkspace,
+}
+
+impl FormationWorkspace {
+    /// A workspace for maps of `width x height` cells.
+    ///
+    /// Errors: as [`PlanWorkspace::new`].
+    pub fn new(width: usize, height: usize) -> Result<Self, PlanError> {
+        Ok(FormationWorkspace {
+            plan: PlanWorkspace::new(width, height)?,
+        })
+    }
+
+    /// The plan workspace (search and reference of the last plan).
+    pub fn plan(&self) -> &PlanWorkspace {
+        &self.plan
+    }
+}
+
+/// Plans `formation` from `start` to `goal` (of the reference point: [`Pose`]s or
+/// [`RouteEnd`]s, whose heading may be left free). Builds a [`FormationWorkspace`] and calls
+/// [`plan_formation_in`].
 ///
-/// Errors: everything [`plan_reference`] returns; bad options; [`PlanError::FormationBlocked`]
-/// when a robot cannot pass even at `q = 0` or does not fit at its start or goal.
+/// Errors: everything [`plan_reference_between`] returns; bad options;
+/// [`PlanError::FormationDoesNotFit`] when even a column does not fit at the start or goal;
+/// [`PlanError::FormationBlocked`] when a robot cannot pass even at `q = 0`.
+///
+/// [`Pose`]: crate::smooth::Pose
 pub fn plan_formation(
     map: &ObstacleMap,
     formation: &Formation,
-    start: Pose,
-    goal: Pose,
+    start: impl Into<RouteEnd>,
+    goal: impl Into<RouteEnd>,
     opts: &FormationOptions,
 ) -> Result<FormationPlan, PlanError> {
+    let grid = map.grid();
+    let mut ws = FormationWorkspace::new(grid.width(), grid.height())?;
+    plan_formation_in(&mut ws, map, formation, start, goal, opts)
+}
+
+/// [`plan_formation`] in a caller's workspace (for a map of the workspace's size).
+pub fn plan_formation_in(
+    ws: &mut FormationWorkspace,
+    map: &ObstacleMap,
+    formation: &Formation,
+    start: impl Into<RouteEnd>,
+    goal: impl Into<RouteEnd>,
+    opts: &FormationOptions,
+) -> Result<FormationPlan, PlanError> {
+    let (start, goal) = (start.into(), goal.into());
     check_non_negative("margin_m", opts.margin_m)?;
     check_positive("dt_s", opts.dt_s)?;
     check_positive("cap_step_m", opts.cap_step_m)?;
+    check_non_negative("extra_search_margin_m", opts.extra_search_margin_m)?;
     let robots = formation.robots();
     let min_radius = robots
         .iter()
@@ -114,21 +183,38 @@ pub fn plan_formation(
     let margin = opts.margin_m;
     let reference_robot = robots.iter().find(|r| r.p_m == 0.0 && r.q_m == 0.0);
     let ref_clearance = reference_robot.map_or(formation.max_radius_m(), |r| r.radius_m) + margin;
+    let sharpness = match opts.sharpness_per_m2 {
+        Some(v) => check_positive("sharpness_per_m2", v)?,
+        None => robots
+            .iter()
+            .map(|r| {
+                r.limits.a_max_mps2
+                    / (2.0 * formation.max_abs_q_m().max(0.25) * r.limits.v_max_mps.powi(2))
+            })
+            .fold(f64::INFINITY, f64::min),
+    };
+    let route = RouteOptions {
+        smoothing: opts.smoothing,
+        sharpness_per_m2: sharpness,
+        extra_search_margin_m: opts.extra_search_margin_m,
+    };
 
     // The reference: the formation's radius floor first; where that cannot be smoothed, the
     // robots' own floor (they narrow where the path turns tighter, section 5).
-    let grid = map.grid();
-    let mut ws = PlanWorkspace::new(grid.width(), grid.height())?;
+    let ws = &mut ws.plan;
     let mut ref_opts = opts.reference;
-    ref_opts.smooth.clearance_m = ref_clearance;
+    // The smoothing clears the reference robot by a little more than the later band tests ask,
+    // so that their covering arcs (which deviate by up to 2 mm from a clothoid, smooth/clothoid.rs)
+    // always accept the parts of a piece the smoothing accepted whole.
+    ref_opts.smooth.clearance_m = ref_clearance + REFERENCE_SLACK_M;
     let robot_floor = ref_opts.smooth.min_turning_radius_m;
     let floor = formation_radius_floor(robot_floor, formation.max_abs_q_m(), margin);
     ref_opts.smooth.min_turning_radius_m = floor;
     ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
-    let reference_stats = match plan_reference(&mut ws, map, start, goal, &ref_opts) {
+    let reference_stats = match plan_reference_between(ws, map, start, goal, &ref_opts, &route) {
         Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
             ref_opts.smooth.min_turning_radius_m = robot_floor;
-            plan_reference(&mut ws, map, start, goal, &ref_opts)?
+            plan_reference_between(ws, map, start, goal, &ref_opts, &route)?
         }
         other => other?,
     };
@@ -295,6 +381,20 @@ pub(crate) fn state_at(
     track.robot_state(d, v_r, pv, dp, qv, dq, ddq)
 }
 
+/// The levels of a robot's offset that the planner tries, as a message names them.
+const LEVELS_TRIED: &str = "nominal, narrowed to 75/50/25 %, column";
+
+fn does_not_fit(track: &Track, robot: &super::shape::RobotSpec, at: Endpoint, s: f64) -> PlanError {
+    let (pose, _) = track.pose(s);
+    PlanError::FormationDoesNotFit {
+        at,
+        robot: robot.name.clone(),
+        x_m: (pose.position.x * 1000.0).round() / 1000.0,
+        y_m: (pose.position.y * 1000.0).round() / 1000.0,
+        levels: LEVELS_TRIED,
+    }
+}
+
 fn blocked_error(track: &Track, robot: &super::shape::RobotSpec, s: f64) -> PlanError {
     let (pose, _) = track.pose(s);
     PlanError::FormationBlocked {
@@ -319,6 +419,12 @@ fn check_column(
     while s < s1 {
         let e = (s + chunk).min(s1);
         if !track.band_is_free(map, s, e, 0.0, 0.0, r.radius_m + margin, 0.0) {
+            if s <= s0 {
+                return Err(does_not_fit(track, r, Endpoint::Start, s));
+            }
+            if e >= s1 {
+                return Err(does_not_fit(track, r, Endpoint::Goal, s));
+            }
             return Err(blocked_error(track, r, s));
         }
         s = e;
@@ -343,13 +449,14 @@ fn plan_lateral(
     let mut joints = Vec::new();
     let (mut at, mut k_prev) = (0.0, 0.0);
     for piece in track.path.pieces() {
-        if piece.curvature() != k_prev {
+        let (k0, k1) = piece.end_curvatures();
+        if (k0 - k_prev).abs() > CURVATURE_JUMP {
             joints.push(at);
         }
-        k_prev = piece.curvature();
+        k_prev = k1;
         at += piece.length_m();
     }
-    if k_prev != 0.0 {
+    if k_prev.abs() > CURVATURE_JUMP {
         joints.push(at);
     }
     let n = ((s1 - s0) / chunk).ceil().max(1.0) as usize;
@@ -363,17 +470,26 @@ fn plan_lateral(
             .position(|&f| track.band_is_free(map, a, b, f * r.q_m, f * r.q_m, clearance, margin))
         {
             Some(l) => *lv = l,
+            None if c == 0 || c + 1 == n => {
+                return Err(does_not_fit(
+                    track,
+                    r,
+                    if c == 0 {
+                        Endpoint::Start
+                    } else {
+                        Endpoint::Goal
+                    },
+                    a,
+                ))
+            }
             None => return Err(blocked_error(track, r, a)),
         }
     }
     if level.iter().all(|&l| l == 0) {
         return Ok(OffsetProfile::constant(r.q_m, blend));
     }
-    if level[0] != 0 || level[n - 1] != 0 {
-        // The robot does not fit at its start or goal at its nominal offset.
-        let c = if level[0] != 0 { 0 } else { n - 1 };
-        return Err(blocked_error(track, r, bounds(c).0));
-    }
+    // A constriction at the start or the goal: the robot starts (ends) at the narrower level
+    // and widens (narrows) as soon (as late) as the map allows.
     // Curvature the robot may spend on a width change.
     let kappa = 0.5 * r.limits.omega_max_radps / r.limits.v_max_mps;
     let transition_length = |dq: f64| {
@@ -425,7 +541,8 @@ fn plan_lateral(
         // (its tangent (1 - qK) T + q' N jumps with K while q' != 0): slide narrowing transitions
         // earlier and widening ones later until none spans a joint.
         let clear_of_joints = |x0: f64, x1: f64| !joints.iter().any(|&j| j > x0 && j < x1);
-        let mut narrow: Vec<(f64, f64, f64, f64)> = Vec::new(); // (in start, in end, out start, q_f)
+        // (in start, in end, out start, q_f, from the start, to the goal)
+        let mut narrow: Vec<(f64, f64, f64, f64, bool, bool)> = Vec::new();
         for &(a, b, qf) in &merged {
             let len = transition_length(r.q_m - qf);
             let mut end_in = a;
@@ -436,29 +553,51 @@ fn plan_lateral(
             while !clear_of_joints(start_out, start_out + len) && start_out + len < s1 {
                 start_out += chunk;
             }
+            // No room to narrow after the start (widen before the goal): hold the level there.
+            let from_start = end_in - len < s0 + 1e-9;
+            let to_goal = start_out + len > s1 - 1e-9;
             match narrow.last_mut() {
-                // The widening of the previous constriction would overlap this narrowing: stay narrow.
-                Some(prev) if prev.2 + transition_length(r.q_m - prev.3) > end_in - len => {
+                // The widening of the previous constriction would overlap this narrowing: stay
+                // narrow (the merge rule: two constrictions closer than a widening and a
+                // narrowing are one).
+                Some(prev)
+                    if from_start || prev.2 + transition_length(r.q_m - prev.3) > end_in - len =>
+                {
                     prev.2 = start_out;
+                    prev.5 = to_goal;
                     if qf.abs() < prev.3.abs() {
                         prev.3 = qf;
                     }
                 }
-                _ => narrow.push((end_in - len, end_in, start_out, qf)),
+                _ => narrow.push((end_in - len, end_in, start_out, qf, from_start, to_goal)),
             }
         }
-        for &(in_start, in_end, out_start, qf) in &narrow {
+        for &(in_start, in_end, out_start, qf, from_start, to_goal) in &narrow {
             let len = transition_length(r.q_m - qf);
-            profile.push(Transition {
-                start: in_start,
-                end: in_end,
-                to: qf,
-            });
-            profile.push(Transition {
-                start: out_start,
-                end: out_start + len,
-                to: r.q_m,
-            });
+            if from_start {
+                profile.base = qf;
+            } else {
+                profile.push(Transition {
+                    start: in_start,
+                    end: in_end,
+                    to: qf,
+                });
+            }
+            if !to_goal {
+                profile.push(Transition {
+                    start: out_start,
+                    end: out_start + len,
+                    to: r.q_m,
+                });
+            }
+        }
+        // A width change that would begin before the start (end after the goal): hold the
+        // narrower level there instead.
+        while profile.transitions.first().is_some_and(|t| t.start < s0) {
+            profile.base = profile.transitions.remove(0).to;
+        }
+        while profile.transitions.last().is_some_and(|t| t.end > s1) {
+            profile.transitions.pop();
         }
         // Check every chunk against the real profile's range there.
         let mut bad = None;
@@ -503,6 +642,14 @@ fn plan_lateral(
                     if lv < LEVELS.len() - 1 { lv + 1 } else { lv },
                 );
                 if widened == runs[run] {
+                    if c == 0 || c + 1 == n {
+                        let at = if c == 0 {
+                            Endpoint::Start
+                        } else {
+                            Endpoint::Goal
+                        };
+                        return Err(does_not_fit(track, r, at, bad_s));
+                    }
                     return Err(blocked_error(track, r, bad_s));
                 }
                 runs[run] = widened;
@@ -572,19 +719,25 @@ fn respace(
             let behind = others.iter().map(|&j| p[j].base).fold(base, f64::min);
             let target = behind - need * attempt as f64 - margin;
             let len = (3.0 * (target - base).abs()).max(chunk);
-            let start = (a - len - chunk).max(0.0);
+            let start = a - len - chunk;
             let back = b + (base - target) + chunk;
-            let mut profile = OffsetProfile::constant(base, p[i].blend);
-            profile.push(Transition {
-                start,
-                end: start + len,
-                to: target,
-            });
-            profile.push(Transition {
-                start: back,
-                end: back + len,
-                to: base,
-            });
+            // Too close already at the start (at the goal): start (end) dropped back.
+            let mut profile =
+                OffsetProfile::constant(if start < 0.0 { target } else { base }, p[i].blend);
+            if start >= 0.0 {
+                profile.push(Transition {
+                    start,
+                    end: start + len,
+                    to: target,
+                });
+            }
+            if back + len <= total {
+                profile.push(Transition {
+                    start: back,
+                    end: back + len,
+                    to: base,
+                });
+            }
             p[i] = profile;
         }
     }
@@ -602,20 +755,7 @@ fn subdivide(path: &ReferencePath, step: f64) -> ReferencePath {
         let n = (len / step).ceil().max(1.0) as usize;
         for k in 0..n {
             let (a, b) = (len * k as f64 / n as f64, len * (k + 1) as f64 / n as f64);
-            out.push(match piece {
-                Piece::Line(_) => Piece::Line(Line {
-                    start: piece.pose_at(a).position,
-                    end: piece.pose_at(b).position,
-                }),
-                Piece::Arc(arc) => {
-                    let sigma = arc.sweep_rad.signum();
-                    Piece::Arc(Arc {
-                        start_angle_rad: arc.start_angle_rad + sigma * a / arc.radius_m,
-                        sweep_rad: sigma * (b - a) / arc.radius_m,
-                        ..*arc
-                    })
-                }
-            });
+            out.push(piece.part(a, b));
         }
     }
     ReferencePath::from_pieces(&out)
@@ -683,18 +823,19 @@ fn speed_caps(
         .collect();
     let piece_at = |d: f64| starts.partition_point(|&s0| s0 <= d).saturating_sub(1);
     let n = fine.pieces().len();
+    // Curvature at the start and the end of piece k - 1 (k = 0 and k = n + 1: the extensions).
     let curvature = |k: usize| {
         if k == 0 || k > n {
-            0.0
+            (0.0, 0.0)
         } else {
-            fine.pieces()[k - 1].curvature()
+            fine.pieces()[k - 1].end_curvatures()
         }
     };
     // Joint k is the start of piece k (k = n: the goal); the straight extensions before the
     // start and after the goal count as pieces of zero curvature.
     for k in 0..=n {
-        let jump = curvature(k + 1) - curvature(k);
-        if jump == 0.0 {
+        let jump = curvature(k + 1).0 - curvature(k).1;
+        if jump.abs() <= CURVATURE_JUMP {
             continue;
         }
         let joint = starts.get(k).copied().unwrap_or_else(|| fine.length_m());

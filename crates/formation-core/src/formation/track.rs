@@ -172,6 +172,22 @@ impl<'a> Track<'a> {
                         let sweep = sigma * (w - u) / a.radius_m;
                         map.arc_is_free(a.center, radius, a0, sweep, clearance)
                     }
+                    Piece::Clothoid(c) => {
+                        // The inner edge of the band is the one that stops first.
+                        for k in [c.curvature_start, c.curvature_end()] {
+                            for q in [q_lo, q_hi] {
+                                if q * k > 0.0 && 1.0 / k.abs() - q.abs() < min_inner_m {
+                                    return false;
+                                }
+                            }
+                        }
+                        c.part(u - start, w - start).offset_is_free(
+                            map,
+                            q_mid,
+                            clearance,
+                            f64::NEG_INFINITY,
+                        )
+                    }
                 };
                 if !free {
                     return false;

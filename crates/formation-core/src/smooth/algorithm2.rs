@@ -122,39 +122,8 @@ pub fn smooth_waypoints(
     opts: &SmoothOptions,
     out: &mut Vec<Piece>,
 ) -> Result<SmoothStats, PlanError> {
-    opts.validate()?;
-    for (name, h) in [
-        ("start_heading_rad", start_heading_rad),
-        ("goal_heading_rad", goal_heading_rad),
-    ] {
-        if !h.is_finite() {
-            return Err(PlanError::InvalidParameter {
-                name,
-                value: h,
-                expected: "finite",
-            });
-        }
-    }
+    check_inputs(waypoints, start_heading_rad, goal_heading_rad, opts)?;
     let n = waypoints.len();
-    if n < 2 {
-        return Err(PlanError::TooFewWaypoints { len: n });
-    }
-    for (i, w) in waypoints.windows(2).enumerate() {
-        if !(w[1].x.is_finite() && w[1].y.is_finite() && w[0].x.is_finite() && w[0].y.is_finite()) {
-            return Err(PlanError::InvalidParameter {
-                name: "waypoint",
-                value: f64::NAN,
-                expected: "finite coordinates",
-            });
-        }
-        if w[0] == w[1] {
-            return Err(PlanError::CoincidentWaypoints {
-                index: i,
-                x_m: w[0].x,
-                y_m: w[0].y,
-            });
-        }
-    }
     out.clear();
     let mut stats = SmoothStats {
         min_radius_used_m: f64::INFINITY,
@@ -287,4 +256,47 @@ fn try_csc(
         }
     }
     None
+}
+
+/// The input checks shared by both smoothings.
+pub(crate) fn check_inputs(
+    waypoints: &[Point2<f64>],
+    start_heading_rad: f64,
+    goal_heading_rad: f64,
+    opts: &SmoothOptions,
+) -> Result<(), PlanError> {
+    opts.validate()?;
+    for (name, h) in [
+        ("start_heading_rad", start_heading_rad),
+        ("goal_heading_rad", goal_heading_rad),
+    ] {
+        if !h.is_finite() {
+            return Err(PlanError::InvalidParameter {
+                name,
+                value: h,
+                expected: "finite",
+            });
+        }
+    }
+    let n = waypoints.len();
+    if n < 2 {
+        return Err(PlanError::TooFewWaypoints { len: n });
+    }
+    for (i, w) in waypoints.windows(2).enumerate() {
+        if !(w[1].x.is_finite() && w[1].y.is_finite() && w[0].x.is_finite() && w[0].y.is_finite()) {
+            return Err(PlanError::InvalidParameter {
+                name: "waypoint",
+                value: f64::NAN,
+                expected: "finite coordinates",
+            });
+        }
+        if w[0] == w[1] {
+            return Err(PlanError::CoincidentWaypoints {
+                index: i,
+                x_m: w[0].x,
+                y_m: w[0].y,
+            });
+        }
+    }
+    Ok(())
 }

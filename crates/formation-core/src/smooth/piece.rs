@@ -1,6 +1,7 @@
 //! Path pieces: [`Line`] and [`Arc`], with length, curvature and pose at arc length (DESIGN.md
 //! section 6).
 
+use super::clothoid::Clothoid;
 use crate::obstacles::ObstacleMap;
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::FRAC_PI_2;
@@ -75,6 +76,8 @@ pub enum Piece {
     Line(Line),
     /// A circular arc.
     Arc(Arc),
+    /// A clothoid (curvature linear in arc length), from the continuous-curvature smoothing.
+    Clothoid(Clothoid),
 }
 
 impl Piece {
@@ -91,14 +94,58 @@ impl Piece {
         match self {
             Piece::Line(l) => (l.end - l.start).norm(),
             Piece::Arc(a) => a.radius_m * a.sweep_rad.abs(),
+            Piece::Clothoid(c) => c.length_m,
         }
     }
 
-    /// Curvature, 1/m: 0 on a line, `+1/r` on a left arc, `-1/r` on a right arc.
+    /// Curvature, 1/m: 0 on a line, `+1/r` on a left arc, `-1/r` on a right arc; on a clothoid
+    /// the curvature in its middle (see [`Piece::curvature_at`]).
     pub fn curvature(&self) -> f64 {
         match self {
             Piece::Line(_) => 0.0,
             Piece::Arc(a) => a.turn() / a.radius_m,
+            Piece::Clothoid(c) => c.curvature_at(0.5 * c.length_m),
+        }
+    }
+
+    /// Curvature at arc length `s_m` from the start, 1/m.
+    pub fn curvature_at(&self, s_m: f64) -> f64 {
+        match self {
+            Piece::Clothoid(c) => c.curvature_at(s_m),
+            _ => self.curvature(),
+        }
+    }
+
+    /// Curvature at the start and at the end, 1/m.
+    pub fn end_curvatures(&self) -> (f64, f64) {
+        match self {
+            Piece::Clothoid(c) => (c.curvature_start, c.curvature_end()),
+            _ => (self.curvature(), self.curvature()),
+        }
+    }
+
+    /// Largest `|K|` over the piece, 1/m.
+    pub fn max_abs_curvature(&self) -> f64 {
+        let (a, b) = self.end_curvatures();
+        a.abs().max(b.abs())
+    }
+
+    /// The part between arc lengths `a` and `b` (`0 <= a < b <= length`), as a piece of the same kind.
+    pub fn part(&self, a: f64, b: f64) -> Piece {
+        match self {
+            Piece::Line(_) => Piece::Line(Line {
+                start: self.pose_at(a).position,
+                end: self.pose_at(b).position,
+            }),
+            Piece::Arc(arc) => {
+                let sigma = arc.turn();
+                Piece::Arc(Arc {
+                    start_angle_rad: arc.start_angle_rad + sigma * a / arc.radius_m,
+                    sweep_rad: sigma * (b - a) / arc.radius_m,
+                    ..*arc
+                })
+            }
+            Piece::Clothoid(c) => Piece::Clothoid(c.part(a, b)),
         }
     }
 
@@ -136,6 +183,7 @@ impl Piece {
                     heading_rad: angle + a.turn() * FRAC_PI_2,
                 }
             }
+            Piece::Clothoid(c) => c.pose_at(s),
         }
     }
 
@@ -150,7 +198,8 @@ impl Piece {
     }
 
     /// Exact clearance test of the whole piece ([`ObstacleMap::segment_is_free`] or
-    /// [`ObstacleMap::arc_is_free`]).
+    /// [`ObstacleMap::arc_is_free`]; a clothoid on covering arcs with a proven deviation bound,
+    /// [`Clothoid::offset_is_free`]).
     pub fn is_free(&self, map: &ObstacleMap, clearance_m: f64) -> bool {
         match self {
             Piece::Line(l) => map.segment_is_free(l.start, l.end, clearance_m),
@@ -161,6 +210,7 @@ impl Piece {
                 a.sweep_rad,
                 clearance_m,
             ),
+            Piece::Clothoid(c) => c.offset_is_free(map, 0.0, clearance_m, 0.0),
         }
     }
 }
