@@ -259,6 +259,31 @@ pub fn plan_formation_in(
         });
     }
 
+    // Re-spacing moves robots along their tracks, past the stretches tested above (behind the
+    // start, past the goal): test each robot's whole track again with its final profiles.
+    for (i, r) in robots.iter().enumerate() {
+        if p_profiles[i].is_constant() && p_profiles[i].base == r.p_m {
+            continue;
+        }
+        let (p_lo, p_hi) = p_profiles[i].range(f64::NEG_INFINITY, f64::INFINITY);
+        let (s0, s1) = (p_lo.min(r.p_m), total + p_hi.max(r.p_m));
+        let mut a = s0;
+        while a < s1 {
+            let b = (a + chunk).min(s1);
+            let (lo, hi) = q_profiles[i].range(a, b);
+            if !track.band_is_free(map, a, b, lo, hi, r.radius_m + margin, margin) {
+                return Err(if a <= p_lo.min(r.p_m) + chunk {
+                    does_not_fit(&track, r, Endpoint::Start, a)
+                } else if b >= s1 - chunk {
+                    does_not_fit(&track, r, Endpoint::Goal, a)
+                } else {
+                    blocked_error(&track, r, a)
+                });
+            }
+            a = b;
+        }
+    }
+
     // Reference speed law capped for every robot, on sub-pieces.
     let fine = subdivide(&path, opts.cap_step_m);
     let (caps, max_speed_factor) = speed_caps(
@@ -287,7 +312,16 @@ pub fn plan_formation_in(
 
     // Sample every robot.
     let duration = reference.duration_s();
-    let steps = (duration / opts.dt_s).ceil() as usize;
+    let steps_f = (duration / opts.dt_s).ceil();
+    if steps_f.is_nan() || steps_f >= MAX_SAMPLES as f64 {
+        return Err(PlanError::TooManySamples {
+            dt_s: opts.dt_s,
+            duration_s: duration,
+            samples: steps_f + 1.0,
+            max: MAX_SAMPLES,
+        });
+    }
+    let steps = steps_f as usize;
     let track = Track::new(reference.path());
     let samples: Vec<Vec<RobotSample>> = (0..robots.len())
         .map(|i| {
@@ -663,7 +697,7 @@ fn plan_lateral(
 /// to a higher-priority one: the lower one drops back smoothly before and returns after, further
 /// on each attempt. Returns the first pair still too close, if any remains.
 #[allow(clippy::too_many_arguments)]
-fn respace(
+pub(crate) fn respace(
     formation: &Formation,
     track: &Track,
     q: &[OffsetProfile],
@@ -708,15 +742,26 @@ fn respace(
     for (rank, &i) in order.iter().enumerate() {
         let others = &order[..rank];
         let base = p[i].base;
+        // The union of the conflicts of every attempt: a later attempt drops back over all of
+        // them, never returning to the nominal spacing inside one.
+        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for attempt in 1..=6 {
             let Some((a, b, _)) = conflicts(i, p, others) else {
                 break;
             };
+            lo = lo.min(a);
+            hi = hi.max(b);
+            let (a, b) = (lo, hi);
             let need = others
                 .iter()
                 .map(|&j| robots[i].radius_m + robots[j].radius_m + margin + allowance)
                 .fold(0.0, f64::max);
-            let behind = others.iter().map(|&j| p[j].base).fold(base, f64::min);
+            // Behind the furthest-back any higher-priority robot ever gets (they may have
+            // dropped back themselves).
+            let behind = others
+                .iter()
+                .map(|&j| p[j].range(f64::NEG_INFINITY, f64::INFINITY).0)
+                .fold(base, f64::min);
             let target = behind - need * attempt as f64 - margin;
             let len = (3.0 * (target - base).abs()).max(chunk);
             let start = a - len - chunk;
@@ -800,8 +845,8 @@ fn speed_caps(
                 let (fv2, _) = factors(d + 1e-4);
                 let dfv = ((fv2 - fv) / 1e-4).abs();
                 let lim = &r.limits;
-                cap = cap.min(0.98 * lim.v_max_mps / fv.max(1e-9));
-                cap = cap.min(0.98 * lim.omega_max_radps / fw.max(1e-9));
+                cap = cap.min(0.95 * lim.v_max_mps / fv.max(1e-9));
+                cap = cap.min(0.9 * lim.omega_max_radps / fw.max(1e-9));
                 cap = cap.min((0.5 * lim.a_max_mps2 / dfv.max(1e-9)).sqrt());
             }
         }
