@@ -104,7 +104,9 @@ fn digests_repeat_within_a_run() {
 
 // Updated when exact touches at the clearance became blocked (fuzz finding planner/crash-fe74b2bc)
 // and scenario B's wall moved to y = 3.4 m so its narrowed level is not an exact touch.
-const GOLDEN_A: (usize, u64) = (8514, 6253166051708515109);
-const GOLDEN_B: (usize, u64) = (7614, 17587649532956895750);
+// Scenarios A and B updated when continuous-curvature smoothing became the formations' default
+// (issue 9); their shapes and adjusted robots are unchanged (tests/formation.rs, corridor).
+const GOLDEN_A: (usize, u64) = (8676, 16273752052448667215);
+const GOLDEN_B: (usize, u64) = (7794, 16951084097121352256);
 const GOLDEN_DEN312D: (usize, u64) = (172, 3822044473019937351);
 const GOLDEN_BERLIN_256: (usize, u64) = (154, 12507420102500268856);
