@@ -2,7 +2,7 @@
 //!
 //! ```text
 //! cargo run --release --example corridor [-- --out DIR] [--dump FILE.json]
-//! cargo run --release --example corridor -- --map FILE --start x,y,theta --goal x,y,theta \
+//! cargo run --release --example corridor -- --map FILE --start x,y[,theta] --goal x,y[,theta] \
 //!     [--shape wedge] [--spacing-m S] [--robot-radius-m R] [--robots N] [--out DIR] [--dump FILE.json]
 //! ```
 //!
@@ -12,14 +12,17 @@
 //!
 //! `corridor scenario=<A|B|custom> robots=3 shapes=wedge>column>wedge adjusted=R2,R3 contacts=0 min_obstacle_clearance_m=X min_separation_m=X limit_violations=0 duration_s=X plan_us=X`
 //!
-//! The figures of the paper (paths over the map, x(t), y(t), snapshots) are written as SVG files
+//! The figures of the paper (paths over the map, x(t), y(t), snapshots with time labels) and each
+//! robot's speed v(t) are written as SVG files
 //! into `--out` (default `target/corridor/`). `--dump` writes every plan as JSON: the map rows
 //! (top row first, `@` occupied) and each robot's samples `[t, x, y, theta, v, omega]` at the
 //! replay step, in metres and radians. `--map` runs the same pipeline on a Moving AI `.map` or ROS
-//! `.yaml` map with poses in metres and radians.
+//! `.yaml` map with poses in metres and radians; a start or goal without a heading means "along
+//! the path". Large maps are drawn as a coarse raster (blocks of cells) so an SVG stays small.
 
 use formation::formation::{plan_formation, Formation, FormationPlan, Shape};
 use formation::obstacles::ObstacleMap;
+use formation::plan::RouteEnd;
 use formation::replay::{replay, robots_from_plan, ReplayReport, ReplayRobot};
 use formation::scenarios::{paper_limits, paper_scenario, PaperScenario, Scenario};
 use formation::smooth::Pose;
@@ -33,22 +36,39 @@ struct Args {
     out: PathBuf,
     dump: Option<PathBuf>,
     map: Option<PathBuf>,
-    start: Option<Pose>,
-    goal: Option<Pose>,
+    start: Option<RouteEnd>,
+    goal: Option<RouteEnd>,
     shape: Shape,
     robots: usize,
     spacing_m: f64,
     robot_radius_m: f64,
 }
 
-fn parse_pose(s: &str) -> Result<Pose, String> {
+const USAGE: &str = "usage: corridor [--out DIR] [--dump FILE.json]
+       corridor --map FILE --start x,y[,theta] --goal x,y[,theta] [options]
+options:
+  --out DIR             figures go here (default target/corridor)
+  --dump FILE.json      write every plan's map and samples as JSON
+  --map FILE            a Moving AI .map or ROS .yaml map (poses in metres, radians)
+  --start x,y[,theta]   start of the reference point; no theta: along the path
+  --goal x,y[,theta]    goal of the reference point; no theta: along the path
+  --shape S             wedge, line, column, square, diamond (default wedge)
+  --robots N            number of robots (default 3)
+  --spacing-m D         spacing of the shape, metres (default 0.6)
+  --robot-radius-m R    robot radius, metres (default 0.15)
+  -h, --help            this text";
+
+fn parse_pose(s: &str) -> Result<RouteEnd, String> {
     let v: Vec<f64> = s
         .split(',')
         .map(|x| x.trim().parse::<f64>().map_err(|e| format!("`{s}`: {e}")))
         .collect::<Result<_, _>>()?;
     match v[..] {
-        [x, y, theta] => Ok(Pose::new(x, y, theta)),
-        _ => Err(format!("`{s}`: a pose is x,y,theta (metres, radians)")),
+        [x, y, theta] => Ok(Pose::new(x, y, theta).into()),
+        [x, y] => Ok(RouteEnd::free(x, y)),
+        _ => Err(format!(
+            "`{s}`: a pose is x,y or x,y,theta (metres, radians)"
+        )),
     }
 }
 
@@ -83,12 +103,12 @@ fn parse_args() -> Result<Args, String> {
             "--robots" => a.robots = value()?.parse().map_err(|e| format!("--robots: {e}"))?,
             "--spacing-m" => a.spacing_m = number(value()?, "--spacing-m")?,
             "--robot-radius-m" => a.robot_radius_m = number(value()?, "--robot-radius-m")?,
-            "-h" | "--help" => return Err(String::new()),
+            "-h" | "--help" => return Err("help".into()),
             other => return Err(format!("unknown argument {other}")),
         }
     }
     if a.map.is_some() && (a.start.is_none() || a.goal.is_none()) {
-        return Err("--map needs --start x,y,theta and --goal x,y,theta".into());
+        return Err("--map needs --start x,y[,theta] and --goal x,y[,theta]".into());
     }
     Ok(a)
 }
@@ -96,11 +116,13 @@ fn parse_args() -> Result<Args, String> {
 fn main() -> ExitCode {
     let args = match parse_args() {
         Ok(a) => a,
+        Err(e) if e == "help" => {
+            println!("{USAGE}");
+            return ExitCode::SUCCESS;
+        }
         Err(e) => {
-            if !e.is_empty() {
-                eprintln!("error: {e}");
-            }
-            eprintln!("usage: corridor [--out DIR] [--dump FILE.json] [--map FILE --start x,y,theta --goal x,y,theta [--shape S] [--robots N] [--spacing-m S] [--robot-radius-m R]]");
+            eprintln!("error: {e}");
+            eprintln!("{USAGE}");
             return ExitCode::from(2);
         }
     };
@@ -114,11 +136,15 @@ fn main() -> ExitCode {
 }
 
 fn run(args: &Args) -> Result<(), String> {
-    let scenarios: Vec<(String, Scenario)> = match &args.map {
-        None => vec![
-            ("A".into(), paper_scenario(PaperScenario::A)),
-            ("B".into(), paper_scenario(PaperScenario::B)),
-        ],
+    let scenarios: Vec<(String, Scenario, RouteEnd, RouteEnd)> = match &args.map {
+        None => [("A", PaperScenario::A), ("B", PaperScenario::B)]
+            .into_iter()
+            .map(|(label, which)| {
+                let s = paper_scenario(which);
+                let (a, b) = (s.start.into(), s.goal.into());
+                (label.to_string(), s, a, b)
+            })
+            .collect(),
         Some(path) => {
             let grid = formation::io::load_map(path).map_err(|e| e.to_string())?;
             let formation = Formation::preset(
@@ -132,20 +158,21 @@ fn run(args: &Args) -> Result<(), String> {
             let mut s = paper_scenario(PaperScenario::A);
             s.grid = grid;
             s.formation = formation;
-            s.start = args.start.expect("checked");
-            s.goal = args.goal.expect("checked");
+            let (start, goal) = (args.start.expect("checked"), args.goal.expect("checked"));
+            s.start = Pose::new(start.x_m, start.y_m, start.heading_rad.unwrap_or(0.0));
+            s.goal = Pose::new(goal.x_m, goal.y_m, goal.heading_rad.unwrap_or(0.0));
             s.name = "custom";
-            vec![("custom".into(), s)]
+            vec![("custom".into(), s, start, goal)]
         }
     };
     std::fs::create_dir_all(&args.out)
         .map_err(|e| format!("cannot create {}: {e}", args.out.display()))?;
     let mut dump = String::from("{\"plans\": [");
     let mut lines = Vec::new();
-    for (k, (label, s)) in scenarios.iter().enumerate() {
+    for (k, (label, s, start, goal)) in scenarios.iter().enumerate() {
         let map = ObstacleMap::new(&s.grid);
         let t0 = Instant::now();
-        let plan = plan_formation(&map, &s.formation, s.start, s.goal, &s.options)
+        let plan = plan_formation(&map, &s.formation, *start, *goal, &s.options)
             .map_err(|e| format!("scenario {label}: {e}"))?;
         let plan_us = t0.elapsed().as_secs_f64() * 1e6;
         let robots = robots_from_plan(&s.formation, &plan);
@@ -264,17 +291,37 @@ fn draw_figures(
         x0 + g.width() as f64 * g.resolution_m(),
         y0 + g.height() as f64 * g.resolution_m(),
     );
-    let occupied: Vec<(f64, f64)> = (0..g.height())
-        .flat_map(|iy| (0..g.width()).map(move |ix| (ix, iy)))
-        .filter(|&(ix, iy)| g.is_occupied(ix as i64, iy as i64))
-        .map(|(ix, iy)| {
-            (
-                x0 + ix as f64 * g.resolution_m(),
-                y0 + iy as f64 * g.resolution_m(),
-            )
+    // Occupied cells as rectangles: runs along rows, and on large maps blocks of cells (a block
+    // is drawn if any of its cells is occupied), so a 512 x 512 map stays well under 2 MB.
+    let block = g.width().max(g.height()).div_ceil(200).max(1);
+    let (bw, bh) = (g.width().div_ceil(block), g.height().div_ceil(block));
+    let block_occupied = |bx: usize, by: usize| {
+        (by * block..((by + 1) * block).min(g.height())).any(|iy| {
+            (bx * block..((bx + 1) * block).min(g.width()))
+                .any(|ix| g.is_occupied(ix as i64, iy as i64))
         })
-        .collect();
-    let res = g.resolution_m();
+    };
+    let cell = g.resolution_m() * block as f64;
+    let mut occupied: Vec<(f64, f64, f64)> = Vec::new(); // (x, y, run width)
+    for by in 0..bh {
+        let mut bx = 0;
+        while bx < bw {
+            if !block_occupied(bx, by) {
+                bx += 1;
+                continue;
+            }
+            let first = bx;
+            while bx < bw && block_occupied(bx, by) {
+                bx += 1;
+            }
+            occupied.push((
+                x0 + first as f64 * cell,
+                y0 + by as f64 * cell,
+                (bx - first) as f64 * cell,
+            ));
+        }
+    }
+    let res = cell;
     let px = |w: f64, h: f64| {
         (
             (900.0 * w / (w.max(h))) as u32 + 80,
@@ -306,8 +353,8 @@ fn draw_figures(
             .x_desc("x (m)")
             .y_desc("y (m)")
             .draw()?;
-        chart.draw_series(occupied.iter().map(|&(x, y)| {
-            Rectangle::new([(x, y), (x + res, y + res)], BLACK.mix(0.6).filled())
+        chart.draw_series(occupied.iter().map(|&(x, y, w)| {
+            Rectangle::new([(x, y), (x + w, y + res)], BLACK.mix(0.6).filled())
         }))?;
         for (i, samples) in plan.samples.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];
@@ -324,6 +371,14 @@ fn draw_figures(
                 let n = samples.len();
                 for k in (0..n).step_by((n / 8).max(1)) {
                     let c = samples[k].state.position;
+                    if i == 0 {
+                        // Time labels beside the leader's snapshots.
+                        chart.draw_series(std::iter::once(Text::new(
+                            format!("t={:.1}s", samples[k].t_s),
+                            (c.x + 1.5 * r_px, c.y + 1.5 * r_px),
+                            ("sans-serif", 12),
+                        )))?;
+                    }
                     let ring: Vec<(f64, f64)> = (0..=24)
                         .map(|j| {
                             let a = j as f64 / 24.0 * std::f64::consts::TAU;
@@ -342,19 +397,18 @@ fn draw_figures(
         root.present()?;
     }
 
-    // x(t) and y(t).
+    // x(t), y(t) and each robot's speed v(t).
     let duration = plan.reference.duration_s().max(1e-9);
-    for (name, coord) in [("x_t", 0usize), ("y_t", 1usize)] {
+    for (name, coord) in [("x_t", 0usize), ("y_t", 1usize), ("v_t", 2usize)] {
         let file = format!("{}_{name}.svg", prefix.display());
         let root = SVGBackend::new(&file, (800, 400)).into_drawing_area();
         root.fill(&WHITE)?;
-        let value = |st: &formation::formation::RobotState| {
-            if coord == 0 {
-                st.position.x
-            } else {
-                st.position.y
-            }
+        let value = |st: &formation::formation::RobotState| match coord {
+            0 => st.position.x,
+            1 => st.position.y,
+            _ => st.v_mps,
         };
+        let unit = if coord == 2 { "m/s" } else { "m" };
         let (lo, hi) = plan
             .samples
             .iter()
@@ -376,7 +430,7 @@ fn draw_figures(
         chart
             .configure_mesh()
             .x_desc("t (s)")
-            .y_desc(format!("{} (m)", &name[..1]))
+            .y_desc(format!("{} ({unit})", &name[..1]))
             .draw()?;
         for (i, samples) in plan.samples.iter().enumerate() {
             let color = COLORS[i % COLORS.len()];

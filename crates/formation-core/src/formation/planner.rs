@@ -697,7 +697,7 @@ fn plan_lateral(
 /// to a higher-priority one: the lower one drops back smoothly before and returns after, further
 /// on each attempt. Returns the first pair still too close, if any remains.
 #[allow(clippy::too_many_arguments)]
-pub(crate) fn respace(
+fn respace(
     formation: &Formation,
     track: &Track,
     q: &[OffsetProfile],
