@@ -430,3 +430,70 @@ fn formation_errors_are_typed() {
         Err(PlanError::InvalidParameter { name: "dt_s", .. })
     ));
 }
+
+/// Issue 9: a start without a heading plans along the path with the scenario's outcome; start ==
+/// goal and a sample step that would make too many samples are typed errors.
+#[test]
+fn route_ends_and_typed_errors_of_issue_9() {
+    use formation_core::plan::RouteEnd;
+    let s = paper_scenario(PaperScenario::A);
+    let map = ObstacleMap::new(&s.grid);
+    let start = RouteEnd::free(s.start.position.x, s.start.position.y);
+    let goal = RouteEnd::free(s.goal.position.x, s.goal.position.y);
+    let plan = plan_formation(&map, &s.formation, start, goal, &s.options).unwrap();
+    assert_eq!(plan.shapes, ["wedge", "column", "wedge"]);
+    let report = replay_plan(&s.grid, &s.formation, &plan);
+    assert!(report.contacts.is_empty() && report.limit_violations == 0);
+    // Start == goal.
+    let e = plan_formation(&map, &s.formation, s.start, s.start, &s.options).unwrap_err();
+    assert!(matches!(e, PlanError::StartIsGoal { .. }), "{e}");
+    // A sample step far too small for the plan's duration.
+    let mut o = s.options;
+    o.dt_s = 1e-6;
+    let e = plan_formation(&map, &s.formation, s.start, s.goal, &o).unwrap_err();
+    assert!(matches!(e, PlanError::TooManySamples { .. }), "{e}");
+    // The same plan in a reused workspace is the same plan.
+    let mut ws = FormationWorkspace::new(s.grid.width(), s.grid.height()).unwrap();
+    let a = plan_formation_in(&mut ws, &map, &s.formation, s.start, s.goal, &s.options).unwrap();
+    let b = plan_formation_in(&mut ws, &map, &s.formation, s.start, s.goal, &s.options).unwrap();
+    assert_eq!(a.samples, b.samples);
+}
+
+/// Issue 9: a formation that does not fit at its start even as a column is a typed error that
+/// names the robot, the end and what to do.
+#[test]
+fn formation_that_does_not_fit_at_the_start_is_typed() {
+    // A corridor 0.6 m wide along x; the start faces a wall 0.3 m behind it, so the followers
+    // (0.6 m behind) stand in the wall whatever their lateral offset.
+    let (w, h) = (200usize, 40usize);
+    let cells: Vec<bool> = (0..w * h)
+        .map(|i| {
+            let (x, y) = ((i % w) as f64 * 0.05 + 0.025, (i / w) as f64 * 0.05 + 0.025);
+            (y - 1.0).abs() > 0.3 || x < 0.5
+        })
+        .collect();
+    let grid = OccupancyGrid::new(w, h, 0.05, Point2::origin(), &cells).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let f = Formation::preset(Shape::Wedge, 3, 0.6, 0.15, paper_limits()).unwrap();
+    let o = paper_scenario(PaperScenario::A).options;
+    let e = plan_formation(
+        &map,
+        &f,
+        Pose::new(0.8, 1.0, 0.0),
+        Pose::new(9.0, 1.0, 0.0),
+        &o,
+    )
+    .unwrap_err();
+    match &e {
+        PlanError::FormationDoesNotFit { at, robot, .. } => {
+            assert_eq!(*at, Endpoint::Start);
+            assert!(robot == "R2" || robot == "R3", "{e}");
+            let msg = e.to_string();
+            assert!(
+                msg.contains("move the start") && msg.contains("column"),
+                "{msg}"
+            );
+        }
+        other => panic!("expected FormationDoesNotFit, got {other}"),
+    }
+}

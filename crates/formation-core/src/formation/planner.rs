@@ -345,6 +345,21 @@ pub fn plan_formation_in(
         .collect();
 
     for (r, samples) in robots.iter().zip(&samples) {
+        // q K -> 1: the offset robot sits at the turn's centre (Q = 0), its speed formula divides
+        // by zero. The band tests keep `margin_m` from the centre, so this is a guard, typed.
+        if let Some(x) = samples.iter().find(|x| {
+            !(x.state.v_mps.is_finite() && x.state.omega_radps.is_finite())
+                || !(x.state.position.x.is_finite() && x.state.position.y.is_finite())
+        }) {
+            let (pose, k) = track.pose(x.state.s_m);
+            return Err(PlanError::OffsetAtTurnCentre {
+                robot: r.name.clone(),
+                q_m: x.state.q_m,
+                radius_m: 1.0 / k.abs(),
+                x_m: (pose.position.x * 1000.0).round() / 1000.0,
+                y_m: (pose.position.y * 1000.0).round() / 1000.0,
+            });
+        }
         check_limits(r, samples, opts.dt_s)?;
     }
 
