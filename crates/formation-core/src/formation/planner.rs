@@ -348,8 +348,10 @@ pub fn plan_formation_in(
         // q K -> 1: the offset robot sits at the turn's centre (Q = 0), its speed formula divides
         // by zero. The band tests keep `margin_m` from the centre, so this is a guard, typed.
         if let Some(x) = samples.iter().find(|x| {
-            !(x.state.v_mps.is_finite() && x.state.omega_radps.is_finite())
-                || !(x.state.position.x.is_finite() && x.state.position.y.is_finite())
+            let st = &x.state;
+            ![st.v_mps, st.omega_radps, st.position.x, st.position.y]
+                .iter()
+                .all(|v| v.is_finite())
         }) {
             let (pose, k) = track.pose(x.state.s_m);
             return Err(PlanError::OffsetAtTurnCentre {
