@@ -3,7 +3,13 @@
 //!
 //! ```text
 //! cargo run --release --example stress -- --scenarios N --seed S
+//! cargo run --release --example stress -- --maps ../shared/data/movingai/maps [--seed S]
 //! ```
+//!
+//! `--maps DIR` draws the routes from every Moving AI `.map` under `DIR` instead (issue 9): two
+//! open-space routes per map (start and goal with no blocked cell within 2.5 m, heading along the
+//! line to the goal), each planned for a 3-robot wedge (0.15 m, 0.6 m) and a 4-robot diamond
+//! (0.25 m, 1.0 m); `scenarios` is then the number of plans tried.
 //!
 //! Last line, exactly:
 //! `stress scenarios=<N> planned=<N> typed_errors=<N> contacts=<N> limit_violations=<N> panics=<N> median_us=<X>`
@@ -179,6 +185,7 @@ fn main() -> ExitCode {
     let mut it = std::env::args().skip(1);
     let (mut n, mut seed, mut verbose) = (1000usize, 1u64, false);
     let mut only: Option<usize> = None;
+    let mut maps: Option<std::path::PathBuf> = None;
     while let Some(a) = it.next() {
         let parsed = match a.as_str() {
             "--scenarios" => it.next().and_then(|v| v.parse().ok()).map(|v| n = v),
@@ -187,6 +194,7 @@ fn main() -> ExitCode {
                 .next()
                 .and_then(|v| v.parse().ok())
                 .map(|v: usize| only = Some(v)),
+            "--maps" => it.next().map(|v| maps = Some(std::path::PathBuf::from(v))),
             "--verbose" => {
                 verbose = true;
                 Some(())
@@ -194,12 +202,17 @@ fn main() -> ExitCode {
             _ => None,
         };
         if parsed.is_none() {
-            eprintln!("usage: stress --scenarios N --seed S [--verbose] [--only I]");
+            eprintln!(
+                "usage: stress --scenarios N --seed S [--verbose] [--only I] | stress --maps DIR [--seed S]"
+            );
             return ExitCode::from(2);
         }
     }
     // Panics are counted; keep the default hook from printing each one.
     std::panic::set_hook(Box::new(|_| {}));
+    if let Some(dir) = maps {
+        return map_routes(&dir, seed, verbose);
+    }
     let (mut planned, mut typed, mut contacts, mut violations, mut panics) =
         (0usize, 0usize, 0usize, 0usize, 0usize);
     let mut times_us = Vec::new();
@@ -246,6 +259,97 @@ fn main() -> ExitCode {
                 panics += 1;
                 if verbose {
                     eprintln!("scenario {i} (seed {scenario_seed}): panic");
+                }
+            }
+        }
+    }
+    times_us.sort_by(f64::total_cmp);
+    let median = times_us
+        .get(times_us.len() / 2)
+        .copied()
+        .unwrap_or(f64::NAN);
+    println!(
+        "stress scenarios={n} planned={planned} typed_errors={typed} contacts={contacts} limit_violations={violations} panics={panics} median_us={median:.1}"
+    );
+    if contacts + violations + panics > 0 {
+        ExitCode::FAILURE
+    } else {
+        ExitCode::SUCCESS
+    }
+}
+
+/// Every `.map` file under `dir`, sorted.
+fn map_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
+    let Ok(entries) = std::fs::read_dir(dir) else {
+        return;
+    };
+    let mut paths: Vec<_> = entries.filter_map(|e| e.ok().map(|e| e.path())).collect();
+    paths.sort();
+    for p in paths {
+        if p.is_dir() {
+            map_files(&p, out);
+        } else if p.extension().is_some_and(|x| x == "map") {
+            out.push(p);
+        }
+    }
+}
+
+/// The `--maps` mode: routes drawn from real maps, the same last line.
+fn map_routes(dir: &std::path::Path, seed: u64, verbose: bool) -> ExitCode {
+    use formation::scenarios::{open_space_routes, paper_limits, paper_scenario, PaperScenario};
+    let mut files = Vec::new();
+    map_files(dir, &mut files);
+    if files.is_empty() {
+        eprintln!("error: no .map files under {}", dir.display());
+        return ExitCode::from(2);
+    }
+    let formations = [
+        Formation::preset(Shape::Wedge, 3, 0.6, 0.15, paper_limits()).expect("valid"),
+        Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).expect("valid"),
+    ];
+    let opts = paper_scenario(PaperScenario::A).options;
+    let (mut n, mut planned, mut typed, mut contacts, mut violations, mut panics) =
+        (0usize, 0usize, 0usize, 0usize, 0usize, 0usize);
+    let mut times_us = Vec::new();
+    for file in &files {
+        let grid = match formation::io::load_map(file) {
+            Ok(g) => g,
+            Err(e) => {
+                eprintln!("error: {e}");
+                return ExitCode::from(2);
+            }
+        };
+        let map = ObstacleMap::new(&grid);
+        let side = grid.width().max(grid.height()) as f64 * grid.resolution_m();
+        for (start, goal) in open_space_routes(
+            &map,
+            2,
+            seed,
+            side / 4.0,
+            formation::scenarios::OPEN_SPACE_M,
+        ) {
+            for f in &formations {
+                n += 1;
+                let outcome = catch_unwind(AssertUnwindSafe(|| {
+                    let t0 = Instant::now();
+                    let result = plan_formation(&map, f, start, goal, &opts);
+                    let us = t0.elapsed().as_secs_f64() * 1e6;
+                    result.map(|plan| (replay_counts(&grid, f, &plan), us))
+                }));
+                match outcome {
+                    Ok(Ok(((c, v), us))) => {
+                        planned += 1;
+                        contacts += c;
+                        violations += v;
+                        times_us.push(us);
+                    }
+                    Ok(Err(e)) => {
+                        typed += 1;
+                        if verbose {
+                            eprintln!("{} {}: {e}", file.display(), f.shape_name());
+                        }
+                    }
+                    Err(_) => panics += 1,
                 }
             }
         }

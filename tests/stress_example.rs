@@ -56,3 +56,30 @@ fn small_stress_run_is_clean() {
     );
     assert!(out.status.success());
 }
+
+/// The `--maps` mode (issue 9) on the shared game maps: routes drawn from real maps, the same last
+/// line, every route planned (these are open-space routes of a map class that plans fully), no
+/// contact, no limit violation, no panic.
+#[test]
+fn map_routes_mode_is_clean() {
+    let maps =
+        std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../shared/data/movingai/maps/dao");
+    let out = Command::new(env!("CARGO"))
+        .args([
+            "run",
+            "--quiet",
+            "--release",
+            "--example",
+            "stress",
+            "--",
+            "--maps",
+        ])
+        .arg(&maps)
+        .current_dir(env!("CARGO_MANIFEST_DIR"))
+        .output()
+        .expect("cargo runs");
+    let stdout = String::from_utf8(out.stdout).unwrap();
+    let last = stdout.lines().last().unwrap_or_default();
+    assert!(last.starts_with("stress scenarios=12 planned=12 typed_errors=0 contacts=0 limit_violations=0 panics=0 median_us="), "{last}");
+    assert!(out.status.success());
+}
