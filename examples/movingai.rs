@@ -6,7 +6,7 @@
 //! ```
 //!
 //! `--planner` chooses the child policy: `jps` (the default: jump point search on the clearance
-//! mask), `ring` and `compass` (the paper's loose A* with step `--k`), `exact` (8-connected A*,
+//! mask), `subgoal` (A* on the simple subgoal graph of the mask), `ring` and `compass` (the paper's loose A* with step `--k`), `exact` (8-connected A*,
 //! `SearchOptions::exact_8_connected`). `--help` lists every option.
 //!
 //! Loads the map the scenario names (next to the scen file, or in `../maps/<set>/` as the
@@ -57,7 +57,7 @@ struct Args {
 }
 
 const USAGE: &str =
-    "usage: movingai <path/to/x.map.scen> [--planner jps|ring|compass|exact] [--k K]
+    "usage: movingai <path/to/x.map.scen> [--planner jps|subgoal|ring|compass|exact] [--k K]
     [--clearance-m X] [--euclidean] [--weight W] [--no-goal-stop] [--compass] [--block-pruning]
     [--smooth-radius-m R] [--dump <file.jsonl>] [--help]";
 
@@ -155,10 +155,11 @@ fn run(args: &Args) -> Result<(), String> {
         "jps" => args.compass.unwrap_or(Children::Jps),
         "ring" => Children::Ring,
         "compass" => Children::Compass,
+        "subgoal" => Children::Subgoal,
         "exact" => Children::Ring,
         other => {
             return Err(format!(
-                "unknown planner {other:?} (expected jps, ring, compass or exact)"
+                "unknown planner {other:?} (expected jps, subgoal, ring, compass or exact)"
             ))
         }
     };

@@ -68,6 +68,10 @@ fn queries_allocate_nothing() {
             ..SearchOptions::default()
         },
         SearchOptions::exact_8_connected(),
+        SearchOptions {
+            children: Children::Subgoal,
+            ..SearchOptions::default()
+        },
     ];
     let mut total_queries = 0;
     for (grid, queries) in &cases {

@@ -24,8 +24,10 @@ mod heap;
 mod heuristic;
 mod index;
 mod jps;
+mod subgoal;
 
 pub use index::{PrepareStats, SearchIndex};
+pub use subgoal::SubgoalGraph;
 
 pub(crate) use heuristic::case1_length;
 pub use heuristic::Heuristic;
@@ -64,6 +66,11 @@ pub enum Children {
     Ring,
     /// Only the 8 compass cells at distance `k` (the narrow reading of the paper's Fig. 2).
     Compass,
+    /// A* on the simple subgoal graph ([`SubgoalGraph`]) of the clearance mask, then the
+    /// caller's Algorithm 1; the same options apply as for [`Children::Jps`]. When it cannot
+    /// answer, the [`Children::Jps`] search (and its lattice fallback) runs instead, counted in
+    /// [`SearchStats::subgoal_fallback`].
+    Subgoal,
 }
 
 /// Options of the loose A*. `SearchOptions::default()` is the planner the examples use.
@@ -192,6 +199,9 @@ pub struct SearchStats {
     /// clearance mask, a path segment not exactly free, or no path on the mask) and the exact
     /// 8-connected lattice search ran after it.
     pub fallback: bool,
+    /// [`Children::Subgoal`] only: the subgoal-graph search could not answer and the jump search
+    /// ran after it ([`SearchStats::fallback`] says whether the lattice ran too).
+    pub subgoal_fallback: bool,
 }
 
 impl SearchStats {
@@ -259,6 +269,9 @@ pub struct SearchWorkspace {
     index: Option<SearchIndex>,
     jps: jps::JpsState,
     jps_cells: Vec<(usize, usize)>,
+    /// The subgoal graph of `index`, built on the first [`Children::Subgoal`] query.
+    subgoals: Option<SubgoalGraph>,
+    subgoal: subgoal::SubgoalState,
     // The lattice buffers below are empty until a lattice query needs them.
     g: Vec<f64>,
     parent: Vec<u32>,
@@ -296,6 +309,8 @@ impl SearchWorkspace {
             index: None,
             jps: jps::JpsState::default(),
             jps_cells: Vec::new(),
+            subgoals: None,
+            subgoal: subgoal::SubgoalState::default(),
             g: Vec::new(),
             parent: Vec::new(),
             stamp: Vec::new(),
@@ -329,6 +344,24 @@ impl SearchWorkspace {
                 self.path.reserve(room);
                 Ok(built)
             }
+            Children::Subgoal => {
+                let built = self.ensure_index(map, opts.clearance_m)?;
+                let index = self.index.take().expect("ensured above");
+                let graph = self.ensure_subgoals(&index);
+                self.index = Some(index);
+                self.jps.ensure(self.width * self.height);
+                let room = (self.width * self.height / 64).clamp(16, 1024);
+                self.jps_cells.reserve(room);
+                self.path.reserve(room);
+                Ok(match (built, graph) {
+                    (Some(a), Some(b)) => Some(PrepareStats {
+                        prepare_ms: a.prepare_ms + b.prepare_ms,
+                        bytes: a.bytes + b.bytes,
+                        mask_cells: a.mask_cells,
+                    }),
+                    (a, b) => a.or(b),
+                })
+            }
             Children::Ring | Children::Compass => {
                 self.ensure_lattice();
                 Ok(None)
@@ -340,6 +373,8 @@ impl SearchWorkspace {
     pub fn bytes(&self) -> usize {
         use std::mem::size_of;
         self.index.as_ref().map_or(0, SearchIndex::bytes)
+            + self.subgoals.as_ref().map_or(0, SubgoalGraph::bytes)
+            + self.subgoal.bytes()
             + self.jps.bytes()
             + self.jps_cells.capacity() * size_of::<(usize, usize)>()
             + self.g.capacity() * 8
@@ -383,6 +418,23 @@ impl SearchWorkspace {
         let (index, stats) = SearchIndex::prepare(map, clearance_m)?;
         self.index = Some(index);
         Ok(Some(stats))
+    }
+
+    /// Builds the subgoal graph of `index` unless the one held is for it.
+    fn ensure_subgoals(&mut self, index: &SearchIndex) -> Option<PrepareStats> {
+        if self.subgoals.as_ref().is_some_and(|g| g.is_for(index)) {
+            return None;
+        }
+        self.subgoals = None;
+        let (graph, stats) = SubgoalGraph::prepare(index);
+        self.subgoal.ensure(&graph);
+        self.subgoals = Some(graph);
+        Some(stats)
+    }
+
+    /// The subgoal graph cached by the last [`Children::Subgoal`] query, if any.
+    pub fn subgoal_graph(&self) -> Option<&SubgoalGraph> {
+        self.subgoals.as_ref()
     }
 
     fn ensure_lattice(&mut self) {
@@ -471,6 +523,15 @@ pub fn search(
         ws.index = Some(index);
         return result;
     }
+    if opts.children == Children::Subgoal {
+        let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
+        let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
+        ws.ensure_index(map, opts.clearance_m)?;
+        let index = ws.index.take().expect("ensured above");
+        let result = search_subgoal(ws, map, &index, start, start_cell, goal, goal_cell, opts);
+        ws.index = Some(index);
+        return result;
+    }
     search_lattice(ws, map, start, goal, opts)
 }
 
@@ -505,7 +566,7 @@ pub fn search_with_index(
 ) -> Result<SearchStats, PlanError> {
     opts.validate()?;
     ws.check_size(map)?;
-    if opts.children != Children::Jps {
+    if !matches!(opts.children, Children::Jps | Children::Subgoal) {
         return search_lattice(ws, map, start, goal, opts);
     }
     if !index.is_for(map) || index.clearance_m().to_bits() != opts.clearance_m.to_bits() {
@@ -517,7 +578,135 @@ pub fn search_with_index(
     }
     let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
     let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
+    if opts.children == Children::Subgoal {
+        return search_subgoal(ws, map, index, start, start_cell, goal, goal_cell, opts);
+    }
     search_jps(ws, map, index, start, start_cell, goal, goal_cell, opts)
+}
+
+/// The subgoal policy: direct segment, then A* on the subgoal graph, then the jump search (and
+/// its lattice fallback) when the graph cannot answer.
+#[allow(clippy::too_many_arguments)]
+fn search_subgoal(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    index: &SearchIndex,
+    start: Point2<f64>,
+    start_cell: usize,
+    goal: Point2<f64>,
+    goal_cell: usize,
+    opts: &SearchOptions,
+) -> Result<SearchStats, PlanError> {
+    let clearance = opts.clearance_m;
+    let grid = map.grid();
+    let w = grid.width();
+    ws.ensure_subgoals(index);
+    let graph = ws.subgoals.take().expect("ensured above");
+    let mut stats = SearchStats::default();
+    stats.begin_attempt(1);
+    ws.path.clear();
+    let tested = |stats: &mut SearchStats, a: Point2<f64>, b: Point2<f64>| {
+        stats.segment_tests += 1;
+        stats.current().segment_tests += 1;
+        map.segment_is_free(a, b, clearance)
+    };
+    let (s, t) = (
+        (start_cell % w, start_cell / w),
+        (goal_cell % w, goal_cell / w),
+    );
+    let (cs, ct) = (grid.cell_center(s.0, s.1), grid.cell_center(t.0, t.1));
+    let mut answer = None;
+    if start == goal || tested(&mut stats, start, goal) {
+        ws.path.push(start);
+        if goal != start {
+            ws.path.push(goal);
+        }
+        answer = Some(Ok(()));
+    } else if index.cell_is_walkable(s.0, s.1)
+        && index.cell_is_walkable(t.0, t.1)
+        && (start == cs || tested(&mut stats, start, cs))
+        && (goal == ct || tested(&mut stats, ct, goal))
+    {
+        ws.jps_cells.clear();
+        let mut expansions = 0;
+        let outcome = ws.subgoal.run(
+            index,
+            &graph,
+            s,
+            t,
+            opts.max_expansions,
+            &mut expansions,
+            &mut ws.jps_cells,
+        );
+        stats.expansions += expansions;
+        stats.current().expansions += expansions;
+        match outcome {
+            subgoal::SubgoalOutcome::Budget => {
+                answer = Some(Err(PlanError::ExpansionBudget {
+                    max_expansions: opts.max_expansions,
+                    stats: Box::new(stats),
+                }))
+            }
+            subgoal::SubgoalOutcome::Found => {
+                ws.path.push(start);
+                for &(x, y) in &ws.jps_cells {
+                    let p = grid.cell_center(x, y);
+                    if ws.path.last() != Some(&p) {
+                        ws.path.push(p);
+                    }
+                }
+                if ws.path.last() != Some(&goal) {
+                    ws.path.push(goal);
+                }
+                // Mask moves are exact with no clearance; with clearance every segment is tested.
+                let exact = clearance == 0.0
+                    || (1..ws.path.len()).all(|i| tested(&mut stats, ws.path[i - 1], ws.path[i]));
+                if exact {
+                    answer = Some(
+                        crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)
+                            .and_then(|_| {
+                                crate::reduce::tighten_to_corners(map, clearance, &mut ws.path)
+                            })
+                            .and_then(|_| {
+                                crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)
+                            })
+                            .map(|_| ()),
+                    );
+                }
+            }
+            subgoal::SubgoalOutcome::NoPath => {}
+        }
+    }
+    ws.subgoals = Some(graph);
+    match answer {
+        Some(Ok(())) => {
+            stats.k_succeeded = Some(1);
+            stats.length_m = crate::reduce::polyline_length(&ws.path);
+            return Ok(stats);
+        }
+        Some(Err(e)) => return Err(e),
+        None => {}
+    }
+    let add = |mut jps: SearchStats| {
+        jps.subgoal_fallback = true;
+        jps.expansions += stats.expansions;
+        jps.segment_tests += stats.segment_tests;
+        jps
+    };
+    match search_jps(ws, map, index, start, start_cell, goal, goal_cell, opts) {
+        Ok(jps) => Ok(add(jps)),
+        Err(PlanError::NoPath { stats: j }) => Err(PlanError::NoPath {
+            stats: Box::new(add(*j)),
+        }),
+        Err(PlanError::ExpansionBudget {
+            max_expansions,
+            stats: j,
+        }) => Err(PlanError::ExpansionBudget {
+            max_expansions,
+            stats: Box::new(add(*j)),
+        }),
+        Err(e) => Err(e),
+    }
 }
 
 /// The default policy: direct segment, then the jump search, then the lattice fallback.
@@ -736,7 +925,7 @@ fn fill_offsets(offsets: &mut Vec<(i32, i32)>, k: i32, children: Children) {
     offsets.clear();
     match children {
         // The jump search has no offsets; its fallback uses the ring.
-        Children::Ring | Children::Jps => {
+        Children::Ring | Children::Jps | Children::Subgoal => {
             // Counter-clockwise around the ring, starting east.
             for dy in -k + 1..=k {
                 offsets.push((k, dy));
