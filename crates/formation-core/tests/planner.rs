@@ -35,6 +35,10 @@ fn option_sets() -> Vec<SearchOptions> {
             start_heading_rad: Some(1.0),
             ..SearchOptions::default()
         },
+        SearchOptions {
+            children: Children::Subgoal,
+            ..SearchOptions::default()
+        },
     ]
 }
 
@@ -104,11 +108,17 @@ fn benchmark_maps_give_oracle_free_paths() {
             children: Children::Compass,
             ..SearchOptions::default()
         };
+        let subgoal = SearchOptions {
+            children: Children::Subgoal,
+            ..SearchOptions::default()
+        };
         for (opts, clearance_m) in [
             (SearchOptions::default(), 0.0),
             (SearchOptions::default(), 0.45),
             (compass, 0.0),
             (compass, 0.45),
+            (subgoal, 0.0),
+            (subgoal, 0.45),
         ] {
             let opts = SearchOptions {
                 clearance_m,
@@ -129,9 +139,11 @@ fn benchmark_maps_give_oracle_free_paths() {
                 assert!(path_is_oracle_free(&grid, ws.path(), clearance_m), "{rel}");
                 assert!(polyline_length(ws.path()) <= polyline_length(&raw) + 1e-9);
                 let len = polyline_length(ws.path());
-                if clearance_m == 0.0 && opts.children == Children::Jps {
-                    // The jump search is octile-optimal and Algorithm 1 only shortens.
+                if clearance_m == 0.0 && opts.children != Children::Compass {
+                    // The jump search and the subgoal graph are octile-optimal and Algorithm 1
+                    // only shortens.
                     assert!(!stats.fallback, "{rel}: a point robot needs no fallback");
+                    assert!(!stats.subgoal_fallback, "{rel}: no subgoal fallback either");
                     assert!(
                         // The published optima are rounded to 4 decimals (den312d: 13.4142).
                         len <= p.optimal_length + 1e-4,
