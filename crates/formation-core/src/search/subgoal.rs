@@ -15,8 +15,8 @@
 //!   segment exactly when the clearance is positive and falls back to the jump search if anything
 //!   fails.
 //!
-//! Memory: 1.5 bits per cell (subgoal bit set and its rank) plus 4 bytes per subgoal and per
-//! directed edge in the graph; 24 bytes per subgoal in the query state.
+//! Memory: 1.5 bits per cell (subgoal bit set and its rank) plus 8 bytes per subgoal (its
+//! column and row) and 4 per subgoal and per directed edge (CSR) in the graph; 24 bytes per subgoal in the query state.
 
 use super::index::{PrepareStats, SearchIndex};
 use std::cmp::Ordering;
@@ -53,8 +53,9 @@ pub struct SubgoalGraph {
     bits: Vec<u64>,
     /// Subgoals in the words before each word: a subgoal's id is its rank in row-major order.
     rank: Vec<u32>,
-    /// Cell (`y * width + x`) of each subgoal.
-    cells: Vec<u32>,
+    /// Column and row of each subgoal (no division on the hot path).
+    xs: Vec<u32>,
+    ys: Vec<u32>,
     /// Edges of subgoal `i`: `targets[offsets[i]..offsets[i + 1]]`.
     offsets: Vec<u32>,
     targets: Vec<u32>,
@@ -147,7 +148,7 @@ impl SubgoalGraph {
         let (w, h) = (index.width, index.height);
         let wpr = w.div_ceil(64);
         let mut bits = vec![0u64; wpr * h];
-        let mut cells = Vec::new();
+        let (mut xs, mut ys) = (Vec::new(), Vec::new());
         let mut mask_cells = 0;
         for y in 0..h as i64 {
             for x in 0..w as i64 {
@@ -161,7 +162,8 @@ impl SubgoalGraph {
                 if corner {
                     let (ux, uy) = (x as usize, y as usize);
                     bits[uy * wpr + ux / 64] |= 1 << (ux % 64);
-                    cells.push((uy * w + ux) as u32);
+                    xs.push(ux as u32);
+                    ys.push(uy as u32);
                 }
             }
         }
@@ -178,7 +180,8 @@ impl SubgoalGraph {
             words_per_row: wpr,
             bits,
             rank,
-            cells,
+            xs,
+            ys,
             offsets: Vec::new(),
             targets: Vec::new(),
         };
@@ -186,7 +189,7 @@ impl SubgoalGraph {
         {
             let g = &graph;
             let stop = |x: i64, y: i64| g.id_at(x, y);
-            for u in 0..g.cells.len() as u32 {
+            for u in 0..g.xs.len() as u32 {
                 let s = g.coords(u);
                 direct_h_reachable(index, &stop, s, &mut |v| {
                     if v != u {
@@ -198,7 +201,7 @@ impl SubgoalGraph {
         }
         pairs.sort_unstable();
         pairs.dedup();
-        let n = graph.cells.len();
+        let n = graph.xs.len();
         let mut offsets = Vec::with_capacity(n + 1);
         let mut targets = Vec::with_capacity(pairs.len());
         let mut at = 0;
@@ -210,9 +213,12 @@ impl SubgoalGraph {
             }
         }
         offsets.push(targets.len() as u32);
+        drop(pairs);
         graph.offsets = offsets;
         graph.targets = targets;
-        graph.cells.shrink_to_fit();
+        graph.prune_redundant_edges();
+        graph.xs.shrink_to_fit();
+        graph.ys.shrink_to_fit();
         let stats = PrepareStats {
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
             bytes: graph.bytes(),
@@ -221,9 +227,73 @@ impl SubgoalGraph {
         (graph, stats)
     }
 
+    /// Removes each edge `u v` for which some `w` has live edges `u w` and `w v` with
+    /// `octile(u, w) + octile(w, v) = octile(u, v)` exactly (compared as counts of straight and
+    /// diagonal steps, so no rounding). Each removal keeps every graph distance (the path through
+    /// `w` is as short and its edges are still there when the edge goes), so the graph stays
+    /// octile-optimal; it only has fewer edges to relax.
+    fn prune_redundant_edges(&mut self) {
+        let steps = |a: u32, b: u32| -> (i64, i64) {
+            let (pa, pb) = (self.coords(a), self.coords(b));
+            let (dx, dy) = ((pa.0 - pb.0).abs(), (pa.1 - pb.1).abs());
+            (dx.max(dy) - dx.min(dy), dx.min(dy))
+        };
+        let mut alive = vec![true; self.targets.len()];
+        let list =
+            |u: u32| self.offsets[u as usize] as usize..self.offsets[u as usize + 1] as usize;
+        for u in 0..self.xs.len() as u32 {
+            for e in list(u) {
+                let v = self.targets[e];
+                if v < u || !alive[e] {
+                    continue;
+                }
+                let direct = steps(u, v);
+                let (ru, rv) = (list(u), list(v));
+                let (mut i, mut j) = (ru.start, rv.start);
+                let mut redundant = false;
+                while i < ru.end && j < rv.end {
+                    let (wu, wv) = (self.targets[i], self.targets[j]);
+                    match wu.cmp(&wv) {
+                        Ordering::Less => i += 1,
+                        Ordering::Greater => j += 1,
+                        Ordering::Equal => {
+                            if alive[i] && alive[j] {
+                                let (a, b) = (steps(u, wu), steps(wu, v));
+                                if (a.0 + b.0, a.1 + b.1) == direct {
+                                    redundant = true;
+                                    break;
+                                }
+                            }
+                            i += 1;
+                            j += 1;
+                        }
+                    }
+                }
+                if redundant {
+                    alive[e] = false;
+                    let back = rv.start + self.targets[rv].binary_search(&u).expect("symmetric");
+                    alive[back] = false;
+                }
+            }
+        }
+        let mut offsets = Vec::with_capacity(self.offsets.len());
+        let mut targets = Vec::with_capacity(alive.iter().filter(|&&a| a).count());
+        for u in 0..self.xs.len() as u32 {
+            offsets.push(targets.len() as u32);
+            for e in list(u) {
+                if alive[e] {
+                    targets.push(self.targets[e]);
+                }
+            }
+        }
+        offsets.push(targets.len() as u32);
+        self.offsets = offsets;
+        self.targets = targets;
+    }
+
     /// Number of subgoals.
     pub fn subgoal_count(&self) -> usize {
-        self.cells.len()
+        self.xs.len()
     }
 
     /// Number of directed edges (twice the undirected ones).
@@ -235,7 +305,8 @@ impl SubgoalGraph {
     pub fn bytes(&self) -> usize {
         self.bits.capacity() * 8
             + (self.rank.capacity()
-                + self.cells.capacity()
+                + self.xs.capacity()
+                + self.ys.capacity()
                 + self.offsets.capacity()
                 + self.targets.capacity())
                 * 4
@@ -268,16 +339,17 @@ impl SubgoalGraph {
 
     #[inline]
     fn coords(&self, id: u32) -> (i64, i64) {
-        let c = self.cells[id as usize] as usize;
-        ((c % self.width) as i64, (c / self.width) as i64)
+        (self.xs[id as usize] as i64, self.ys[id as usize] as i64)
     }
 }
 
-/// An open-list entry: smallest `f` first, then largest `g`, then smallest node.
+/// An open-list entry, 16 bytes: smallest `f` first, then largest `g` (only a tie-break), then
+/// smallest node. No stale check beyond "closed" is needed: with a consistent heuristic an
+/// improved entry always pops before the old one.
 #[derive(Debug, Clone, Copy)]
 struct Open {
     f: f64,
-    g: f64,
+    g: f32,
     node: u32,
 }
 
@@ -419,7 +491,7 @@ impl SubgoalState {
         while let Some(top) = self.open.pop() {
             let u = top.node;
             let ui = u as usize;
-            if self.stamp[ui] == gen << 1 | 1 || top.g > self.g[ui] {
+            if self.stamp[ui] == gen << 1 | 1 {
                 continue;
             }
             self.stamp[ui] = gen << 1 | 1;
@@ -445,7 +517,7 @@ impl SubgoalState {
                 this.stamp[vi] = gen << 1;
                 this.open.push(Open {
                     f: gv + octile(pv, t),
-                    g: gv,
+                    g: gv as f32,
                     node: v,
                 });
             };
