@@ -19,7 +19,8 @@
 //! `FORMATION_BENCH_PLANNERS=polyanya,pathfinding_astar` to the planners named.
 //!
 //! Planners (every row of ours is search + Algorithm 1, [`SearchWorkspace::reduce_path`]):
-//! - `ours_default_alg1`: [`SearchOptions::default`];
+//! - `ours_default_alg1`: [`SearchOptions::default`] (jump point search on the clearance mask);
+//! - `ours_subgoal_alg1`: the subgoal-graph policy ([`Children::Subgoal`]), otherwise default;
 //! - `ours_ring_k4_alg1`: the paper's ring children with `k = 4`, otherwise default (skipped,
 //!   with a note, while it is the same options as the default);
 //! - `ours_compass_k8_alg1`: the paper's compass children with `k = 8`, otherwise default;
@@ -35,7 +36,9 @@
 //!
 //! Before timing, per map and planner, the run prints
 //! - `BUILD map=.. planner=.. ms=..`: what a planner builds once per map (our obstacle map and
-//!   workspace, the JPS grid with its components, the polyanya mesh), not part of the query times;
+//!   workspace, the default's and the subgoal policy's prepared index, the JPS grid with its
+//!   components, the polyanya mesh), not part of the query times, and `MEMORY map=.. planner=..
+//!   bytes_per_cell=..` for our prepared workspaces;
 //! - `RATIO map=.. planner=.. median=.. max=.. solved=../..`: path length over the scenario's
 //!   optimal 8-connected length;
 //! - `TIME map=.. planner=.. median_us=.. p95_us=..`: each problem timed once, as the `movingai`
@@ -507,6 +510,10 @@ fn bench_search(c: &mut Criterion) {
         ..SearchOptions::default()
     };
     let exact = SearchOptions::exact_8_connected();
+    let subgoal = SearchOptions {
+        children: Children::Subgoal,
+        ..SearchOptions::default()
+    };
     if ring_k4 == default {
         println!("NOTE ours_ring_k4_alg1 is SearchOptions::default() today: reported as ours_default_alg1");
     }
@@ -535,7 +542,20 @@ fn bench_search(c: &mut Criterion) {
         let map = timed_build(cn, "ours_obstacle_map", || ObstacleMap::new(&case.grid));
         let new_ws = || SearchWorkspace::new(w, h).expect("a Moving AI map fits a workspace");
         let first = timed_build(cn, "ours_workspace", new_ws);
-        let mut wss = [first, new_ws(), new_ws(), new_ws()];
+        let mut wss = [first, new_ws(), new_ws(), new_ws(), new_ws()];
+        // What the default and the subgoal policy prepare once per map and clearance, timed apart
+        // (a query prepares it lazily otherwise).
+        for (i, opts, name) in [
+            (0, &default, "ours_default_prepare"),
+            (4, &subgoal, "ours_subgoal_prepare"),
+        ] {
+            let ws = &mut wss[i];
+            timed_build(cn, name, || ws.prepare(&map, opts)).expect("prepare");
+            println!(
+                "MEMORY map={cn} planner={name} bytes_per_cell={:.1}",
+                ws.bytes() as f64 / (w * h) as f64
+            );
+        }
         let free = FreeCells::new(&case.grid);
         let jps_grid = timed_build(cn, "grid_pathfinding_jps", || jps_grid(&free));
         let mesh = match timed_build(cn, "polyanya", || polyanya_mesh(&case.grid)) {
@@ -548,7 +568,7 @@ fn bench_search(c: &mut Criterion) {
         let ps = &case.problems;
         let ends: Vec<_> = ps.iter().map(|p| (cell(p.start), cell(p.goal))).collect();
 
-        let [ws1, ws2, ws3, ws4] = &mut wss;
+        let [ws1, ws2, ws3, ws4, ws5] = &mut wss;
         let mut planners: Vec<(&str, Planner<'_>)> = vec![(
             "ours_default_alg1",
             Box::new(|i| ours(&map, ws1, &ps[i], &default)),
@@ -559,6 +579,10 @@ fn bench_search(c: &mut Criterion) {
                 Box::new(|i| ours(&map, ws2, &ps[i], &ring_k4)),
             ));
         }
+        planners.push((
+            "ours_subgoal_alg1",
+            Box::new(|i| ours(&map, ws5, &ps[i], &subgoal)),
+        ));
         planners.push((
             "ours_compass_k8_alg1",
             Box::new(|i| ours(&map, ws3, &ps[i], &compass_k8)),

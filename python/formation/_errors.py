@@ -79,6 +79,14 @@ class ScenarioFileError(InvalidInputError):
     """A scenario file (TOML) is malformed: the message names the file, the line and the key."""
 
 
+class StartIsGoalError(InvalidInputError):
+    """The start and goal positions coincide."""
+
+
+class TooManySamplesError(InvalidParameterError):
+    """dt_s is so small that the plan would have more samples than the documented cap."""
+
+
 class PlanningError(FormationError):
     """The input was valid but no plan was found."""
 
@@ -97,6 +105,14 @@ class SmoothingFailedError(PlanningError):
 
 class FormationBlockedError(PlanningError):
     """A robot cannot pass even in a column, or does not fit at its start or goal."""
+
+
+class FormationDoesNotFitError(FormationBlockedError):
+    """Not even a column of the formation fits at the start or goal: move that end or turn its heading."""
+
+
+class OffsetAtTurnCentreError(PlanningError):
+    """A robot's lateral offset would reach the centre of a turn (q K -> 1)."""
 
 
 class RobotsTooCloseError(PlanningError):

@@ -15,7 +15,7 @@ MIN_DT_S: float
 MAX_SAMPLES: int
 """The most samples per robot a plan may have (``duration_s / dt_s + 1``)."""
 
-_Children = Literal["ring", "compass"]
+_Children = Literal["jps", "subgoal", "ring", "compass"]
 _Heuristic = Literal["case1", "euclidean"]
 _BlendName = Literal["cubic", "quintic"]
 _ShapeName = Literal["wedge", "line", "column", "square", "diamond"]
@@ -65,7 +65,7 @@ class Planner:
         goal: Tuple[float, float],
         *,
         k: int = 4,
-        children: _Children = "ring",
+        children: _Children = "jps",
         heuristic: _Heuristic = "case1",
         turning_radius_m: float = 1.0,
         heuristic_weight: float = 1.0,
@@ -92,7 +92,7 @@ class Planner:
         constant_speed_mps: Optional[float] = None,
         dt_s: float = 0.05,
         k: int = 4,
-        children: _Children = "ring",
+        children: _Children = "jps",
         heuristic: _Heuristic = "case1",
         max_expansions: int = 10_000_000,
     ) -> Dict[str, Any]:
@@ -104,7 +104,7 @@ class Planner:
         *,
         threads: Optional[int] = None,
         k: int = 4,
-        children: _Children = "ring",
+        children: _Children = "jps",
         heuristic: _Heuristic = "case1",
         turning_radius_m: float = 1.0,
         heuristic_weight: float = 1.0,
@@ -128,7 +128,7 @@ class Planner:
         turning_radius_m: float = 1.0,
         min_turning_radius_m: float = 0.1,
         k: int = 4,
-        children: _Children = "ring",
+        children: _Children = "jps",
         max_expansions: int = 10_000_000,
     ) -> "FormationPlan":
         """``plan_formation`` on this planner's map."""
@@ -207,7 +207,7 @@ def plan_formation(
     turning_radius_m: float = 1.0,
     min_turning_radius_m: float = 0.1,
     k: int = 4,
-    children: _Children = "ring",
+    children: _Children = "jps",
     max_expansions: int = 10_000_000,
 ) -> FormationPlan:
     """Plans ``formation`` between reference poses ``(x_m, y_m, theta_rad)``."""
@@ -225,7 +225,7 @@ def _plan_batch(
     turning_radius_m: float = 1.0,
     min_turning_radius_m: float = 0.1,
     k: int = 4,
-    children: _Children = "ring",
+    children: _Children = "jps",
     max_expansions: int = 10_000_000,
 ) -> List[Union[FormationPlan, Exception]]:
     """The native half of ``formation.plan_batch`` (``(N, 3)`` float64 arrays)."""

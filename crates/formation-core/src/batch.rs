@@ -23,16 +23,19 @@
 //! ```
 
 use crate::error::PlanError;
-use crate::formation::{plan_formation, Formation, FormationOptions, FormationPlan};
+use crate::formation::{
+    plan_formation_in, Formation, FormationOptions, FormationPlan, FormationWorkspace,
+};
 use crate::obstacles::ObstacleMap;
+use crate::plan::RouteEnd;
 use crate::search::{search, SearchOptions, SearchStats, SearchWorkspace};
-use crate::smooth::Pose;
 use nalgebra::Point2;
 use rayon::prelude::*;
 use std::sync::Mutex;
 
-/// One route of a formation batch: the reference point's start and goal poses.
-pub type Route = (Pose, Pose);
+/// One route of a formation batch: the reference point's start and goal (a `Pose`, or a
+/// [`RouteEnd`] whose heading may be left to the path).
+pub type Route = (RouteEnd, RouteEnd);
 
 /// One query of a search batch: start and goal points, metres.
 pub type Query = (Point2<f64>, Point2<f64>);
@@ -47,34 +50,28 @@ pub struct SearchResult {
 }
 
 /// Plans `formation` along every route on a pool of `threads` threads; entry `i` is what
-/// [`plan_formation`]`(map, formation, routes[i].0, routes[i].1, opts)` returns.
+/// [`crate::formation::plan_formation`]`(map, formation, routes[i].0, routes[i].1, opts)` returns.
+/// Routes may be given as `(Pose, Pose)` or as [`Route`]s.
 ///
 /// Errors (of the batch as a whole): [`PlanError::BatchThreads`] when `threads` is 0 or the
 /// operating system refuses to start the threads. A route's own error is its entry.
-pub fn plan_batch(
+pub fn plan_batch<E: Into<RouteEnd> + Copy + Sync>(
     map: &ObstacleMap,
     formation: &Formation,
-    routes: &[Route],
+    routes: &[(E, E)],
     opts: &FormationOptions,
     threads: usize,
 ) -> Result<Vec<Result<FormationPlan, PlanError>>, PlanError> {
-    // The per-thread state is empty until the formation planner takes a caller-owned
-    // workspace; `plan_one` is the only place that changes then.
+    let (w, h) = (map.grid().width(), map.grid().height());
     run_on_pool(
         threads,
         routes.len(),
-        || Ok(()),
-        |_: &mut (), i| plan_one(map, formation, routes[i], opts),
+        || FormationWorkspace::new(w, h),
+        |ws: &mut FormationWorkspace, i| {
+            let (start, goal) = routes[i];
+            plan_formation_in(ws, map, formation, start, goal, opts)
+        },
     )
-}
-
-fn plan_one(
-    map: &ObstacleMap,
-    formation: &Formation,
-    (start, goal): Route,
-    opts: &FormationOptions,
-) -> Result<FormationPlan, PlanError> {
-    plan_formation(map, formation, start, goal, opts)
 }
 
 /// Runs the loose A* ([`search`]) for every query on a pool of `threads` threads, each with its

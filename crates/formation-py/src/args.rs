@@ -3,6 +3,7 @@
 
 use crate::errors::invalid;
 use formation_core::formation::{Blend, FormationOptions};
+use formation_core::plan::RouteEnd;
 use formation_core::search::{Children, Heuristic, SearchOptions};
 use formation_core::smooth::Pose;
 use formation_core::PlanError;
@@ -95,16 +96,24 @@ pub(crate) fn sample_count(duration_s: f64, dt_s: f64) -> Result<usize, PlanErro
     }
 }
 
-/// A route end `(x_m, y_m, theta_rad)` as the core takes it. A NaN heading means "along the
-/// first / last leg"; until the core takes route ends with an optional heading, it is refused
-/// with a typed error (this function is the one place to switch).
-pub(crate) fn route_end((x, y, theta): (f64, f64, f64)) -> Result<Pose, PlanError> {
+/// A route end `(x_m, y_m, theta_rad)` of a formation plan: a NaN heading means "along the first
+/// / last leg of the path" (`RouteEnd::heading_rad = None`).
+pub(crate) fn route_end((x, y, theta): (f64, f64, f64)) -> Result<RouteEnd, PlanError> {
+    Ok(RouteEnd {
+        x_m: x,
+        y_m: y,
+        heading_rad: (!theta.is_nan()).then_some(theta),
+    })
+}
+
+/// A pose `(x_m, y_m, theta_rad)` of a reference plan (`Planner.plan`, the paper's pipeline),
+/// which needs both headings: a NaN heading is refused with a typed error.
+pub(crate) fn route_pose((x, y, theta): (f64, f64, f64)) -> Result<Pose, PlanError> {
     if theta.is_nan() {
         return Err(PlanError::InvalidParameter {
             name: "theta_rad",
             value: theta,
-            expected:
-                "a heading (a NaN heading, along the first or last leg, is not supported yet)",
+            expected: "a heading (Planner.plan needs both headings; plan_formation accepts NaN)",
         });
     }
     Ok(Pose::new(x, y, theta))
@@ -125,12 +134,16 @@ pub(crate) fn search_options(
     max_expansions: u64,
 ) -> PyResult<SearchOptions> {
     let children = match children {
+        "jps" => Children::Jps,
+        "subgoal" => Children::Subgoal,
         "ring" => Children::Ring,
         "compass" => Children::Compass,
         other => {
             return Err(invalid(
                 py,
-                format!("children must be 'ring' or 'compass', got {other:?}"),
+                format!(
+                    "children must be 'jps' (the default), 'subgoal', 'ring' or 'compass', got {other:?}"
+                ),
             ))
         }
     };

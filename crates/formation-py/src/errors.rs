@@ -30,6 +30,11 @@ pub(crate) fn class_name(e: &PlanError) -> &'static str {
         PlanError::LimitExceeded { .. } => "LimitExceededError",
         PlanError::MapFile { .. } => "MapFileError",
         PlanError::BatchThreads { .. } => "InvalidParameterError",
+        PlanError::IndexMismatch { .. } => "InternalError",
+        PlanError::StartIsGoal { .. } => "StartIsGoalError",
+        PlanError::FormationDoesNotFit { .. } => "FormationDoesNotFitError",
+        PlanError::TooManySamples { .. } => "TooManySamplesError",
+        PlanError::OffsetAtTurnCentre { .. } => "OffsetAtTurnCentreError",
         _ => "FormationError",
     }
 }

@@ -5,14 +5,14 @@
 //! for each other or see pyo3's "Already borrowed", and a single thread reuses one workspace.
 
 use crate::args::{
-    k_arg, max_expansions_arg, route_end, sample_count, search_options, thread_count, threads_arg,
-    FormationArgs,
+    k_arg, max_expansions_arg, route_end, route_pose, sample_count, search_options, thread_count,
+    threads_arg, FormationArgs,
 };
 use crate::errors::{guarded, guarded_detached, raise};
 use crate::formation::{PyFormation, PyFormationPlan};
 use crate::map::{point, Map};
 use formation_core::batch::search_batch;
-use formation_core::formation::plan_formation;
+use formation_core::formation::{plan_formation_in, FormationWorkspace};
 use formation_core::obstacles::ObstacleMap;
 use formation_core::plan::{plan_reference, PlanOptions, PlanWorkspace};
 use formation_core::search::{search, SearchStats, SearchWorkspace};
@@ -62,6 +62,7 @@ pub(crate) struct Planner {
     map: Arc<ObstacleMap>,
     search_pool: Pool<SearchWorkspace>,
     plan_pool: Pool<PlanWorkspace>,
+    formation_pool: Pool<FormationWorkspace>,
 }
 
 impl Planner {
@@ -108,6 +109,7 @@ impl Planner {
             map: map.map.clone(),
             search_pool: Pool::new(SearchWorkspace::new),
             plan_pool: Pool::new(PlanWorkspace::new),
+            formation_pool: Pool::new(FormationWorkspace::new),
         };
         planner.search_pool.free.lock().expect("new").push(s);
         planner.plan_pool.free.lock().expect("new").push(p);
@@ -115,7 +117,7 @@ impl Planner {
     }
 
     /// The loose A* (and Algorithm 1 with `reduce=True`): way-points `(N, 2)` and statistics.
-    #[pyo3(signature = (start, goal, *, k = 4, children = "ring", heuristic = "case1", turning_radius_m = 1.0,
+    #[pyo3(signature = (start, goal, *, k = 4, children = "jps", heuristic = "case1", turning_radius_m = 1.0,
         heuristic_weight = 1.0, clearance_m = 0.0, goal_visibility_stop = true, reduce_k = true,
         max_expansions = 10_000_000, start_heading_rad = None, reduce = true))]
     #[allow(clippy::too_many_arguments)]
@@ -165,7 +167,7 @@ impl Planner {
     /// `search` for many queries on a pool of `threads` threads (default: one per core), with
     /// the GIL released once for the whole batch. Returns one entry per query, in order: a
     /// `(waypoints, stats)` tuple, or the `FormationError` instance that query raised.
-    #[pyo3(signature = (starts, goals, *, threads = None, k = 4, children = "ring", heuristic = "case1",
+    #[pyo3(signature = (starts, goals, *, threads = None, k = 4, children = "jps", heuristic = "case1",
         turning_radius_m = 1.0, heuristic_weight = 1.0, clearance_m = 0.0, goal_visibility_stop = true,
         reduce_k = true, max_expansions = 10_000_000, reduce = true))]
     #[allow(clippy::too_many_arguments)]
@@ -236,7 +238,7 @@ impl Planner {
     /// and `search` statistics.
     #[pyo3(signature = (start, goal, *, turning_radius_m = 1.0, min_turning_radius_m = 0.1, radius_reduction = 0.8,
         clearance_m = 0.0, v_max_mps = 0.5, omega_max_radps = 1.0, a_max_mps2 = 0.5, constant_speed_mps = None,
-        dt_s = 0.05, k = 4, children = "ring", heuristic = "case1", max_expansions = 10_000_000))]
+        dt_s = 0.05, k = 4, children = "jps", heuristic = "case1", max_expansions = 10_000_000))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -289,7 +291,7 @@ impl Planner {
         };
         let (map, size) = (&self.map, self.size());
         let (stats, samples, waypoints, max_k) = guarded_detached(py, || {
-            let (start, goal) = (route_end(start)?, route_end(goal)?);
+            let (start, goal) = (route_pose(start)?, route_pose(goal)?);
             self.plan_pool.with(size, |ws| {
                 let stats = plan_reference(ws, map, start, goal, &opts)?;
                 let traj = ws.trajectory();
@@ -324,7 +326,7 @@ impl Planner {
 
     /// `plan_formation` on this planner's map (same options and result).
     #[pyo3(signature = (formation, start, goal, *, margin_m = 0.05, dt_s = 0.05, blend = "cubic",
-        turning_radius_m = 1.0, min_turning_radius_m = 0.1, k = 4, children = "ring", max_expansions = 10_000_000))]
+        turning_radius_m = 1.0, min_turning_radius_m = 0.1, k = 4, children = "jps", max_expansions = 10_000_000))]
     #[allow(clippy::too_many_arguments)]
     fn plan_formation(
         &self,
@@ -352,9 +354,11 @@ impl Planner {
             max_expansions,
         }
         .options(py)?;
-        let (map, f) = (&self.map, &formation.inner);
+        let (map, f, size) = (&self.map, &formation.inner, self.size());
         let plan = guarded_detached(py, || {
-            plan_formation(map, f, route_end(start)?, route_end(goal)?, &opts)
+            let (start, goal) = (route_end(start)?, route_end(goal)?);
+            self.formation_pool
+                .with(size, |ws| plan_formation_in(ws, map, f, start, goal, &opts))
         })?;
         Ok(PyFormationPlan::new(&formation.inner, plan))
     }
