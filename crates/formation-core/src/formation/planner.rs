@@ -27,6 +27,7 @@ use crate::plan::{
     plan_reference_between, PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions,
     Smoothing,
 };
+use crate::search::{Children, SearchOptions};
 use crate::smooth::formation_radius_floor;
 use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
 use nalgebra::Vector2;
@@ -35,7 +36,10 @@ use nalgebra::Vector2;
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FormationOptions {
     /// The reference plan (search, smoothing). Its clearance and radius floor are set from the
-    /// formation; its speed law is replaced by the capped fastest law.
+    /// formation; its speed law is replaced by the capped fastest law. Default: the paper's ring
+    /// search (`k = 4`) rather than the library's default jump point search, whose way-points sit
+    /// on the clearance boundary at every corner: on the route test (`tests/formation_maps.rs`)
+    /// the ring's paths let 26 of 28 open-space formation routes plan, the jump search's 24.
     pub reference: PlanOptions,
     /// Extra distance kept from obstacles and between robots, metres (`>= 0`). Default 0.05.
     pub margin_m: f64,
@@ -62,7 +66,13 @@ pub struct FormationOptions {
 impl Default for FormationOptions {
     fn default() -> Self {
         FormationOptions {
-            reference: PlanOptions::default(),
+            reference: PlanOptions {
+                search: SearchOptions {
+                    children: Children::Ring,
+                    ..SearchOptions::default()
+                },
+                ..PlanOptions::default()
+            },
             margin_m: 0.05,
             blend: Blend::Cubic,
             dt_s: 0.05,
