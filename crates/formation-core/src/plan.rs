@@ -1,6 +1,8 @@
 //! One call from a start pose to a goal pose: loose A*, Algorithm 1, Algorithm 2 and the speed
 //! law (DESIGN.md section 1, the pipeline up to the reference trajectory).
 
+mod reach;
+
 use crate::error::PlanError;
 use crate::obstacles::ObstacleMap;
 use crate::search::{search, SearchOptions, SearchStats, SearchWorkspace};
@@ -45,6 +47,7 @@ pub struct PlanWorkspace {
     /// The search workspace (its path holds the way-points of the last plan).
     pub search: SearchWorkspace,
     trajectory: ReferenceTrajectory,
+    reach: reach::Reach,
 }
 
 impl PlanWorkspace {
@@ -53,6 +56,7 @@ impl PlanWorkspace {
         Ok(PlanWorkspace {
             search: SearchWorkspace::new(width, height)?,
             trajectory: ReferenceTrajectory::with_capacity(PLAN_PIECE_CAPACITY),
+            reach: reach::Reach::new(width, height),
         })
     }
 
@@ -221,6 +225,15 @@ pub fn plan_reference_between(
     }
     let clearance = opts.smooth.clearance_m;
     let mut extra = route.extra_search_margin_m;
+    // A failed search costs a sweep of the whole free space per `k`: skip the one with the extra
+    // margin where a flood fill proves it would fail (the outcome is the same, see `reach`).
+    if extra > 0.0
+        && !ws
+            .reach
+            .may_connect(map, start.position(), goal.position(), clearance + extra)
+    {
+        extra = 0.0;
+    }
     let search_stats = loop {
         let search_opts = SearchOptions {
             clearance_m: clearance + extra,
