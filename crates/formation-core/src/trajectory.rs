@@ -17,6 +17,9 @@ pub struct ReferencePath {
     pieces: Vec<Piece>,
     /// Arc length at the start of each piece, then the total.
     starts_m: Vec<f64>,
+    /// `atan2` of each line piece's direction (0 for other pieces), computed once in
+    /// `recompute`: the same value `Piece::pose_at` computes, without a libm call per query.
+    line_headings_rad: Vec<f64>,
 }
 
 impl ReferencePath {
@@ -25,6 +28,7 @@ impl ReferencePath {
         ReferencePath {
             pieces: Vec::with_capacity(pieces),
             starts_m: Vec::with_capacity(pieces + 1),
+            line_headings_rad: Vec::with_capacity(pieces),
         }
     }
 
@@ -60,10 +64,15 @@ impl ReferencePath {
 
     pub(crate) fn recompute(&mut self) {
         self.starts_m.clear();
+        self.line_headings_rad.clear();
         let mut s = 0.0;
         for p in &self.pieces {
             self.starts_m.push(s);
             s += p.length_m();
+            self.line_headings_rad.push(match p {
+                Piece::Line(l) => (l.end.y - l.start.y).atan2(l.end.x - l.start.x),
+                _ => 0.0,
+            });
         }
         self.starts_m.push(s);
     }
@@ -92,10 +101,37 @@ impl ReferencePath {
 
     /// Pose at arc length `s_m` (clamped to `[0, S]`); the origin for an empty path.
     pub fn pose_at(&self, s_m: f64) -> Pose {
-        match self.locate(s_m) {
-            Some((i, ds)) => self.pieces[i].pose_at(ds),
-            None => Pose::new(0.0, 0.0, 0.0),
-        }
+        self.pose_and_curvature_at(s_m).0
+    }
+
+    /// [`pose_at`](Self::pose_at) and [`curvature_at`](Self::curvature_at) with one look-up of
+    /// the piece (the values are the same bit for bit).
+    pub fn pose_and_curvature_at(&self, s_m: f64) -> (Pose, f64) {
+        let Some((i, ds)) = self.locate(s_m) else {
+            return (Pose::new(0.0, 0.0, 0.0), 0.0);
+        };
+        let piece = &self.pieces[i];
+        let pose = match piece {
+            // `Piece::pose_at` for a line, with the heading read from the cache.
+            Piece::Line(l) => {
+                let d = l.end - l.start;
+                let len = d.norm();
+                let s = ds.clamp(0.0, len);
+                Pose {
+                    position: if len > 0.0 {
+                        l.start + d * (s / len)
+                    } else {
+                        l.start
+                    },
+                    heading_rad: match self.line_headings_rad.get(i) {
+                        Some(&h) => h,
+                        None => d.y.atan2(d.x),
+                    },
+                }
+            }
+            _ => piece.pose_at(ds),
+        };
+        (pose, piece.curvature_at(ds))
     }
 
     /// Heading at arc length `s_m`, radians.

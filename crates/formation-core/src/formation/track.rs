@@ -73,7 +73,7 @@ impl<'a> Track<'a> {
                 0.0,
             )
         } else {
-            (self.path.pose_at(s), self.path.curvature_at(s))
+            self.path.pose_and_curvature_at(s)
         }
     }
 
