@@ -29,7 +29,7 @@ use crate::plan::{
 };
 use crate::smooth::formation_radius_floor;
 use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
-use nalgebra::Vector2;
+use nalgebra::{Point2, Vector2};
 
 /// Options of [`plan_formation`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -736,26 +736,45 @@ fn respace(
         let n = Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
         pose.position + q[i].eval(s).0 * n
     };
+    // The sample distances, accumulated as the scan always did.
+    let mut grid = Vec::new();
+    let mut d = 0.0;
+    while d <= total + h {
+        grid.push(d);
+        d += h;
+    }
+    // Each robot's positions on `grid` for its current `p`, computed once (a robot's `p` only
+    // changes while it is the one re-spaced, which drops its entry).
+    let mut cache: Vec<Option<Vec<Point2<f64>>>> = vec![None; robots.len()];
     // The d range where robot i is too close to a robot before it in `others`.
-    let conflicts = |i: usize, p: &[OffsetProfile], others: &[usize]| {
-        let (mut first, mut last, mut worst) = (None, None, None);
-        let mut d = 0.0;
-        while d <= total + h {
-            for &j in others {
-                let need = robots[i].radius_m + robots[j].radius_m + margin + allowance;
-                let dist = (position(i, &p[i], d) - position(j, &p[j], d)).norm();
-                if dist < need {
-                    first.get_or_insert(d);
-                    last = Some(d);
-                    worst.get_or_insert((i, j, d));
+    let conflicts =
+        |i: usize, p: &[OffsetProfile], others: &[usize], cache: &mut [Option<Vec<_>>]| {
+            if others.is_empty() {
+                return None;
+            }
+            for &r in others.iter().chain(std::iter::once(&i)) {
+                if cache[r].is_none() {
+                    cache[r] = Some(grid.iter().map(|&d| position(r, &p[r], d)).collect());
                 }
             }
-            d += h;
-        }
-        first
-            .zip(last)
-            .map(|(a, b)| (a, b, worst.expect("set with first")))
-    };
+            let (mut first, mut last, mut worst) = (None, None, None);
+            let pi = cache[i].as_ref().expect("filled above");
+            for (k, &d) in grid.iter().enumerate() {
+                for &j in others {
+                    let need = robots[i].radius_m + robots[j].radius_m + margin + allowance;
+                    let pj = cache[j].as_ref().expect("filled above");
+                    let dist = (pi[k] - pj[k]).norm();
+                    if dist < need {
+                        first.get_or_insert(d);
+                        last = Some(d);
+                        worst.get_or_insert((i, j, d));
+                    }
+                }
+            }
+            first
+                .zip(last)
+                .map(|(a, b)| (a, b, worst.expect("set with first")))
+        };
     for (rank, &i) in order.iter().enumerate() {
         let others = &order[..rank];
         let base = p[i].base;
@@ -763,7 +782,7 @@ fn respace(
         // them, never returning to the nominal spacing inside one.
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for attempt in 1..=6 {
-            let Some((a, b, _)) = conflicts(i, p, others) else {
+            let Some((a, b, _)) = conflicts(i, p, others, &mut cache) else {
                 break;
             };
             lo = lo.min(a);
@@ -801,12 +820,13 @@ fn respace(
                 });
             }
             p[i] = profile;
+            cache[i] = None;
         }
     }
     order
         .iter()
         .enumerate()
-        .find_map(|(rank, &i)| conflicts(i, p, &order[..rank]).map(|(_, _, w)| w))
+        .find_map(|(rank, &i)| conflicts(i, p, &order[..rank], &mut cache).map(|(_, _, w)| w))
 }
 
 /// Splits lines and arcs into sub-pieces of at most `step` metres.
