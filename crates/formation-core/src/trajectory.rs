@@ -438,6 +438,19 @@ impl ReferenceTrajectory {
         }
     }
 
+    /// [`s_at`](Self::s_at) and [`speed_at`](Self::speed_at) with one look-up of the segment
+    /// (the same values bit for bit).
+    pub fn s_and_speed_at(&self, t_s: f64) -> (f64, f64) {
+        match self.segment_at_time(t_s) {
+            Some((seg, tau)) => (
+                (seg.s0_m + seg.v0_mps * tau + 0.5 * seg.a_mps2 * tau * tau)
+                    .clamp(seg.s0_m, seg.s1_m),
+                (seg.v0_mps + seg.a_mps2 * tau).max(0.0),
+            ),
+            None => (0.0, 0.0),
+        }
+    }
+
     /// Speed at time `t_s`, m/s.
     pub fn speed_at(&self, t_s: f64) -> f64 {
         match self.segment_at_time(t_s) {

@@ -425,8 +425,7 @@ pub(crate) fn state_at(
     p: &OffsetProfile,
     q: &OffsetProfile,
 ) -> RobotState {
-    let d = reference.s_at(t);
-    let v_r = reference.speed_at(t);
+    let (d, v_r) = reference.s_and_speed_at(t);
     let (pv, dp, _) = p.eval(d);
     let (qv, dq, ddq) = q.eval(d + pv);
     track.robot_state(d, v_r, pv, dp, qv, dq, ddq)

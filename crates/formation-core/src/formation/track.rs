@@ -105,7 +105,13 @@ impl<'a> Track<'a> {
         let curvature = sign / big_q * (k + (w * ddq + k * dq * dq) / (big_q * big_q));
         RobotState {
             position: pose.position + q * n,
-            heading_rad: pose.heading_rad + (sign * dq).atan2(sign * w),
+            // atan2(+-0, x > 0) is +-0 exactly: skip the libm call where q is constant.
+            heading_rad: pose.heading_rad
+                + if dq == 0.0 && sign * w > 0.0 {
+                    sign * dq
+                } else {
+                    (sign * dq).atan2(sign * w)
+                },
             v_mps: v,
             omega_radps: v * curvature,
             curvature,
