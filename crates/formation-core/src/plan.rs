@@ -215,6 +215,28 @@ pub fn plan_reference_between(
     opts: &PlanOptions,
     route: &RouteOptions,
 ) -> Result<PlanStats, PlanError> {
+    let searched = search_between(ws, map, start, goal, opts, route)?;
+    smooth_between(ws, map, start, goal, opts, route, searched)
+}
+
+/// What [`search_between`] found: its statistics and the waypoint count before reduction (the
+/// reduced path stays in the workspace).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Searched {
+    stats: SearchStats,
+    waypoints_searched: usize,
+}
+
+/// The first half of [`plan_reference_between`]: checks, the search (with the extra margin
+/// first) and Algorithm 1.
+pub(crate) fn search_between(
+    ws: &mut PlanWorkspace,
+    map: &ObstacleMap,
+    start: RouteEnd,
+    goal: RouteEnd,
+    opts: &PlanOptions,
+    route: &RouteOptions,
+) -> Result<Searched, PlanError> {
     opts.smooth.validate()?;
     crate::error::check_non_negative("extra_search_margin_m", route.extra_search_margin_m)?;
     if start.position() == goal.position() {
@@ -254,6 +276,28 @@ pub fn plan_reference_between(
     };
     let waypoints_searched = ws.search.path().len();
     ws.search.reduce_path(map, clearance + extra)?;
+    Ok(Searched {
+        stats: search_stats,
+        waypoints_searched,
+    })
+}
+
+/// The second half of [`plan_reference_between`]: smoothing and speed law on the reduced path
+/// `searched` left in the workspace (a fallback re-smooths the same path without searching again).
+pub(crate) fn smooth_between(
+    ws: &mut PlanWorkspace,
+    map: &ObstacleMap,
+    start: RouteEnd,
+    goal: RouteEnd,
+    opts: &PlanOptions,
+    route: &RouteOptions,
+    searched: Searched,
+) -> Result<PlanStats, PlanError> {
+    opts.smooth.validate()?;
+    let Searched {
+        stats: search_stats,
+        waypoints_searched,
+    } = searched;
     let wps = ws.search.path();
     let leg = |a: nalgebra::Point2<f64>, b: nalgebra::Point2<f64>| (b.y - a.y).atan2(b.x - a.x);
     let n = wps.len();

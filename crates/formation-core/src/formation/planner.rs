@@ -24,7 +24,7 @@ use crate::error::Endpoint;
 use crate::error::{check_non_negative, check_positive, PlanError};
 use crate::obstacles::ObstacleMap;
 use crate::plan::{
-    plan_reference_between, PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions,
+    search_between, smooth_between, PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions,
     Smoothing,
 };
 use crate::smooth::formation_radius_floor;
@@ -211,10 +211,12 @@ pub fn plan_formation_in(
     let floor = formation_radius_floor(robot_floor, formation.max_abs_q_m(), margin);
     ref_opts.smooth.min_turning_radius_m = floor;
     ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
-    let reference_stats = match plan_reference_between(ws, map, start, goal, &ref_opts, &route) {
+    // The search does not depend on the turning radius: the fallback re-smooths the same path.
+    let searched = search_between(ws, map, start, goal, &ref_opts, &route)?;
+    let reference_stats = match smooth_between(ws, map, start, goal, &ref_opts, &route, searched) {
         Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
             ref_opts.smooth.min_turning_radius_m = robot_floor;
-            plan_reference_between(ws, map, start, goal, &ref_opts, &route)?
+            smooth_between(ws, map, start, goal, &ref_opts, &route, searched)?
         }
         other => other?,
     };
