@@ -24,13 +24,13 @@ use crate::error::Endpoint;
 use crate::error::{check_non_negative, check_positive, PlanError};
 use crate::obstacles::ObstacleMap;
 use crate::plan::{
-    plan_reference_between, PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions,
+    search_between, smooth_between, PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions,
     Smoothing,
 };
 use crate::search::{Children, SearchOptions};
 use crate::smooth::formation_radius_floor;
 use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
-use nalgebra::Vector2;
+use nalgebra::{Point2, Vector2};
 
 /// Options of [`plan_formation`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -221,10 +221,12 @@ pub fn plan_formation_in(
     let floor = formation_radius_floor(robot_floor, formation.max_abs_q_m(), margin);
     ref_opts.smooth.min_turning_radius_m = floor;
     ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
-    let reference_stats = match plan_reference_between(ws, map, start, goal, &ref_opts, &route) {
+    // The search does not depend on the turning radius: the fallback re-smooths the same path.
+    let searched = search_between(ws, map, start, goal, &ref_opts, &route)?;
+    let reference_stats = match smooth_between(ws, map, start, goal, &ref_opts, &route, searched) {
         Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
             ref_opts.smooth.min_turning_radius_m = robot_floor;
-            plan_reference_between(ws, map, start, goal, &ref_opts, &route)?
+            smooth_between(ws, map, start, goal, &ref_opts, &route, searched)?
         }
         other => other?,
     };
@@ -435,8 +437,7 @@ pub(crate) fn state_at(
     p: &OffsetProfile,
     q: &OffsetProfile,
 ) -> RobotState {
-    let d = reference.s_at(t);
-    let v_r = reference.speed_at(t);
+    let (d, v_r) = reference.s_and_speed_at(t);
     let (pv, dp, _) = p.eval(d);
     let (qv, dq, ddq) = q.eval(d + pv);
     track.robot_state(d, v_r, pv, dp, qv, dq, ddq)
@@ -746,26 +747,45 @@ fn respace(
         let n = Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
         pose.position + q[i].eval(s).0 * n
     };
+    // The sample distances, accumulated as the scan always did.
+    let mut grid = Vec::new();
+    let mut d = 0.0;
+    while d <= total + h {
+        grid.push(d);
+        d += h;
+    }
+    // Each robot's positions on `grid` for its current `p`, computed once (a robot's `p` only
+    // changes while it is the one re-spaced, which drops its entry).
+    let mut cache: Vec<Option<Vec<Point2<f64>>>> = vec![None; robots.len()];
     // The d range where robot i is too close to a robot before it in `others`.
-    let conflicts = |i: usize, p: &[OffsetProfile], others: &[usize]| {
-        let (mut first, mut last, mut worst) = (None, None, None);
-        let mut d = 0.0;
-        while d <= total + h {
-            for &j in others {
-                let need = robots[i].radius_m + robots[j].radius_m + margin + allowance;
-                let dist = (position(i, &p[i], d) - position(j, &p[j], d)).norm();
-                if dist < need {
-                    first.get_or_insert(d);
-                    last = Some(d);
-                    worst.get_or_insert((i, j, d));
+    let conflicts =
+        |i: usize, p: &[OffsetProfile], others: &[usize], cache: &mut [Option<Vec<_>>]| {
+            if others.is_empty() {
+                return None;
+            }
+            for &r in others.iter().chain(std::iter::once(&i)) {
+                if cache[r].is_none() {
+                    cache[r] = Some(grid.iter().map(|&d| position(r, &p[r], d)).collect());
                 }
             }
-            d += h;
-        }
-        first
-            .zip(last)
-            .map(|(a, b)| (a, b, worst.expect("set with first")))
-    };
+            let (mut first, mut last, mut worst) = (None, None, None);
+            let pi = cache[i].as_ref().expect("filled above");
+            for (k, &d) in grid.iter().enumerate() {
+                for &j in others {
+                    let need = robots[i].radius_m + robots[j].radius_m + margin + allowance;
+                    let pj = cache[j].as_ref().expect("filled above");
+                    let dist = (pi[k] - pj[k]).norm();
+                    if dist < need {
+                        first.get_or_insert(d);
+                        last = Some(d);
+                        worst.get_or_insert((i, j, d));
+                    }
+                }
+            }
+            first
+                .zip(last)
+                .map(|(a, b)| (a, b, worst.expect("set with first")))
+        };
     for (rank, &i) in order.iter().enumerate() {
         let others = &order[..rank];
         let base = p[i].base;
@@ -773,7 +793,7 @@ fn respace(
         // them, never returning to the nominal spacing inside one.
         let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
         for attempt in 1..=6 {
-            let Some((a, b, _)) = conflicts(i, p, others) else {
+            let Some((a, b, _)) = conflicts(i, p, others, &mut cache) else {
                 break;
             };
             lo = lo.min(a);
@@ -811,12 +831,13 @@ fn respace(
                 });
             }
             p[i] = profile;
+            cache[i] = None;
         }
     }
     order
         .iter()
         .enumerate()
-        .find_map(|(rank, &i)| conflicts(i, p, &order[..rank]).map(|(_, _, w)| w))
+        .find_map(|(rank, &i)| conflicts(i, p, &order[..rank], &mut cache).map(|(_, _, w)| w))
 }
 
 /// Splits lines and arcs into sub-pieces of at most `step` metres.
