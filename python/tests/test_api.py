@@ -45,7 +45,7 @@ def test_search_matches_rust_pinned_effort(shared):
         f = line.split("\t")
         sx, sy, gx, gy, opt = int(f[4]), int(f[5]), int(f[6]), int(f[7]), float(f[8])
         start, goal = (sx + 0.5, 49 - 1 - sy + 0.5), (gx + 0.5, 49 - 1 - gy + 0.5)
-        wps, stats = planner.search(start, goal, k=1, heuristic="euclidean", goal_visibility_stop=False, reduce=False)
+        wps, stats = planner.search(start, goal, k=1, children="ring", heuristic="euclidean", goal_visibility_stop=False, reduce=False)
         assert wps.shape[1] == 2 and wps.dtype == np.float64
         assert tuple(wps[0]) == start and tuple(wps[-1]) == goal
         length = float(np.sum(np.hypot(*np.diff(wps, axis=0).T)))

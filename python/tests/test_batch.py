@@ -61,7 +61,7 @@ def test_plan_batch_is_plan_formation_bit_for_bit_with_errors_in_place(berlin):
         except formation.FormationError as e:
             one.append(e)
     assert isinstance(one[2], formation.OutsideMapError)
-    assert isinstance(one[5], formation.FormationError)
+    assert isinstance(one[5], formation.FormationPlan)  # NaN heading: along the first leg
     assert sum(isinstance(r, formation.FormationPlan) for r in one) >= 7
     for threads in (1, 2):
         batch = formation.plan_batch(m, f, starts, goals, threads=threads, **OPTS)

@@ -63,7 +63,7 @@ CASES = {
     "start-occupied": lambda tmp: walled_planner().search((1.55, 0.55), (0.5, 0.5)),
     "goal-too-close": lambda tmp: walled_planner().search((0.5, 0.5), (1.42, 0.5), clearance_m=0.1),
     "no-path": lambda tmp: walled_planner().search((0.5, 0.5), (2.5, 1.5)),
-    "budget": lambda tmp: open_planner().search((0.5, 0.5), (2.5, 1.5), k=1, heuristic="euclidean", goal_visibility_stop=False, max_expansions=1),
+    "budget": lambda tmp: open_planner().search((0.5, 0.5), (2.5, 1.5), k=1, children="ring", heuristic="euclidean", goal_visibility_stop=False, max_expansions=1),
     "smooth-floor-zero": lambda tmp: open_planner().plan((0.5, 0.5, 0), (2.5, 1.5, 0), min_turning_radius_m=0.0),
     "smooth-reduction-one": lambda tmp: open_planner().plan((0.5, 0.5, 0), (2.5, 1.5, 0), radius_reduction=1.0),
     "smooth-radius-below-floor": lambda tmp: open_planner().plan((0.5, 0.5, 0), (2.5, 1.5, 0), turning_radius_m=0.05, min_turning_radius_m=0.1),

@@ -35,7 +35,7 @@ CASES = [
     ("start outside", lambda: planner().search((-0.5, 0.5), (2.5, 1.5)), E.OutsideMapError),
     ("nan goal", lambda: planner().search((0.5, 0.5), (float("nan"), 1.5)), E.NonFinitePointError),
     ("start too close", lambda: planner().search((0.05, 0.5), (2.5, 1.5), clearance_m=0.1), E.EndpointBlockedError),
-    ("budget", lambda: planner().search((0.5, 0.5), (2.5, 1.5), k=1, max_expansions=1, goal_visibility_stop=False), E.ExpansionBudgetError),
+    ("budget", lambda: planner().search((0.5, 0.5), (2.5, 1.5), k=1, children="ring", max_expansions=1, goal_visibility_stop=False), E.ExpansionBudgetError),
     ("bad radius", lambda: planner().plan((0.5, 0.5, 0), (2.5, 1.5, 0), turning_radius_m=-1.0), E.InvalidParameterError),
     ("bad floor", lambda: planner().plan((0.5, 0.5, 0), (2.5, 1.5, 0), min_turning_radius_m=0.0), E.InvalidParameterError),
     ("bad speed", lambda: planner().plan((0.5, 0.5, 0), (2.5, 1.5, 0), v_max_mps=0.0), E.InvalidParameterError),
