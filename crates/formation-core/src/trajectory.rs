@@ -87,6 +87,19 @@ impl ReferencePath {
         self.starts_m.last().copied().unwrap_or(0.0)
     }
 
+    /// Index of the first piece whose end is at or after arc length `s_m` (the piece count if
+    /// none is).
+    pub(crate) fn first_piece_ending_at_or_after(&self, s_m: f64) -> usize {
+        self.starts_m
+            .get(1..)
+            .map_or(0, |ends| ends.partition_point(|&end| end < s_m))
+    }
+
+    /// Arc length at the start of piece `i` (the total for `i` = the piece count), metres.
+    pub(crate) fn start_of_piece_m(&self, i: usize) -> f64 {
+        self.starts_m.get(i).copied().unwrap_or(0.0)
+    }
+
     /// Index of the piece that holds arc length `s_m` and the arc length into it.
     fn locate(&self, s_m: f64) -> Option<(usize, f64)> {
         if self.pieces.is_empty() {

@@ -160,8 +160,11 @@ impl<'a> Track<'a> {
         if lo > hi {
             return true;
         }
-        let mut start = 0.0;
-        for piece in self.path.pieces() {
+        // Pieces that end before `lo` are skipped by the loop below; start at the first one that
+        // does not (`starts_m` is the same running sum the loop would compute).
+        let first = self.path.first_piece_ending_at_or_after(lo);
+        let mut start = self.path.start_of_piece_m(first);
+        for piece in &self.path.pieces()[first..] {
             let len = piece.length_m();
             let (u, w) = (lo.max(start), hi.min(start + len));
             if u <= w {
