@@ -662,16 +662,7 @@ fn search_subgoal(
                 let exact = clearance == 0.0
                     || (1..ws.path.len()).all(|i| tested(&mut stats, ws.path[i - 1], ws.path[i]));
                 if exact {
-                    answer = Some(
-                        crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)
-                            .and_then(|_| {
-                                crate::reduce::tighten_to_corners(map, clearance, &mut ws.path)
-                            })
-                            .and_then(|_| {
-                                crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)
-                            })
-                            .map(|_| ()),
-                    );
+                    answer = Some(pull_taut(map, clearance, &mut ws.path));
                 }
             }
             subgoal::SubgoalOutcome::NoPath => {}
@@ -707,6 +698,19 @@ fn search_subgoal(
         }),
         Err(e) => Err(e),
     }
+}
+
+/// String pulling, then the way-points onto the corners they round, then pulling again: what both
+/// grid policies do with their cell path (each step never lengthens and tests every new segment).
+fn pull_taut(
+    map: &ObstacleMap,
+    clearance: f64,
+    path: &mut Vec<Point2<f64>>,
+) -> Result<(), PlanError> {
+    crate::reduce::reduce_waypoints(map, clearance, path)?;
+    crate::reduce::tighten_to_corners(map, clearance, path)?;
+    crate::reduce::reduce_waypoints(map, clearance, path)?;
+    Ok(())
 }
 
 /// The default policy: direct segment, then the jump search, then the lattice fallback.
@@ -786,11 +790,7 @@ fn search_jps(
                 let exact = clearance == 0.0
                     || (1..ws.path.len()).all(|i| tested(&mut stats, ws.path[i - 1], ws.path[i]));
                 if exact {
-                    // String pulling, then onto the corners, then pulling again (both never
-                    // lengthen and test every new segment).
-                    crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)?;
-                    crate::reduce::tighten_to_corners(map, clearance, &mut ws.path)?;
-                    crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)?;
+                    pull_taut(map, clearance, &mut ws.path)?;
                     stats.k_succeeded = Some(1);
                     stats.length_m = crate::reduce::polyline_length(&ws.path);
                     return Ok(stats);
