@@ -2,9 +2,13 @@
 //! offsets `(p, q)` from the reference point, their Barfoot-Clark trajectories, and the automatic
 //! reshaping (narrow, column and back) with priorities.
 
+mod lateral;
 mod planner;
 mod profile;
+mod report;
 mod shape;
+mod spacing;
+mod speed;
 mod track;
 
 pub use planner::{

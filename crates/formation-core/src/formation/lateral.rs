@@ -1,0 +1,341 @@
+//! Lateral offsets (DESIGN.md section 8): the offset `q_i(s)` of one robot over its own track,
+//! the widest level of its nominal offset the map allows in each chunk, grouped into
+//! constrictions with transitions before and after.
+//!
+//! Decisions where the design is silent:
+//! - Offsets are tested on the map exactly, in chunks of `chunk_m` of the robot's own track, at the
+//!   levels `q0 * [1, 0.75, 0.5, 0.25, 0]`; a constriction takes the lowest level any of its chunks
+//!   needs; transitions are as long as the robot's curvature limit `omega_max / v_max` asks (half
+//!   of it, the rest is left for the path's own curvature) and at least `3 |dq|`.
+//! - Merge rule: two constrictions whose narrowing and widening would overlap are one, at the
+//!   lower level; a width change that would begin before the start (end after the goal) holds the
+//!   narrower level there.
+
+use super::profile::{Blend, OffsetProfile, Transition};
+use super::shape::{Formation, RobotSpec};
+use super::track::Track;
+use crate::error::{Endpoint, PlanError};
+use crate::obstacles::ObstacleMap;
+
+/// The fractions of its nominal offset a robot tries, widest first.
+const LEVELS: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
+
+/// A curvature step smaller than this (1/m) is rounding, not a joint.
+pub(super) const CURVATURE_JUMP: f64 = 1e-9;
+
+/// The levels of a robot's offset that the planner tries, as a message names them.
+const LEVELS_TRIED: &str = "nominal, narrowed to 75/50/25 %, column";
+
+pub(super) fn does_not_fit(track: &Track, robot: &RobotSpec, at: Endpoint, s: f64) -> PlanError {
+    let (pose, _) = track.pose(s);
+    PlanError::FormationDoesNotFit {
+        at,
+        robot: robot.name.clone(),
+        x_m: (pose.position.x * 1000.0).round() / 1000.0,
+        y_m: (pose.position.y * 1000.0).round() / 1000.0,
+        levels: LEVELS_TRIED,
+    }
+}
+
+pub(super) fn blocked_error(track: &Track, robot: &RobotSpec, s: f64) -> PlanError {
+    let (pose, _) = track.pose(s);
+    PlanError::FormationBlocked {
+        robot: robot.name.clone(),
+        s_m: s,
+        x_m: pose.position.x,
+        y_m: pose.position.y,
+    }
+}
+
+/// A robot that drives on the reference line: its whole track must be clear.
+pub(super) fn check_column(
+    map: &ObstacleMap,
+    track: &Track,
+    r: &RobotSpec,
+    chunk: f64,
+    margin: f64,
+    s0: f64,
+    s1: f64,
+) -> Result<(), PlanError> {
+    let mut s = s0;
+    while s < s1 {
+        let e = (s + chunk).min(s1);
+        if !track.band_is_free(map, s, e, 0.0, 0.0, r.radius_m + margin, 0.0) {
+            if s <= s0 {
+                return Err(does_not_fit(track, r, Endpoint::Start, s));
+            }
+            if e >= s1 {
+                return Err(does_not_fit(track, r, Endpoint::Goal, s));
+            }
+            return Err(blocked_error(track, r, s));
+        }
+        s = e;
+    }
+    Ok(())
+}
+
+/// The lateral profile of one robot: the largest level of its nominal offset that each chunk of
+/// its track allows, grouped into constrictions with transitions before and after.
+pub(super) fn plan_lateral(
+    map: &ObstacleMap,
+    track: &Track,
+    r: &RobotSpec,
+    chunk: f64,
+    margin: f64,
+    blend: Blend,
+    total: f64,
+) -> Result<OffsetProfile, PlanError> {
+    let (s0, s1) = (r.p_m, total + r.p_m);
+    let clearance = r.radius_m + margin;
+    // Arc lengths where the path's curvature jumps (the extensions have none).
+    let mut joints = Vec::new();
+    let (mut at, mut k_prev) = (0.0, 0.0);
+    for piece in track.path.pieces() {
+        let (k0, k1) = piece.end_curvatures();
+        if (k0 - k_prev).abs() > CURVATURE_JUMP {
+            joints.push(at);
+        }
+        k_prev = k1;
+        at += piece.length_m();
+    }
+    if k_prev.abs() > CURVATURE_JUMP {
+        joints.push(at);
+    }
+    let n = ((s1 - s0) / chunk).ceil().max(1.0) as usize;
+    let bounds = |c: usize| (s0 + c as f64 * chunk, (s0 + (c + 1) as f64 * chunk).min(s1));
+    // Level index allowed in each chunk (0 = nominal).
+    let mut level = vec![0usize; n];
+    for (c, lv) in level.iter_mut().enumerate() {
+        let (a, b) = bounds(c);
+        match LEVELS
+            .iter()
+            .position(|&f| track.band_is_free(map, a, b, f * r.q_m, f * r.q_m, clearance, margin))
+        {
+            Some(l) => *lv = l,
+            None if c == 0 || c + 1 == n => {
+                return Err(does_not_fit(
+                    track,
+                    r,
+                    if c == 0 {
+                        Endpoint::Start
+                    } else {
+                        Endpoint::Goal
+                    },
+                    a,
+                ))
+            }
+            None => return Err(blocked_error(track, r, a)),
+        }
+    }
+    if level.iter().all(|&l| l == 0) {
+        return Ok(OffsetProfile::constant(r.q_m, blend));
+    }
+    // A constriction at the start or the goal: the robot starts (ends) at the narrower level
+    // and widens (narrows) as soon (as late) as the map allows.
+    // Curvature the robot may spend on a width change.
+    let kappa = 0.5 * r.limits.omega_max_radps / r.limits.v_max_mps;
+    let transition_length = |dq: f64| {
+        let dq = dq.abs();
+        (blend.max_second_derivative() * dq / kappa)
+            .sqrt()
+            .max(2.0 * blend.max_first_derivative() * dq)
+            .max(chunk)
+    };
+    // Constrictions: runs of chunks below nominal, [first, last] chunk indices and level.
+    let mut runs: Vec<(usize, usize, usize)> = Vec::new();
+    let mut c = 0;
+    while c < n {
+        if level[c] == 0 {
+            c += 1;
+            continue;
+        }
+        let first = c;
+        let mut lv = 0;
+        while c < n && level[c] != 0 {
+            lv = lv.max(level[c]);
+            c += 1;
+        }
+        runs.push((first, c - 1, lv));
+    }
+    // Build the transitions, merging runs whose transitions would overlap; widen the approach
+    // until the transition band itself is clear.
+    loop {
+        let mut profile = OffsetProfile::constant(r.q_m, blend);
+        let mut merged: Vec<(f64, f64, f64)> = Vec::new(); // (start of narrow, end of narrow, q_f)
+        for &(first, last, lv) in &runs {
+            let (a, _) = bounds(first);
+            let (_, b) = bounds(last);
+            let qf = LEVELS[lv] * r.q_m;
+            match merged.last_mut() {
+                Some(m)
+                    if a - transition_length(r.q_m - qf) - transition_length(r.q_m - m.2)
+                        <= m.1 =>
+                {
+                    m.1 = b;
+                    if qf.abs() < m.2.abs() {
+                        m.2 = qf;
+                    }
+                }
+                _ => merged.push((a, b, qf)),
+            }
+        }
+        // A width change across a curvature jump of the path would kink the robot's track
+        // (its tangent (1 - qK) T + q' N jumps with K while q' != 0): slide narrowing transitions
+        // earlier and widening ones later until none spans a joint.
+        let clear_of_joints = |x0: f64, x1: f64| !joints.iter().any(|&j| j > x0 && j < x1);
+        // (in start, in end, out start, q_f, from the start, to the goal)
+        let mut narrow: Vec<(f64, f64, f64, f64, bool, bool)> = Vec::new();
+        for &(a, b, qf) in &merged {
+            let len = transition_length(r.q_m - qf);
+            let mut end_in = a;
+            while !clear_of_joints(end_in - len, end_in) && end_in - len > s0 {
+                end_in -= chunk;
+            }
+            let mut start_out = b;
+            while !clear_of_joints(start_out, start_out + len) && start_out + len < s1 {
+                start_out += chunk;
+            }
+            // No room to narrow after the start (widen before the goal): hold the level there.
+            let from_start = end_in - len < s0 + 1e-9;
+            let to_goal = start_out + len > s1 - 1e-9;
+            match narrow.last_mut() {
+                // The widening of the previous constriction would overlap this narrowing: stay
+                // narrow (the merge rule: two constrictions closer than a widening and a
+                // narrowing are one).
+                Some(prev)
+                    if from_start || prev.2 + transition_length(r.q_m - prev.3) > end_in - len =>
+                {
+                    prev.2 = start_out;
+                    prev.5 = to_goal;
+                    if qf.abs() < prev.3.abs() {
+                        prev.3 = qf;
+                    }
+                }
+                _ => narrow.push((end_in - len, end_in, start_out, qf, from_start, to_goal)),
+            }
+        }
+        for &(in_start, in_end, out_start, qf, from_start, to_goal) in &narrow {
+            let len = transition_length(r.q_m - qf);
+            if from_start {
+                profile.base = qf;
+            } else {
+                profile.push(Transition {
+                    start: in_start,
+                    end: in_end,
+                    to: qf,
+                });
+            }
+            if !to_goal {
+                profile.push(Transition {
+                    start: out_start,
+                    end: out_start + len,
+                    to: r.q_m,
+                });
+            }
+        }
+        // A width change that would begin before the start (end after the goal): hold the
+        // narrower level there instead.
+        while profile.transitions.first().is_some_and(|t| t.start < s0) {
+            profile.base = profile.transitions.remove(0).to;
+        }
+        while profile.transitions.last().is_some_and(|t| t.end > s1) {
+            profile.transitions.pop();
+        }
+        // Check every chunk against the real profile's range there.
+        let mut bad = None;
+        for c in 0..n {
+            let (a, b) = bounds(c);
+            let (lo, hi) = profile.range(a, b);
+            if !track.band_is_free(map, a, b, lo, hi, clearance, margin) {
+                bad = Some(c);
+                break;
+            }
+        }
+        match bad {
+            None => {
+                if profile.transitions.first().is_some_and(|t| t.start < s0)
+                    || profile.transitions.last().is_some_and(|t| t.end > s1)
+                {
+                    // The width change does not fit between the start and the goal.
+                    return Err(blocked_error(track, r, s0));
+                }
+                return Ok(profile);
+            }
+            Some(c) => {
+                // Mark the chunk as needing the lowest level next to its nearest run and retry.
+                let bad_s = bounds(c).0;
+                let run = runs
+                    .iter()
+                    .enumerate()
+                    .min_by(|x, y| {
+                        let dist = |&(_, &(f, l, _)): &(usize, &(usize, usize, usize))| {
+                            let (a, _) = bounds(f);
+                            let (_, b) = bounds(l);
+                            (a - bad_s).abs().min((bad_s - b).abs())
+                        };
+                        dist(x).total_cmp(&dist(y))
+                    })
+                    .map(|(k, _)| k)
+                    .expect("at least one run");
+                let (f, l, lv) = runs[run];
+                let widened = (
+                    f.min(c),
+                    l.max(c),
+                    if lv < LEVELS.len() - 1 { lv + 1 } else { lv },
+                );
+                if widened == runs[run] {
+                    if c == 0 || c + 1 == n {
+                        let at = if c == 0 {
+                            Endpoint::Start
+                        } else {
+                            Endpoint::Goal
+                        };
+                        return Err(does_not_fit(track, r, at, bad_s));
+                    }
+                    return Err(blocked_error(track, r, bad_s));
+                }
+                runs[run] = widened;
+                runs.sort_unstable();
+            }
+        }
+    }
+}
+
+/// Re-spacing moves robots along their tracks, past the stretches [`plan_lateral`] tested
+/// (behind the start, past the goal): tests each re-spaced robot's whole track again with its
+/// final profiles.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn retest_respaced(
+    map: &ObstacleMap,
+    track: &Track,
+    formation: &Formation,
+    q_profiles: &[OffsetProfile],
+    p_profiles: &[OffsetProfile],
+    chunk: f64,
+    margin: f64,
+    total: f64,
+) -> Result<(), PlanError> {
+    for (i, r) in formation.robots().iter().enumerate() {
+        if p_profiles[i].is_constant() && p_profiles[i].base == r.p_m {
+            continue;
+        }
+        let (p_lo, p_hi) = p_profiles[i].range(f64::NEG_INFINITY, f64::INFINITY);
+        let (s0, s1) = (p_lo.min(r.p_m), total + p_hi.max(r.p_m));
+        let mut a = s0;
+        while a < s1 {
+            let b = (a + chunk).min(s1);
+            let (lo, hi) = q_profiles[i].range(a, b);
+            if !track.band_is_free(map, a, b, lo, hi, r.radius_m + margin, margin) {
+                return Err(if a <= p_lo.min(r.p_m) + chunk {
+                    does_not_fit(track, r, Endpoint::Start, a)
+                } else if b >= s1 - chunk {
+                    does_not_fit(track, r, Endpoint::Goal, a)
+                } else {
+                    blocked_error(track, r, a)
+                });
+            }
+            a = b;
+        }
+    }
+    Ok(())
+}
