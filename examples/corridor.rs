@@ -185,7 +185,7 @@ fn run(args: &Args) -> Result<(), String> {
         let line = format!(
             "corridor scenario={label} robots={} shapes={} adjusted={} contacts={} min_obstacle_clearance_m={:.4} min_separation_m={:.4} limit_violations={} duration_s={:.3} plan_us={:.0}",
             robots.len(),
-            plan.shapes.join(">"),
+            plan.shape_names().join(">"),
             if names.is_empty() { "none".to_string() } else { names.join(",") },
             report.contacts.len(),
             report.min_obstacle_clearance_m,

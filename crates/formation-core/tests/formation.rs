@@ -203,7 +203,7 @@ fn run_paper(which: PaperScenario) -> (FormationPlan, ReplayReport, f64) {
 #[test]
 fn scenario_a_becomes_a_column_and_a_wedge_again() {
     let (plan, report, margin) = run_paper(PaperScenario::A);
-    assert_eq!(plan.shapes, vec!["wedge", "column", "wedge"]);
+    assert_eq!(plan.shape_names(), vec!["wedge", "column", "wedge"]);
     assert_eq!(plan.adjusted, vec![1, 2]); // R2 and R3
     assert!(report.contacts.is_empty(), "{:?}", report.contacts);
     assert!(
@@ -224,7 +224,7 @@ fn scenario_a_becomes_a_column_and_a_wedge_again() {
 #[test]
 fn scenario_b_narrows_only_r2() {
     let (plan, report, margin) = run_paper(PaperScenario::B);
-    assert_eq!(plan.shapes, vec!["wedge", "narrow", "wedge"]);
+    assert_eq!(plan.shape_names(), vec!["wedge", "narrow", "wedge"]);
     assert_eq!(plan.adjusted, vec![1]); // only R2
     assert!(report.contacts.is_empty(), "{:?}", report.contacts);
     assert!(report.min_obstacle_clearance_m >= margin - 1e-9);
@@ -441,7 +441,7 @@ fn route_ends_and_typed_errors_of_issue_9() {
     let start = RouteEnd::free(s.start.position.x, s.start.position.y);
     let goal = RouteEnd::free(s.goal.position.x, s.goal.position.y);
     let plan = plan_formation(&map, &s.formation, start, goal, &s.options).unwrap();
-    assert_eq!(plan.shapes, ["wedge", "column", "wedge"]);
+    assert_eq!(plan.shape_names(), ["wedge", "column", "wedge"]);
     let report = replay_plan(&s.grid, &s.formation, &plan);
     assert!(report.contacts.is_empty() && report.limit_violations == 0);
     // Start == goal.

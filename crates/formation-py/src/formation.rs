@@ -199,7 +199,7 @@ impl PyFormationPlan {
         PyFormationPlan {
             formation: formation.clone(),
             samples,
-            shapes: plan.shapes,
+            shapes: plan.shape_names().iter().map(|s| s.to_string()).collect(),
             adjusted,
             duration_s: plan.reference.duration_s(),
             reference_length_m: plan.reference.path().length_m(),

@@ -16,6 +16,7 @@ pub use planner::{
     RobotSample, MAX_SAMPLES,
 };
 pub use profile::{Blend, OffsetProfile, Transition};
+pub use report::ShapeStage;
 pub use shape::{Formation, RobotSpec, Shape};
 pub use track::RobotState;
 

@@ -11,7 +11,7 @@
 
 use super::lateral::{check_column, plan_lateral, retest_respaced};
 use super::profile::{Blend, OffsetProfile};
-use super::report::{check_limits, shape_sequence};
+use super::report::{check_limits, shape_sequence, ShapeStage};
 use super::shape::Formation;
 use super::spacing::respace;
 use super::speed::{speed_caps, subdivide};
@@ -99,12 +99,26 @@ pub struct FormationPlan {
     pub p_profiles: Vec<OffsetProfile>,
     /// Sampled trajectory of each robot, from rest at `t = 0` to rest at the end.
     pub samples: Vec<Vec<RobotSample>>,
-    /// Shapes the formation takes in order, e.g. `["wedge", "column", "wedge"]`.
-    pub shapes: Vec<String>,
+    /// Stages the formation takes in order, e.g. `[Nominal, Column, Nominal]`; see
+    /// [`FormationPlan::shape_names`].
+    pub shapes: Vec<ShapeStage>,
+    /// The formation's own shape name (what [`ShapeStage::Nominal`] is called), e.g. `"wedge"`.
+    pub nominal_shape: String,
     /// Indices of the robots whose `q` changed.
     pub adjusted: Vec<usize>,
     /// Statistics of the reference plan.
     pub reference_stats: PlanStats,
+}
+
+impl FormationPlan {
+    /// The names of [`FormationPlan::shapes`], e.g. `["wedge", "column", "wedge"]` (what the
+    /// examples print joined by `>`).
+    pub fn shape_names(&self) -> Vec<&str> {
+        self.shapes
+            .iter()
+            .map(|s| s.name(&self.nominal_shape))
+            .collect()
+    }
 }
 
 /// Extra clearance of the smoothed reference over the band tests, metres (see its use).
@@ -364,6 +378,7 @@ pub fn plan_formation_in(
         p_profiles,
         samples,
         shapes,
+        nominal_shape: formation.shape_name().to_string(),
         adjusted,
         reference_stats,
     })

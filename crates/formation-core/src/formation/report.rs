@@ -44,49 +44,81 @@ pub(super) fn check_limits(
     Ok(())
 }
 
-/// Names the shapes the formation takes along the reference distance, in order.
+/// A settled shape of a formation along its path (the transitions between them are not named).
+///
+/// ```
+/// use formation_core::formation::ShapeStage;
+/// assert_eq!(ShapeStage::Nominal.name("wedge"), "wedge");
+/// assert_eq!(ShapeStage::Narrow.name("wedge"), "narrow");
+/// assert_eq!(ShapeStage::Column.name("diamond"), "column");
+/// ```
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum ShapeStage {
+    /// Every robot at its nominal offsets: the formation's own shape.
+    Nominal,
+    /// Some robots narrowed towards the reference line (none wider than nominal).
+    Narrow,
+    /// Every robot on the reference line (`q = 0`).
+    Column,
+}
+
+impl ShapeStage {
+    /// The stage's name: `nominal` (the formation's shape name, e.g. `"wedge"`) for
+    /// [`ShapeStage::Nominal`], else `"narrow"` or `"column"`.
+    pub fn name<'a>(&self, nominal: &'a str) -> &'a str {
+        match self {
+            ShapeStage::Nominal => nominal,
+            ShapeStage::Narrow => "narrow",
+            ShapeStage::Column => "column",
+        }
+    }
+}
+
+/// The stages the formation takes along the reference distance, in order, scanned every
+/// `chunk` metres of `d`; a narrowing passed through on the way to a column is part of that
+/// transition. Allocates only the (short) result.
 pub(super) fn shape_sequence(
     formation: &Formation,
     q: &[OffsetProfile],
     p: &[OffsetProfile],
     total: f64,
     chunk: f64,
-) -> Vec<String> {
+) -> Vec<ShapeStage> {
     let robots = formation.robots();
-    let mut shapes: Vec<String> = Vec::new();
+    let mut shapes: Vec<ShapeStage> = Vec::new();
     let mut d = 0.0;
     while d <= total + chunk {
-        let qs: Vec<f64> = (0..robots.len())
-            .map(|i| q[i].eval(d + p[i].eval(d).0).0)
-            .collect();
-        let name = if qs.iter().zip(robots).all(|(q, r)| (q - r.q_m).abs() < 1e-9) {
-            formation.shape_name().to_string()
-        } else if qs.iter().all(|q| q.abs() < 1e-9) {
-            "column".to_string()
-        } else if qs
-            .iter()
-            .zip(robots)
-            .all(|(q, r)| q.abs() <= r.q_m.abs() + 1e-9)
-        {
-            "narrow".to_string()
+        let (mut nominal, mut column, mut narrow) = (true, true, true);
+        for (i, r) in robots.iter().enumerate() {
+            let qv = q[i].eval(d + p[i].eval(d).0).0;
+            nominal &= (qv - r.q_m).abs() < 1e-9;
+            column &= qv.abs() < 1e-9;
+            narrow &= qv.abs() <= r.q_m.abs() + 1e-9;
+        }
+        let stage = if nominal {
+            Some(ShapeStage::Nominal)
+        } else if column {
+            Some(ShapeStage::Column)
+        } else if narrow {
+            Some(ShapeStage::Narrow)
         } else {
-            "transition".to_string()
+            None // in a transition
         };
-        // Report the settled shapes, not the transitions between them.
-        if name != "transition" && shapes.last() != Some(&name) {
-            shapes.push(name);
+        if let Some(stage) = stage {
+            if shapes.last() != Some(&stage) {
+                shapes.push(stage);
+            }
         }
         d += chunk;
     }
-    // A narrowing that passes through on the way to a column is part of the transition.
-    let mut out: Vec<String> = Vec::new();
-    for (k, s) in shapes.iter().enumerate() {
-        let squeezed = s == "narrow"
+    let mut out: Vec<ShapeStage> = Vec::with_capacity(shapes.len());
+    for (k, &s) in shapes.iter().enumerate() {
+        let squeezed = s == ShapeStage::Narrow
             && k > 0
             && k + 1 < shapes.len()
-            && (shapes[k - 1] == "column" || shapes[k + 1] == "column");
-        if !squeezed && out.last() != Some(s) {
-            out.push(s.clone());
+            && (shapes[k - 1] == ShapeStage::Column || shapes[k + 1] == ShapeStage::Column);
+        if !squeezed && out.last() != Some(&s) {
+            out.push(s);
         }
     }
     out
