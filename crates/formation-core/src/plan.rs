@@ -51,6 +51,18 @@ pub struct PlanWorkspace {
 }
 
 impl PlanWorkspace {
+    /// Whether a path with `clearance_m` may join `a` and `b` (false only when a flood fill of
+    /// the clearance mask proves it cannot): a cheap test before a search that would fail.
+    pub(crate) fn may_connect(
+        &mut self,
+        map: &ObstacleMap,
+        a: nalgebra::Point2<f64>,
+        b: nalgebra::Point2<f64>,
+        clearance_m: f64,
+    ) -> bool {
+        self.reach.may_connect(map, a, b, clearance_m)
+    }
+
     /// A workspace for maps of `width x height` cells.
     pub fn new(width: usize, height: usize) -> Result<Self, PlanError> {
         Ok(PlanWorkspace {

@@ -5,6 +5,7 @@
 mod lateral;
 mod planner;
 mod profile;
+mod reference;
 mod report;
 mod shape;
 mod spacing;
@@ -16,6 +17,7 @@ pub use planner::{
     RobotSample, MAX_SAMPLES,
 };
 pub use profile::{Blend, OffsetProfile, Transition};
+pub use reference::WIDE_DETOUR_FACTOR;
 pub use report::ShapeStage;
 pub use shape::{Formation, RobotSpec, Shape};
 pub use track::RobotState;

@@ -11,6 +11,7 @@
 
 use super::lateral::{check_column, plan_lateral, retest_respaced};
 use super::profile::{Blend, OffsetProfile};
+use super::reference::plan_reference_for;
 use super::report::{check_limits, shape_sequence, ShapeStage};
 use super::shape::Formation;
 use super::spacing::respace;
@@ -18,12 +19,8 @@ use super::speed::{speed_caps, subdivide};
 use super::track::{RobotState, Track};
 use crate::error::{check_non_negative, check_positive, PlanError};
 use crate::obstacles::ObstacleMap;
-use crate::plan::{
-    search_between, smooth_between, PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions,
-    Smoothing,
-};
+use crate::plan::{PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions, Smoothing};
 use crate::search::{Children, SearchOptions};
-use crate::smooth::formation_radius_floor;
 use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
 
 /// Options of [`plan_formation`].
@@ -121,9 +118,6 @@ impl FormationPlan {
     }
 }
 
-/// Extra clearance of the smoothed reference over the band tests, metres (see its use).
-const REFERENCE_SLACK_M: f64 = 0.005;
-
 /// Most samples per robot a plan may have ([`PlanError::TooManySamples`] beyond).
 pub const MAX_SAMPLES: usize = 4_000_000;
 
@@ -212,27 +206,10 @@ pub fn plan_formation_in(
         extra_search_margin_m: opts.extra_search_margin_m,
     };
 
-    // The reference: the formation's radius floor first; where that cannot be smoothed, the
-    // robots' own floor (they narrow where the path turns tighter, section 5).
+    // The reference: wide enough for the whole formation where the map allows (reference.rs).
     let ws = &mut ws.plan;
-    let mut ref_opts = opts.reference;
-    // The smoothing clears the reference robot by a little more than the later band tests ask,
-    // so that their covering arcs (which deviate by up to 2 mm from a clothoid, smooth/clothoid.rs)
-    // always accept the parts of a piece the smoothing accepted whole.
-    ref_opts.smooth.clearance_m = ref_clearance + REFERENCE_SLACK_M;
-    let robot_floor = ref_opts.smooth.min_turning_radius_m;
-    let floor = formation_radius_floor(robot_floor, formation.max_abs_q_m(), margin);
-    ref_opts.smooth.min_turning_radius_m = floor;
-    ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
-    // The search does not depend on the turning radius: the fallback re-smooths the same path.
-    let searched = search_between(ws, map, start, goal, &ref_opts, &route)?;
-    let reference_stats = match smooth_between(ws, map, start, goal, &ref_opts, &route, searched) {
-        Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
-            ref_opts.smooth.min_turning_radius_m = robot_floor;
-            smooth_between(ws, map, start, goal, &ref_opts, &route, searched)?
-        }
-        other => other?,
-    };
+    let reference_stats =
+        plan_reference_for(ws, map, formation, start, goal, opts, &route, ref_clearance)?;
     let path = ReferencePath::from_pieces(ws.trajectory().path().pieces());
     let track = Track::new(&path);
     let total = track.length();
