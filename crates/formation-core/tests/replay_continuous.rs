@@ -463,3 +463,50 @@ fn motions_beyond_the_limits_are_violations() {
     assert!(check(poses) > 0);
     let _ = lim;
 }
+
+/// The paper's scenarios are clear between their samples too, and the swept minima sit where the
+/// bound says: below the sampled ones by at most half a step's chord plus `delta`.
+#[test]
+fn paper_scenarios_are_clear_between_samples() {
+    use formation_core::formation::plan_formation;
+    use formation_core::obstacles::ObstacleMap;
+    use formation_core::replay::replay_plan;
+    use formation_core::scenarios::{paper_scenario, PaperScenario};
+    for which in [PaperScenario::A, PaperScenario::B] {
+        let s = paper_scenario(which);
+        let plan = plan_formation(
+            &ObstacleMap::new(&s.grid),
+            &s.formation,
+            s.start,
+            s.goal,
+            &s.options,
+        )
+        .unwrap();
+        let rep = replay_plan(&s.grid, &s.formation, &plan);
+        let delta = rep
+            .robots
+            .iter()
+            .map(|r| r.deviation_bound_m)
+            .fold(0.0, f64::max);
+        let half_chord = 0.5 * s.formation.robots()[0].limits.v_max_mps * s.options.dt_s;
+        eprintln!(
+            "scenario {}: clearance {:.5} swept {:.5}, separation {:.5} swept {:.5}, delta {delta:.2e}",
+            s.name,
+            rep.min_obstacle_clearance_m,
+            rep.min_swept_obstacle_clearance_m,
+            rep.min_separation_m,
+            rep.min_swept_separation_m
+        );
+        assert!(rep.contacts.is_empty() && rep.between_sample_contacts == 0);
+        assert_eq!(rep.limit_violations, 0, "{:?}", rep.robots);
+        assert!(rep.min_swept_obstacle_clearance_m > 0.0);
+        assert!(rep.min_swept_obstacle_clearance_m <= rep.min_obstacle_clearance_m);
+        assert!(
+            rep.min_swept_obstacle_clearance_m
+                >= rep.min_obstacle_clearance_m - half_chord - delta - 1e-12
+        );
+        assert!(rep.min_swept_separation_m > 0.0);
+        assert!(rep.min_swept_separation_m <= rep.min_separation_m);
+        assert!(delta > 0.0 && delta < 1e-3);
+    }
+}
