@@ -277,7 +277,7 @@ pub fn replay(grid: &OccupancyGrid, robots: &[ReplayRobot]) -> ReplayReport {
     }
 
     // Between the samples: the swept check of every step.
-    let between = swept_contacts(&world, robots, &hits, &centre_distance, &mut report);
+    let mut between = swept_contacts(&world, robots, &hits, &centre_distance, &mut report);
     report.between_sample_contacts = between.iter().map(Vec::len).sum();
     for (k, at_sample) in hits.iter().enumerate() {
         let t = robots[0].poses[k].0;
@@ -291,10 +291,9 @@ pub fn replay(grid: &OccupancyGrid, robots: &[ReplayRobot]) -> ReplayReport {
                 between_samples: false,
             });
         }
-        if let Some(found) = between.get(k) {
-            let mut found = found.clone();
+        if let Some(found) = between.get_mut(k) {
             found.sort_by(|a, b| a.0.total_cmp(&b.0));
-            for (t_s, i, j) in found {
+            for &(t_s, i, j) in found.iter() {
                 report.contacts.push(Contact {
                     t_s,
                     robot: robots[i].name.clone(),
