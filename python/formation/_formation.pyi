@@ -231,7 +231,11 @@ def _plan_batch(
     """The native half of ``formation.plan_batch`` (``(N, 3)`` float64 arrays)."""
 
 def replay(map: Map, plan: FormationPlan) -> Dict[str, Any]:
-    """Replays ``plan`` in rapier2d: contacts, minimum clearances (m) and per-robot extremes."""
+    """Replays ``plan`` in rapier2d, in continuous time: ``contacts`` (``(t_s, robot, with,
+    between_samples)``), ``min_obstacle_clearance_m`` and ``min_separation_m`` at the samples,
+    ``min_swept_obstacle_clearance_m`` and ``min_swept_separation_m`` between them (lower bounds,
+    see the Rust ``replay`` module), ``between_sample_contacts``, ``limit_violations`` and
+    per-robot extremes."""
 
 def paper_scenario(name: str) -> Tuple[Map, Formation, Tuple[float, float, float], Tuple[float, float, float]]:
     """The paper's scenario ``"A"`` or ``"B"``: map, formation, start and goal poses."""

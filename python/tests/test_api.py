@@ -74,6 +74,11 @@ def test_paper_scenarios_equal_the_rust_example():
         rep = formation.replay(m, plan)
         assert rep["contacts"] == [] and rep["limit_violations"] == 0
         assert rep["min_obstacle_clearance_m"] >= 0.05 - 1e-9 and rep["min_separation_m"] >= 0.05 - 1e-9
+        # Between samples: lower bounds, within a millimetre of the sampled minima here.
+        assert rep["between_sample_contacts"] == 0
+        assert 0 < rep["min_swept_obstacle_clearance_m"] <= rep["min_obstacle_clearance_m"]
+        assert rep["min_obstacle_clearance_m"] - rep["min_swept_obstacle_clearance_m"] < 1e-3
+        assert 0 < rep["min_swept_separation_m"] <= rep["min_separation_m"]
         s = plan.samples
         assert list(s) == ["R1", "R2", "R3"] and all(a.shape[1] == 8 for a in s.values())
 

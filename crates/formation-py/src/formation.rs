@@ -395,12 +395,19 @@ pub(crate) fn py_replay<'py>(
             ContactWith::Obstacle => "obstacle".to_string(),
             ContactWith::Robot(n) => n.clone(),
         };
-        contacts.append((c.t_s, c.robot.clone(), with))?;
+        contacts.append((c.t_s, c.robot.clone(), with, c.between_samples))?;
     }
     d.set_item("contacts", contacts)?;
     d.set_item("min_obstacle_clearance_m", report.min_obstacle_clearance_m)?;
     d.set_item("min_separation_m", report.min_separation_m)?;
     d.set_item("limit_violations", report.limit_violations)?;
+    // Continuous time: the swept minima and the contacts found only between samples.
+    d.set_item(
+        "min_swept_obstacle_clearance_m",
+        report.min_swept_obstacle_clearance_m,
+    )?;
+    d.set_item("min_swept_separation_m", report.min_swept_separation_m)?;
+    d.set_item("between_sample_contacts", report.between_sample_contacts)?;
     let per = PyList::empty(py);
     for (r, rep) in robots.iter().zip(&report.robots) {
         let e = PyDict::new(py);
