@@ -3,11 +3,12 @@
 //!
 //! ```text
 //! cargo run --release --example stress -- --scenarios N --seed S
-//! cargo run --release --example stress -- --maps ../shared/data/movingai/maps [--seed S]
+//! cargo run --release --example stress -- --maps ../shared/data/movingai/maps [--routes N] [--seed S]
 //! ```
 //!
-//! `--maps DIR` draws the routes from every Moving AI `.map` under `DIR` instead (issue 9): two
-//! open-space routes per map (start and goal with no blocked cell within 2.5 m, heading along the
+//! `--maps DIR` draws the routes from every Moving AI `.map` under `DIR` instead (issue 9):
+//! `--routes N` (default 2) open-space routes per map (`--reference fast`: the reference searched
+//! with `SearchOptions::default()` rather than the formation default) (start and goal with no blocked cell within 2.5 m, heading along the
 //! line to the goal), each planned for a 3-robot wedge (0.15 m, 0.6 m) and a 4-robot diamond
 //! (0.25 m, 1.0 m); `scenarios` is then the number of plans tried.
 //!
@@ -186,6 +187,9 @@ fn main() -> ExitCode {
     let (mut n, mut seed, mut verbose) = (1000usize, 1u64, false);
     let mut only: Option<usize> = None;
     let mut maps: Option<std::path::PathBuf> = None;
+    let mut routes = 2usize;
+    let mut fast = false;
+    let mut extra_margin: Option<f64> = None;
     while let Some(a) = it.next() {
         let parsed = match a.as_str() {
             "--scenarios" => it.next().and_then(|v| v.parse().ok()).map(|v| n = v),
@@ -195,6 +199,15 @@ fn main() -> ExitCode {
                 .and_then(|v| v.parse().ok())
                 .map(|v: usize| only = Some(v)),
             "--maps" => it.next().map(|v| maps = Some(std::path::PathBuf::from(v))),
+            "--routes" => it.next().and_then(|v| v.parse().ok()).map(|v| routes = v),
+            "--extra-margin-m" => it
+                .next()
+                .and_then(|v| v.parse().ok())
+                .map(|v| extra_margin = Some(v)),
+            "--reference" => it
+                .next()
+                .filter(|v| v == "fast" || v == "default")
+                .map(|v| fast = v == "fast"),
             "--verbose" => {
                 verbose = true;
                 Some(())
@@ -203,7 +216,7 @@ fn main() -> ExitCode {
         };
         if parsed.is_none() {
             eprintln!(
-                "usage: stress --scenarios N --seed S [--verbose] [--only I] | stress --maps DIR [--seed S]"
+                "usage: stress --scenarios N --seed S [--verbose] [--only I] | stress --maps DIR [--routes N] [--reference default|fast] [--extra-margin-m M] [--seed S] [--verbose]"
             );
             return ExitCode::from(2);
         }
@@ -211,7 +224,7 @@ fn main() -> ExitCode {
     // Panics are counted; keep the default hook from printing each one.
     std::panic::set_hook(Box::new(|_| {}));
     if let Some(dir) = maps {
-        return map_routes(&dir, seed, verbose);
+        return map_routes(&dir, routes, fast, extra_margin, seed, verbose);
     }
     let (mut planned, mut typed, mut contacts, mut violations, mut panics) =
         (0usize, 0usize, 0usize, 0usize, 0usize);
@@ -294,8 +307,28 @@ fn map_files(dir: &std::path::Path, out: &mut Vec<std::path::PathBuf>) {
     }
 }
 
+/// A route as the corridor example's options spell it.
+fn route(start: Pose, goal: Pose) -> String {
+    format!(
+        "--start {:.3},{:.3},{:.4} --goal {:.3},{:.3},{:.4}",
+        start.position.x,
+        start.position.y,
+        start.heading_rad,
+        goal.position.x,
+        goal.position.y,
+        goal.heading_rad
+    )
+}
+
 /// The `--maps` mode: routes drawn from real maps, the same last line.
-fn map_routes(dir: &std::path::Path, seed: u64, verbose: bool) -> ExitCode {
+fn map_routes(
+    dir: &std::path::Path,
+    routes: usize,
+    fast: bool,
+    extra_margin: Option<f64>,
+    seed: u64,
+    verbose: bool,
+) -> ExitCode {
     use formation::scenarios::{open_space_routes, paper_limits, paper_scenario, PaperScenario};
     let mut files = Vec::new();
     map_files(dir, &mut files);
@@ -307,7 +340,15 @@ fn map_routes(dir: &std::path::Path, seed: u64, verbose: bool) -> ExitCode {
         Formation::preset(Shape::Wedge, 3, 0.6, 0.15, paper_limits()).expect("valid"),
         Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).expect("valid"),
     ];
-    let opts = paper_scenario(PaperScenario::A).options;
+    let mut opts = paper_scenario(PaperScenario::A).options;
+    if fast {
+        // The library's default (fast) search instead of the formation default.
+        opts.reference.search = formation::search::SearchOptions::default();
+    }
+    if let Some(m) = extra_margin {
+        opts.extra_search_margin_m = m;
+    }
+    let mut ring_retries = 0usize;
     let (mut n, mut planned, mut typed, mut contacts, mut violations, mut panics) =
         (0usize, 0usize, 0usize, 0usize, 0usize, 0usize);
     let mut times_us = Vec::new();
@@ -323,7 +364,7 @@ fn map_routes(dir: &std::path::Path, seed: u64, verbose: bool) -> ExitCode {
         let side = grid.width().max(grid.height()) as f64 * grid.resolution_m();
         for (start, goal) in open_space_routes(
             &map,
-            2,
+            routes,
             seed,
             side / 4.0,
             formation::scenarios::OPEN_SPACE_M,
@@ -334,22 +375,49 @@ fn map_routes(dir: &std::path::Path, seed: u64, verbose: bool) -> ExitCode {
                     let t0 = Instant::now();
                     let result = plan_formation(&map, f, start, goal, &opts);
                     let us = t0.elapsed().as_secs_f64() * 1e6;
-                    result.map(|plan| (replay_counts(&grid, f, &plan), us))
+                    result.map(|plan| {
+                        let retries = plan.reference_stats.ring_retries;
+                        (replay_counts(&grid, f, &plan), us, retries)
+                    })
                 }));
                 match outcome {
-                    Ok(Ok(((c, v), us))) => {
+                    Ok(Ok(((c, v), us, retries))) => {
+                        ring_retries += retries;
                         planned += 1;
                         contacts += c;
                         violations += v;
                         times_us.push(us);
+                        if verbose {
+                            eprintln!(
+                                "ok {} {} {}: {c} contacts, {v} limit violations, {us:.0} us, {retries} ring retries",
+                                file.display(),
+                                f.shape_name(),
+                                route(start, goal)
+                            );
+                        }
                     }
                     Ok(Err(e)) => {
                         typed += 1;
                         if verbose {
-                            eprintln!("{} {}: {e}", file.display(), f.shape_name());
+                            eprintln!(
+                                "FAIL {} {} {}: {e}",
+                                file.display(),
+                                f.shape_name(),
+                                route(start, goal)
+                            );
                         }
                     }
-                    Err(_) => panics += 1,
+                    Err(_) => {
+                        panics += 1;
+                        if verbose {
+                            eprintln!(
+                                "PANIC {} {} {}",
+                                file.display(),
+                                f.shape_name(),
+                                route(start, goal)
+                            );
+                        }
+                    }
                 }
             }
         }
@@ -359,6 +427,7 @@ fn map_routes(dir: &std::path::Path, seed: u64, verbose: bool) -> ExitCode {
         .get(times_us.len() / 2)
         .copied()
         .unwrap_or(f64::NAN);
+    eprintln!("reference searched again with the ring policy in {ring_retries} of {planned} plans");
     println!(
         "stress scenarios={n} planned={planned} typed_errors={typed} contacts={contacts} limit_violations={violations} panics={panics} median_us={median:.1}"
     );

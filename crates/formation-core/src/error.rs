@@ -237,7 +237,7 @@ pub enum PlanError {
     /// at its start or goal position.
     ///
     /// Fix: widen the passage, use smaller robots, or plan the reference with a larger clearance.
-    #[error("robot {robot} cannot pass at s = {s_m} m, near ({x_m}, {y_m}) m, even in a column")]
+    #[error("robot {robot} cannot pass the constriction near ({x_m:.3}, {y_m:.3}) m (s = {s_m:.3} m along its track) even in a column (levels tried: nominal, narrowed to 75/50/25 %, column)")]
     FormationBlocked {
         /// The robot.
         robot: String,
@@ -254,7 +254,7 @@ pub enum PlanError {
     ///
     /// Fix: increase the spacing, or plan with a larger margin so the robots narrow earlier.
     #[error(
-        "robots {first} and {second} would come too close when the reference has travelled {d_m} m"
+        "robots {first} and {second} would come too close near ({x_m:.3}, {y_m:.3}) m when the reference has travelled {d_m:.3} m, even with {second} dropped back by up to {dropped_back_m:.3} m"
     )]
     RobotsTooClose {
         /// The higher-priority robot.
@@ -263,13 +263,20 @@ pub enum PlanError {
         second: String,
         /// Distance travelled by the reference there, metres.
         d_m: f64,
+        /// Where the lower-priority robot would be, x, metres (rounded to millimetres).
+        x_m: f64,
+        /// y, metres (rounded to millimetres).
+        y_m: f64,
+        /// The furthest the lower-priority robot was dropped back behind its nominal place,
+        /// metres (the re-spacing levels tried).
+        dropped_back_m: f64,
     },
 
     /// The sampled trajectory of a robot would exceed one of its limits (a kink the planner could
     /// not smooth away, where a width change meets a curvature jump of the path).
     ///
     /// Fix: raise the robot's limits, lower its speed, or use the quintic blend; report the case.
-    #[error("robot {robot} would exceed its {what} limit at t = {t_s} s: {value} > {limit}")]
+    #[error("robot {robot} would exceed its {what} limit at t = {t_s:.3} s: {value:.4} > {limit}")]
     LimitExceeded {
         /// The robot.
         robot: String,

@@ -39,6 +39,11 @@ pub struct PlanStats {
     pub length_m: f64,
     /// Duration of the reference trajectory, seconds.
     pub duration_s: f64,
+    /// Times the reference was searched again with the ring policy ([`Children::Ring`]) because
+    /// the path of the requested policy could not be smoothed (formations only; else 0).
+    ///
+    /// [`Children::Ring`]: crate::search::Children::Ring
+    pub ring_retries: usize,
 }
 
 /// Everything a plan needs for one map size, reused across calls.
@@ -132,6 +137,7 @@ pub fn plan_reference(
         smooth,
         length_m: ws.trajectory.path().length_m(),
         duration_s: ws.trajectory.duration_s(),
+        ring_retries: 0,
     })
 }
 
@@ -345,5 +351,6 @@ pub(crate) fn smooth_between(
         smooth,
         length_m: ws.trajectory.path().length_m(),
         duration_s: ws.trajectory.duration_s(),
+        ring_retries: 0,
     })
 }

@@ -19,23 +19,46 @@ use formation_core::smooth::Pose;
 use std::f64::consts::PI;
 use std::path::PathBuf;
 
-const ROUTES_PER_MAP: usize = 2;
+/// Routes per map: 2, or `FORMATION_MAPS_ROUTES` (wider evidence, outside CI).
+fn routes_per_map() -> usize {
+    std::env::var("FORMATION_MAPS_ROUTES")
+        .ok()
+        .and_then(|v| v.parse().ok())
+        .unwrap_or(2)
+}
 
-fn maps() -> Vec<PathBuf> {
-    let data = common::shared_data();
-    let mut out = Vec::new();
+/// The `.map` files of every class directory under `dir`, sorted per class.
+fn class_maps(dir: &std::path::Path, out: &mut Vec<PathBuf>) {
     for class in ["street", "room", "random", "maze", "dao"] {
-        let dir = data.join("movingai/maps").join(class);
-        let mut files: Vec<PathBuf> = std::fs::read_dir(&dir)
-            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()))
+        let dir = dir.join(class);
+        let Ok(entries) = std::fs::read_dir(&dir) else {
+            continue;
+        };
+        let mut files: Vec<PathBuf> = entries
             .map(|e| e.unwrap().path())
             .filter(|p| p.extension().is_some_and(|x| x == "map"))
             .collect();
         files.sort();
         out.extend(files);
     }
+}
+
+/// Every shared Moving AI map, both ROS maps, and the maps of `FORMATION_MAPS_EXTRA` (a
+/// directory of class directories, e.g. `/work/extra_maps/maps`), if set.
+fn maps() -> Vec<PathBuf> {
+    let data = common::shared_data();
+    let mut out = Vec::new();
+    class_maps(&data.join("movingai/maps"), &mut out);
+    assert!(
+        out.len() >= 9,
+        "shared maps missing under {}",
+        data.display()
+    );
     out.push(data.join("rosmaps/turtlebot3_world/map.yaml"));
     out.push(data.join("rosmaps/willow_garage/willow-full.yaml"));
+    if let Ok(extra) = std::env::var("FORMATION_MAPS_EXTRA") {
+        class_maps(std::path::Path::new(&extra), &mut out);
+    }
     out
 }
 
@@ -176,35 +199,38 @@ fn check_route(
     let duration = plan.reference.duration_s();
     if duration > bound {
         return Err(format!(
-            "duration {duration:.1} s > bound {bound:.1} s (longest path {longest:.1} m)"
+            "{SLOW}duration {duration:.1} s > bound {bound:.1} s (longest path {longest:.1} m)"
         ));
     }
     Ok(())
 }
 
-/// The issue's rule in full. Known state (issue 9): 2 of the 28 open-space plans (room map,
-/// diamond) still fail with `RobotsTooClose` where the reference path turns back on itself, so
-/// this runs with `--ignored`; [`open_space_routes_regression`] holds what is reached.
+/// Prefix of the one check that holds only on the issue's open-space routes.
+const SLOW: &str = "slow: ";
+
+/// The issue's rule in full: every open-space route plans for both formations and passes every
+/// check; on maps without open space a formation may fail only with a typed error.
 #[test]
-#[ignore = "issue 9: 2 of 28 open-space plans (32room_000, diamond) fail with RobotsTooClose"]
 fn every_route_of_the_shared_maps_plans_for_both_formations() {
     run_routes(0);
 }
 
-/// What is reached today, so it cannot regress: at most 2 open-space failures, each a typed
-/// error (a returned plan that fails the replay or the sample check counts as a failure too).
-#[test]
-fn open_space_routes_regression() {
-    run_routes(2);
-}
-
 fn run_routes(allowed_failures: usize) {
+    let routes_per_map = routes_per_map();
+    // Open-space plans (tried, passed) per map class.
+    let mut per_class = std::collections::BTreeMap::<String, (usize, usize)>::new();
     let formations = formations();
     let (mut tried, mut failures) = (0, Vec::new());
-    let (mut tried_narrow, mut planned_narrow) = (0, 0);
+    let (mut tried_narrow, mut planned_narrow, mut slow_narrow) = (0, 0, 0);
     let mut maps_with_routes = 0;
     for path in maps() {
         let grid = formation_core::io::load_map(&path).unwrap();
+        let class = if path.extension().is_some_and(|x| x == "yaml") {
+            "ros".to_string()
+        } else {
+            let dir = path.parent().and_then(|d| d.file_name());
+            dir.map_or(String::new(), |d| d.to_string_lossy().into_owned())
+        };
         let map = ObstacleMap::new(&grid);
         let mut ws = PlanWorkspace::new(grid.width(), grid.height()).unwrap();
         let side = grid.width().max(grid.height()) as f64 * grid.resolution_m();
@@ -215,16 +241,16 @@ fn run_routes(allowed_failures: usize) {
             .iter()
             .map(|&open| {
                 let min_length = if open < OPEN_SPACE_M {
-                    side / 8.0
+                    side / 16.0
                 } else {
                     side / 4.0
                 };
                 (
                     open,
-                    open_space_routes(&map, 8 * ROUTES_PER_MAP, 9, min_length, open),
+                    open_space_routes(&map, 32 * routes_per_map, 9, min_length, open),
                 )
             })
-            .find(|(_, r)| r.len() >= ROUTES_PER_MAP)
+            .find(|(_, r)| r.len() >= routes_per_map)
             .unwrap_or_default();
         let open_space = open >= OPEN_SPACE_M;
         let mut routes = Vec::new();
@@ -232,10 +258,14 @@ fn run_routes(allowed_failures: usize) {
             // A route a single robot (the larger one, radius 0.25 m) cannot drive is not a route.
             let mut o = PlanOptions::default();
             o.smooth.clearance_m = 0.3;
-            if plan_reference(&mut ws, &map, start, goal, &o).is_ok() {
-                routes.push((start, goal));
+            // On maps without open space, paths of at most half the map's side: in 1 m
+            // corridors a longer straight line becomes kilometres of path (minutes of CI for
+            // routes outside the issue's class).
+            match plan_reference(&mut ws, &map, start, goal, &o) {
+                Ok(st) if open_space || st.length_m <= side / 2.0 => routes.push((start, goal)),
+                _ => {}
             }
-            if routes.len() == ROUTES_PER_MAP {
+            if routes.len() == routes_per_map {
                 break;
             }
         }
@@ -257,7 +287,9 @@ fn run_routes(allowed_failures: usize) {
                 ..RouteEnd::from(p)
             };
             for f in &formations {
+                let t0 = std::time::Instant::now();
                 let result = check_route(&grid, &map, f, end(start), end(goal));
+                let elapsed = t0.elapsed().as_secs_f64();
                 let msg = |e: &str| {
                     format!(
                         "{} {} --start {:.3},{:.3}{} --goal {:.3},{:.3}{}: {e}",
@@ -279,6 +311,9 @@ fn run_routes(allowed_failures: usize) {
                         },
                     )
                 };
+                if elapsed > 5.0 {
+                    eprintln!("{elapsed:.1} s to plan and check {}", msg("ok"));
+                }
                 if !open_space {
                     // Not the issue's open-space routes: the formation may honestly not fit in a
                     // one-metre corridor, but only with a typed error that says so; a returned
@@ -286,9 +321,18 @@ fn run_routes(allowed_failures: usize) {
                     tried_narrow += 1;
                     match result {
                         Ok(()) => planned_narrow += 1,
+                        // The duration bound is the issue's rule for open-space routes; in 1 m
+                        // corridors the turn-rate limit on the tight turns alone keeps robots
+                        // well below v_max. Counted and printed, not a failure.
+                        Err(e) if e.starts_with(SLOW) => {
+                            planned_narrow += 1;
+                            slow_narrow += 1;
+                            eprintln!("over the duration bound on a narrow map: {}", msg(&e))
+                        }
                         Err(e)
                             if e.starts_with("plan: the formation does not fit")
-                                || e.starts_with("plan: robots ") =>
+                                || e.starts_with("plan: robots ")
+                                || e.contains("cannot pass") =>
                         {
                             eprintln!("typed error on a narrow map: {}", msg(&e))
                         }
@@ -297,17 +341,28 @@ fn run_routes(allowed_failures: usize) {
                     continue;
                 }
                 tried += 1;
-                if let Err(e) = result {
-                    eprintln!("FAIL {}", msg(&e));
-                    failures.push(msg(&e));
+                let entry = per_class.entry(class.clone()).or_insert((0, 0));
+                entry.0 += 1;
+                match result {
+                    Ok(()) => entry.1 += 1,
+                    Err(e) => {
+                        eprintln!("FAIL {}", msg(&e));
+                        failures.push(msg(&e));
+                    }
                 }
             }
         }
     }
+    for (class, (n, ok)) in &per_class {
+        eprintln!("{class}: {ok} of {n} open-space plans pass");
+    }
     eprintln!(
-        "{} failures; {tried} open-space plans; narrow-map routes: {planned_narrow} of {tried_narrow} planned",
+        "{} failures; {tried} open-space plans; narrow-map routes: {planned_narrow} of {tried_narrow} planned ({slow_narrow} over the duration bound)",
         failures.len()
     );
+    for f in &failures {
+        eprintln!("failure: {f}");
+    }
     assert!(
         maps_with_routes + 1 >= maps().len(),
         "only {maps_with_routes} maps have routes"
@@ -325,4 +380,74 @@ fn run_routes(allowed_failures: usize) {
         failures.len(),
         failures.join("\n")
     );
+}
+
+/// A straight corridor 40 m x 6 m (0.1 m cells, walls all round) with two small blocks on the
+/// left of the centre line, `gap_m` apart along it, each forcing the wedge's left robot (nominal
+/// offset 0.6 m) to narrow.
+fn two_constrictions(gap_m: f64) -> OccupancyGrid {
+    let (w, h, res) = (400usize, 60usize, 0.1);
+    let mut cells = vec![false; w * h];
+    for iy in 0..h {
+        for ix in 0..w {
+            let (x, y) = ((ix as f64 + 0.5) * res, (iy as f64 + 0.5) * res);
+            let wall = ix == 0 || iy == 0 || ix + 1 == w || iy + 1 == h;
+            let block = |x0: f64| (x0..x0 + 0.5).contains(&x) && (3.75..4.2).contains(&y);
+            cells[iy * w + ix] = wall || block(12.0) || block(12.5 + gap_m);
+        }
+    }
+    OccupancyGrid::new(w, h, res, nalgebra::Point2::origin(), &cells).unwrap()
+}
+
+/// The merge rule (issue 9 item 4, no flicker): two constrictions of a robot closer than one
+/// widening plus one narrowing are one, so the shape sequence names them once; two far apart are
+/// two. The rule is checked on the plan's own profiles too: after a widening back to nominal the
+/// robot holds it at least as long as the longer of that widening and the next narrowing.
+#[test]
+fn close_constrictions_merge_and_far_ones_do_not() {
+    let f = &formations()[0];
+    let opts = paper_scenario(PaperScenario::A).options;
+    let plan_on = |gap: f64| {
+        let grid = two_constrictions(gap);
+        let map = ObstacleMap::new(&grid);
+        let plan = plan_formation(
+            &map,
+            f,
+            Pose::new(2.0, 3.0, 0.0),
+            Pose::new(38.0, 3.0, 0.0),
+            &opts,
+        )
+        .unwrap_or_else(|e| panic!("gap {gap}: {e}"));
+        let report = replay_plan(&grid, f, &plan);
+        assert!(report.contacts.is_empty() && report.limit_violations == 0);
+        check_samples(&grid, f, &plan).unwrap();
+        plan
+    };
+    let narrowings =
+        |plan: &FormationPlan| plan.shapes.iter().filter(|s| s.as_str() != "wedge").count();
+    // 2 m apart: the runs of blocked chunks are about 1.74 m apart, more than a widening plus a
+    // narrowing (2 x 0.775 m to the 75 % level) but less than those and a hold (3 x 0.775 m).
+    let close = plan_on(2.0);
+    assert_eq!(close.shapes, ["wedge", "narrow", "wedge"], "gap 2 m");
+    assert_eq!(close.q_profiles[1].transitions.len(), 2);
+    assert_eq!(close.adjusted, [1], "only the left robot narrows");
+    let far = plan_on(10.0);
+    assert_eq!(narrowings(&far), 2, "gap 10 m: {:?}", far.shapes);
+    assert_eq!(far.q_profiles[1].transitions.len(), 4);
+    for plan in [&close, &far] {
+        let q = &plan.q_profiles[1];
+        let nominal = q.base;
+        for w in q.transitions.windows(2) {
+            if w[0].to == nominal {
+                // A widening back to nominal, then the next narrowing.
+                let (widen, narrow) = (w[0].end - w[0].start, w[1].end - w[1].start);
+                assert!(
+                    w[1].start - w[0].end >= widen.max(narrow) - 1e-9,
+                    "flicker: back at nominal for {:.3} m between constrictions ({:?})",
+                    w[1].start - w[0].end,
+                    q.transitions
+                );
+            }
+        }
+    }
 }

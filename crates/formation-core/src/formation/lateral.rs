@@ -7,9 +7,11 @@
 //!   levels `q0 * [1, 0.75, 0.5, 0.25, 0]`; a constriction takes the lowest level any of its chunks
 //!   needs; transitions are as long as the robot's curvature limit `omega_max / v_max` asks (half
 //!   of it, the rest is left for the path's own curvature) and at least `3 |dq|`.
-//! - Merge rule: two constrictions whose narrowing and widening would overlap are one, at the
-//!   lower level; a width change that would begin before the start (end after the goal) holds the
-//!   narrower level there.
+//! - Merge rule (no flicker): two constrictions closer than a widening, a hold at the nominal
+//!   offset as long as the longer of the two transitions, and a narrowing are one, at the lower
+//!   level: a robot that widens holds its nominal offset at least that long, so the shape sequence
+//!   names each real constriction once. A width change that would begin before the start (end
+//!   after the goal) holds the narrower level there.
 
 use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::{Formation, RobotSpec};
@@ -26,13 +28,18 @@ pub(super) const CURVATURE_JUMP: f64 = 1e-9;
 /// The levels of a robot's offset that the planner tries, as a message names them.
 const LEVELS_TRIED: &str = "nominal, narrowed to 75/50/25 %, column";
 
+/// Rounded to millimetres (messages name places in mm).
+pub(super) fn mm(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0
+}
+
 pub(super) fn does_not_fit(track: &Track, robot: &RobotSpec, at: Endpoint, s: f64) -> PlanError {
     let (pose, _) = track.pose(s);
     PlanError::FormationDoesNotFit {
         at,
         robot: robot.name.clone(),
-        x_m: (pose.position.x * 1000.0).round() / 1000.0,
-        y_m: (pose.position.y * 1000.0).round() / 1000.0,
+        x_m: mm(pose.position.x),
+        y_m: mm(pose.position.y),
         levels: LEVELS_TRIED,
     }
 }
@@ -41,9 +48,9 @@ pub(super) fn blocked_error(track: &Track, robot: &RobotSpec, s: f64) -> PlanErr
     let (pose, _) = track.pose(s);
     PlanError::FormationBlocked {
         robot: robot.name.clone(),
-        s_m: s,
-        x_m: pose.position.x,
-        y_m: pose.position.y,
+        s_m: mm(s),
+        x_m: mm(pose.position.x),
+        y_m: mm(pose.position.y),
     }
 }
 
@@ -87,19 +94,27 @@ pub(super) fn plan_lateral(
 ) -> Result<OffsetProfile, PlanError> {
     let (s0, s1) = (r.p_m, total + r.p_m);
     let clearance = r.radius_m + margin;
-    // Arc lengths where the path's curvature jumps (the extensions have none).
-    let mut joints = Vec::new();
+    // Where no width change may be: arc lengths where the path's curvature jumps (the extensions
+    // have none) and the clothoids, where it varies; as intervals in order (a jump is `[s, s]`).
+    let mut joints: Vec<(f64, f64)> = Vec::new();
     let (mut at, mut k_prev) = (0.0, 0.0);
     for piece in track.path.pieces() {
         let (k0, k1) = piece.end_curvatures();
+        let len = piece.length_m();
         if (k0 - k_prev).abs() > CURVATURE_JUMP {
-            joints.push(at);
+            joints.push((at, at));
+        }
+        if (k1 - k0).abs() > CURVATURE_JUMP {
+            match joints.last_mut() {
+                Some(last) if last.1 >= at => last.1 = at + len,
+                _ => joints.push((at, at + len)),
+            }
         }
         k_prev = k1;
-        at += piece.length_m();
+        at += len;
     }
     if k_prev.abs() > CURVATURE_JUMP {
-        joints.push(at);
+        joints.push((at, at));
     }
     let n = ((s1 - s0) / chunk).ceil().max(1.0) as usize;
     let bounds = |c: usize| (s0 + c as f64 * chunk, (s0 + (c + 1) as f64 * chunk).min(s1));
@@ -141,6 +156,9 @@ pub(super) fn plan_lateral(
             .max(2.0 * blend.max_first_derivative() * dq)
             .max(chunk)
     };
+    // What two constrictions need between them to stay two: a widening, a hold at nominal as
+    // long as the longer transition, a narrowing (the merge rule, module docs).
+    let needed_between = |widen: f64, narrow: f64| widen + widen.max(narrow) + narrow;
     // Constrictions: runs of chunks below nominal, [first, last] chunk indices and level.
     let mut runs: Vec<(usize, usize, usize)> = Vec::new();
     let mut c = 0;
@@ -168,8 +186,10 @@ pub(super) fn plan_lateral(
             let qf = LEVELS[lv] * r.q_m;
             match merged.last_mut() {
                 Some(m)
-                    if a - transition_length(r.q_m - qf) - transition_length(r.q_m - m.2)
-                        <= m.1 =>
+                    if a - needed_between(
+                        transition_length(r.q_m - m.2),
+                        transition_length(r.q_m - qf),
+                    ) <= m.1 =>
                 {
                     m.1 = b;
                     if qf.abs() < m.2.abs() {
@@ -180,9 +200,14 @@ pub(super) fn plan_lateral(
             }
         }
         // A width change across a curvature jump of the path would kink the robot's track
-        // (its tangent (1 - qK) T + q' N jumps with K while q' != 0): slide narrowing transitions
-        // earlier and widening ones later until none spans a joint.
-        let clear_of_joints = |x0: f64, x1: f64| !joints.iter().any(|&j| j > x0 && j < x1);
+        // (its tangent (1 - qK) T + q' N jumps with K while q' != 0), and one on a clothoid would
+        // turn the robot by q q' K' / Q^2 more per metre than the track's curvature formula
+        // (track.rs, exact where K' = 0) says: slide narrowing transitions earlier and widening
+        // ones later until none overlaps a joint or a clothoid.
+        let clear_of_joints = |x0: f64, x1: f64| {
+            let k = joints.partition_point(|&(_, b)| b <= x0);
+            joints.get(k).is_none_or(|&(a, b)| !(a < x1 && b > x0))
+        };
         // (in start, in end, out start, q_f, from the start, to the goal)
         let mut narrow: Vec<(f64, f64, f64, f64, bool, bool)> = Vec::new();
         for &(a, b, qf) in &merged {
@@ -203,7 +228,9 @@ pub(super) fn plan_lateral(
                 // narrow (the merge rule: two constrictions closer than a widening and a
                 // narrowing are one).
                 Some(prev)
-                    if from_start || prev.2 + transition_length(r.q_m - prev.3) > end_in - len =>
+                    if from_start
+                        || prev.2 + needed_between(transition_length(r.q_m - prev.3), len)
+                            > end_in =>
                 {
                     prev.2 = start_out;
                     prev.5 = to_goal;
@@ -319,14 +346,18 @@ pub(super) fn retest_respaced(
         if p_profiles[i].is_constant() && p_profiles[i].base == r.p_m {
             continue;
         }
-        let (p_lo, p_hi) = p_profiles[i].range(f64::NEG_INFINITY, f64::INFINITY);
-        let (s0, s1) = (p_lo.min(r.p_m), total + p_hi.max(r.p_m));
+        // The robot's arc length s = d + p(d) increases with d (|p'| < 1, spacing.rs): over
+        // d in [0, total] it covers [p(0), total + p(total)].
+        let (s0, s1) = (
+            p_profiles[i].eval(0.0).0,
+            total + p_profiles[i].eval(total).0,
+        );
         let mut a = s0;
         while a < s1 {
             let b = (a + chunk).min(s1);
             let (lo, hi) = q_profiles[i].range(a, b);
             if !track.band_is_free(map, a, b, lo, hi, r.radius_m + margin, margin) {
-                return Err(if a <= p_lo.min(r.p_m) + chunk {
+                return Err(if a <= s0 + chunk {
                     does_not_fit(track, r, Endpoint::Start, a)
                 } else if b >= s1 - chunk {
                     does_not_fit(track, r, Endpoint::Goal, a)

@@ -9,7 +9,7 @@
 //! robot at the reference point (or of the largest robot if the reference is virtual), so every
 //! robot can always fall back to `q = 0`.
 
-use super::lateral::{check_column, plan_lateral, retest_respaced};
+use super::lateral::{check_column, mm, plan_lateral, retest_respaced};
 use super::profile::{Blend, OffsetProfile};
 use super::report::{check_limits, shape_sequence};
 use super::shape::Formation;
@@ -22,7 +22,7 @@ use crate::plan::{
     search_between, smooth_between, PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions,
     Smoothing,
 };
-use crate::search::{Children, SearchOptions};
+use crate::search::Children;
 use crate::smooth::formation_radius_floor;
 use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
 
@@ -30,10 +30,10 @@ use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimit
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct FormationOptions {
     /// The reference plan (search, smoothing). Its clearance and radius floor are set from the
-    /// formation; its speed law is replaced by the capped fastest law. Default: the paper's ring
-    /// search (`k = 4`) rather than the library's default jump point search, whose way-points sit
-    /// on the clearance boundary at every corner: on the route test (`tests/formation_maps.rs`)
-    /// the ring's paths let 26 of 28 open-space formation routes plan, the jump search's 24.
+    /// formation; its speed law is replaced by the capped fastest law. Default
+    /// `PlanOptions::default()`: the library's default (fast) search, with the ring policy
+    /// (`k = 4`) as a retry where its path cannot be smoothed or followed
+    /// ([`plan_formation_in`]).
     pub reference: PlanOptions,
     /// Extra distance kept from obstacles and between robots, metres (`>= 0`). Default 0.05.
     pub margin_m: f64,
@@ -60,13 +60,7 @@ pub struct FormationOptions {
 impl Default for FormationOptions {
     fn default() -> Self {
         FormationOptions {
-            reference: PlanOptions {
-                search: SearchOptions {
-                    children: Children::Ring,
-                    ..SearchOptions::default()
-                },
-                ..PlanOptions::default()
-            },
+            reference: PlanOptions::default(),
             margin_m: 0.05,
             blend: Blend::Cubic,
             dt_s: 0.05,
@@ -157,6 +151,14 @@ pub fn plan_formation(
 }
 
 /// [`plan_formation`] in a caller's workspace (for a map of the workspace's size).
+///
+/// With a fast reference search (any policy but [`Children::Ring`]) whose path the formation
+/// cannot follow (a robot blocked or too close to another, a limit exceeded: e.g. a path that
+/// leaves the start backwards through the followers, which the jump search allows because it
+/// ignores the start heading), the reference is searched once more with the ring policy, which
+/// honours the start heading; counted in [`PlanStats::ring_retries`] of `reference_stats`.
+///
+/// [`PlanStats::ring_retries`]: crate::plan::PlanStats::ring_retries
 pub fn plan_formation_in(
     ws: &mut FormationWorkspace,
     map: &ObstacleMap,
@@ -166,6 +168,33 @@ pub fn plan_formation_in(
     opts: &FormationOptions,
 ) -> Result<FormationPlan, PlanError> {
     let (start, goal) = (start.into(), goal.into());
+    match plan_once(ws, map, formation, start, goal, opts) {
+        Err(
+            PlanError::RobotsTooClose { .. }
+            | PlanError::FormationBlocked { .. }
+            | PlanError::FormationDoesNotFit { .. }
+            | PlanError::LimitExceeded { .. }
+            | PlanError::OffsetAtTurnCentre { .. },
+        ) if opts.reference.search.children != Children::Ring => {
+            let mut ring = *opts;
+            ring.reference.search.children = Children::Ring;
+            let mut plan = plan_once(ws, map, formation, start, goal, &ring)?;
+            plan.reference_stats.ring_retries += 1;
+            Ok(plan)
+        }
+        other => other,
+    }
+}
+
+/// One attempt of [`plan_formation_in`] with the reference policy of `opts`.
+fn plan_once(
+    ws: &mut FormationWorkspace,
+    map: &ObstacleMap,
+    formation: &Formation,
+    start: RouteEnd,
+    goal: RouteEnd,
+    opts: &FormationOptions,
+) -> Result<FormationPlan, PlanError> {
     check_non_negative("margin_m", opts.margin_m)?;
     check_positive("dt_s", opts.dt_s)?;
     check_positive("cap_step_m", opts.cap_step_m)?;
@@ -211,11 +240,26 @@ pub fn plan_formation_in(
     ref_opts.smooth.min_turning_radius_m = floor;
     ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
     // The search does not depend on the turning radius: the fallback re-smooths the same path.
+    let smooth = |ws: &mut PlanWorkspace, searched, ref_opts: &mut PlanOptions| {
+        ref_opts.smooth.min_turning_radius_m = floor;
+        match smooth_between(ws, map, start, goal, ref_opts, &route, searched) {
+            Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
+                ref_opts.smooth.min_turning_radius_m = robot_floor;
+                smooth_between(ws, map, start, goal, ref_opts, &route, searched)
+            }
+            other => other,
+        }
+    };
     let searched = search_between(ws, map, start, goal, &ref_opts, &route)?;
-    let reference_stats = match smooth_between(ws, map, start, goal, &ref_opts, &route, searched) {
-        Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
-            ref_opts.smooth.min_turning_radius_m = robot_floor;
-            smooth_between(ws, map, start, goal, &ref_opts, &route, searched)?
+    let reference_stats = match smooth(ws, searched, &mut ref_opts) {
+        // A fast search's way-points may sit where no turn fits; the ring's (`k = 4`) way-points
+        // lie on a coarser lattice off the corners: search once more with it (counted).
+        Err(PlanError::SmoothingFailed { .. }) if ref_opts.search.children != Children::Ring => {
+            ref_opts.search.children = Children::Ring;
+            let searched = search_between(ws, map, start, goal, &ref_opts, &route)?;
+            let mut stats = smooth(ws, searched, &mut ref_opts)?;
+            stats.ring_retries += 1;
+            stats
         }
         other => other?,
     };
@@ -243,7 +287,7 @@ pub fn plan_formation_in(
         .iter()
         .map(|r| OffsetProfile::constant(r.p_m, opts.blend))
         .collect();
-    if let Some((i, j, d)) = respace(
+    if let Some(c) = respace(
         formation,
         &track,
         &q_profiles,
@@ -254,9 +298,12 @@ pub fn plan_formation_in(
         &order,
     ) {
         return Err(PlanError::RobotsTooClose {
-            first: robots[j].name.clone(),
-            second: robots[i].name.clone(),
-            d_m: d,
+            first: robots[c.higher].name.clone(),
+            second: robots[c.lower].name.clone(),
+            d_m: mm(c.d_m),
+            x_m: mm(c.at.x),
+            y_m: mm(c.at.y),
+            dropped_back_m: mm(c.dropped_back_m),
         });
     }
 
@@ -347,8 +394,8 @@ pub fn plan_formation_in(
                 robot: r.name.clone(),
                 q_m: x.state.q_m,
                 radius_m: 1.0 / k.abs(),
-                x_m: (pose.position.x * 1000.0).round() / 1000.0,
-                y_m: (pose.position.y * 1000.0).round() / 1000.0,
+                x_m: mm(pose.position.x),
+                y_m: mm(pose.position.y),
             });
         }
         check_limits(r, samples, opts.dt_s)?;

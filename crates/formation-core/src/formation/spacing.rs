@@ -1,18 +1,79 @@
 //! Along-path spacing (DESIGN.md section 8): where two robots would come too close, the
 //! lower-priority one drops back along the path, `p_i(d)`, and returns after.
 //!
-//! Decision where the design is silent: separation is checked on the reference distance `d`
-//! (positions depend only on `d`) at steps of `chunk_m / 4`, with a Lipschitz allowance so that it
-//! holds between the samples too.
+//! Decisions where the design is silent:
+//! - Separation is checked on the reference distance `d` (positions depend only on `d`) at samples
+//!   `h = chunk_m / 4` apart, with an allowance so that it holds between the samples too. A robot's
+//!   position `x_i(d) = c(s) + q(s) N(s)` with `s = d + p(d)` moves by
+//!   `|dx_i/dd| = |1 + p'| Q`, `Q = sqrt(q'^2 + (1 - qK)^2)` (section 7), so the distance of two
+//!   robots changes by at most `(L_i + L_j)` per metre of `d`, with the bound per route and robot
+//!   `L_i = (1 + max |p_i'|) sqrt(max |q_i'|^2 + (1 + max |q_i| max |K|)^2)` (from the profiles'
+//!   steepest transitions and the path's largest curvature; `|1 - qK| <= 1 + |q| |K|`). Every
+//!   instant is within `h / 2` of a sample, so a pair whose samples are at least
+//!   `rho_i + rho_j + margin + (L_i + L_j) h / 2` apart is at least `rho_i + rho_j + margin` apart
+//!   everywhere. (A constant allowance such as `2.5 h` would assume `L_i + L_j <= 5`; an outer
+//!   robot at `|q| = 1 m` on a turn of radius `|q| + margin` has `Q` near 2 and, dropping back with
+//!   `|p'| = 0.5`, `L` near 3.1, so no constant holds for every route.)
+//! - The same bound skips samples that cannot conflict: a pair `D` apart at one sample stays at
+//!   least `need` apart for `(D - need) / (L_i + L_j)` metres of `d`, so only samples where two
+//!   robots' tracks can come within reach are evaluated (the verdict at every sample is the full
+//!   scan's).
+//! - Conflicts are zones (runs of conflicting samples); each zone gets its own drop-back and return,
+//!   two zones whose transitions would overlap are one. A drop-back that would have to begin
+//!   before the start begins at the start if there is room for a steeper one (`1 + p' >= 1/4`),
+//!   else the robot starts dropped back; one whose return would end past the goal stays dropped
+//!   back to the goal (the robot stops behind its place: on the tested track).
 
 use super::profile::{OffsetProfile, Transition};
 use super::shape::Formation;
 use super::track::Track;
 use nalgebra::{Point2, Vector2};
 
+/// A conflict: the lower robot, the higher one, the reference distance.
+type Conflict = (usize, usize, f64);
+
+/// Most drop-back attempts per robot, each further back.
+const ATTEMPTS: usize = 6;
+
+/// The steepest slope `|p'|` or `|q'|` of a profile's transitions.
+fn max_slope(profile: &OffsetProfile) -> f64 {
+    let mut v = profile.base;
+    let mut slope: f64 = 0.0;
+    for t in &profile.transitions {
+        let len = t.end - t.start;
+        if len > 0.0 {
+            slope = slope.max(profile.blend.max_first_derivative() * (t.to - v).abs() / len);
+        }
+        v = t.to;
+    }
+    slope
+}
+
+/// `L_i`: a bound on `|dx_i/dd|` over the whole route (module docs).
+fn speed_bound(p: &OffsetProfile, q: &OffsetProfile, k_max: f64) -> f64 {
+    let (q_lo, q_hi) = q.range(f64::NEG_INFINITY, f64::INFINITY);
+    let q_abs = q_lo.abs().max(q_hi.abs());
+    (1.0 + max_slope(p)) * (max_slope(q).powi(2) + (1.0 + q_abs * k_max).powi(2)).sqrt()
+}
+
+/// A pair of robots that re-spacing could not separate.
+pub(super) struct TooClose {
+    /// The lower-priority robot.
+    pub lower: usize,
+    /// The higher-priority robot.
+    pub higher: usize,
+    /// Reference distance of the first conflict, metres.
+    pub d_m: f64,
+    /// The lower robot's position there.
+    pub at: Point2<f64>,
+    /// The furthest the lower robot was dropped back behind its nominal place, metres.
+    pub dropped_back_m: f64,
+}
+
 /// Re-spaces `p` of lower-priority robots that would come closer than `rho_i + rho_j + margin`
-/// to a higher-priority one: the lower one drops back smoothly before and returns after, further
-/// on each attempt. Returns the first pair still too close, if any remains.
+/// to a higher-priority one: the lower one drops back smoothly before each conflict zone and
+/// returns after, further on each attempt. Returns the first pair still too close, if any
+/// remains.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn respace(
     formation: &Formation,
@@ -23,12 +84,10 @@ pub(super) fn respace(
     margin: f64,
     total: f64,
     order: &[usize],
-) -> Option<(usize, usize, f64)> {
+) -> Option<TooClose> {
     let robots = formation.robots();
     let h = chunk / 4.0;
-    // Positions move at most ~2.5 m per metre of d (|1 + p'| Q <= 2.5 here), so samples h apart
-    // with this allowance cover every instant in between.
-    let allowance = 2.5 * h;
+    let k_max = track.path.max_abs_curvature();
     let position = |i: usize, p: &OffsetProfile, d: f64| {
         let (pv, _, _) = p.eval(d);
         let s = d + pv;
@@ -36,61 +95,80 @@ pub(super) fn respace(
         let n = Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
         pose.position + q[i].eval(s).0 * n
     };
-    // The sample distances, accumulated as the scan always did.
-    let mut grid = Vec::new();
-    let mut d = 0.0;
-    while d <= total + h {
-        grid.push(d);
-        d += h;
-    }
-    // Each robot's positions on `grid` for its current `p`, computed once (a robot's `p` only
-    // changes while it is the one re-spaced, which drops its entry).
-    let mut cache: Vec<Option<Vec<Point2<f64>>>> = vec![None; robots.len()];
-    // The d range where robot i is too close to a robot before it in `others`.
-    let conflicts =
-        |i: usize, p: &[OffsetProfile], others: &[usize], cache: &mut [Option<Vec<_>>]| {
-            if others.is_empty() {
-                return None;
-            }
-            for &r in others.iter().chain(std::iter::once(&i)) {
-                if cache[r].is_none() {
-                    cache[r] = Some(grid.iter().map(|&d| position(r, &p[r], d)).collect());
-                }
-            }
-            let (mut first, mut last, mut worst) = (None, None, None);
-            let pi = cache[i].as_ref().expect("filled above");
-            for (k, &d) in grid.iter().enumerate() {
-                for &j in others {
-                    let need = robots[i].radius_m + robots[j].radius_m + margin + allowance;
-                    let pj = cache[j].as_ref().expect("filled above");
-                    let dist = (pi[k] - pj[k]).norm();
-                    if dist < need {
-                        first.get_or_insert(d);
-                        last = Some(d);
-                        worst.get_or_insert((i, j, d));
+    // Samples d_k = k h for k = 0..n, the last at or past `total`.
+    let n = (total / h).ceil() as usize + 1;
+    // Each robot's positions at the samples for its current `p`, filled lazily (NaN: not yet).
+    let unknown = Point2::new(f64::NAN, f64::NAN);
+    let mut cache: Vec<Vec<Point2<f64>>> = vec![vec![unknown; n]; robots.len()];
+    let at = |r: usize, k: usize, p: &[OffsetProfile], cache: &mut [Vec<Point2<f64>>]| {
+        let x = &mut cache[r][k];
+        if x.x.is_nan() {
+            *x = position(r, &p[r], k as f64 * h);
+        }
+        *x
+    };
+    // The conflict zones (d ranges) of robot i with the robots before it in `others`, and the
+    // first conflicting pair.
+    let conflicts = |i: usize,
+                     p: &[OffsetProfile],
+                     others: &[usize],
+                     cache: &mut [Vec<Point2<f64>>]|
+     -> (Vec<(f64, f64)>, Option<Conflict>) {
+        let mut flagged = vec![false; n];
+        let mut first: Option<Conflict> = None;
+        let l_i = speed_bound(&p[i], &q[i], k_max);
+        for &j in others {
+            let l = l_i + speed_bound(&p[j], &q[j], k_max);
+            let need = robots[i].radius_m + robots[j].radius_m + margin + l * h / 2.0;
+            let mut k = 0;
+            while k < n {
+                let dist = (at(i, k, p, cache) - at(j, k, p, cache)).norm();
+                if dist < need {
+                    flagged[k] = true;
+                    if first.is_none_or(|(_, _, d)| (k as f64 * h) < d) {
+                        first = Some((i, j, k as f64 * h));
                     }
+                    k += 1;
+                } else {
+                    // Samples closer than this pass too (module docs).
+                    k += (((dist - need) / (l * h)).floor() as usize).max(1);
                 }
             }
-            first
-                .zip(last)
-                .map(|(a, b)| (a, b, worst.expect("set with first")))
-        };
+        }
+        let mut zones: Vec<(f64, f64)> = Vec::new();
+        for (k, _) in flagged.iter().enumerate().filter(|(_, &f)| f) {
+            let d = k as f64 * h;
+            match zones.last_mut() {
+                Some(z) if d - z.1 <= h * 1.5 => z.1 = d,
+                _ => zones.push((d, d)),
+            }
+        }
+        (zones, first)
+    };
     for (rank, &i) in order.iter().enumerate() {
         let others = &order[..rank];
+        if others.is_empty() {
+            continue;
+        }
         let base = p[i].base;
+        let blend = p[i].blend;
         // The union of the conflicts of every attempt: a later attempt drops back over all of
         // them, never returning to the nominal spacing inside one.
-        let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
-        for attempt in 1..=6 {
-            let Some((a, b, _)) = conflicts(i, p, others, &mut cache) else {
+        let mut zones: Vec<(f64, f64)> = Vec::new();
+        for attempt in 1..=ATTEMPTS {
+            let (found, _) = conflicts(i, p, others, &mut cache);
+            if found.is_empty() {
                 break;
-            };
-            lo = lo.min(a);
-            hi = hi.max(b);
-            let (a, b) = (lo, hi);
+            }
+            zones.extend(found);
+            zones.sort_by(|a, b| a.0.total_cmp(&b.0));
+            let l_i = speed_bound(&p[i], &q[i], k_max);
             let need = others
                 .iter()
-                .map(|&j| robots[i].radius_m + robots[j].radius_m + margin + allowance)
+                .map(|&j| {
+                    let l = l_i + speed_bound(&p[j], &q[j], k_max);
+                    robots[i].radius_m + robots[j].radius_m + margin + l * h / 2.0
+                })
                 .fold(0.0, f64::max);
             // Behind the furthest-back any higher-priority robot ever gets (they may have
             // dropped back themselves).
@@ -99,20 +177,41 @@ pub(super) fn respace(
                 .map(|&j| p[j].range(f64::NEG_INFINITY, f64::INFINITY).0)
                 .fold(base, f64::min);
             let target = behind - need * attempt as f64 - margin;
-            let len = (3.0 * (target - base).abs()).max(chunk);
-            let start = a - len - chunk;
-            let back = b + (base - target) + chunk;
-            // Too close already at the start (at the goal): start (end) dropped back.
-            let mut profile =
-                OffsetProfile::constant(if start < 0.0 { target } else { base }, p[i].blend);
-            if start >= 0.0 {
-                profile.push(Transition {
-                    start,
-                    end: start + len,
-                    to: target,
-                });
+            let delta = base - target;
+            let len = (3.0 * delta).max(chunk);
+            let steep = (2.0 * delta).max(chunk);
+            // Spans (drop-back start, return start, first conflict) per zone, merged where the
+            // transitions would overlap.
+            let mut spans: Vec<(f64, f64, f64)> = Vec::new();
+            for &(a, b) in &zones {
+                let (start, back) = (a - len - chunk, b + delta + chunk);
+                match spans.last_mut() {
+                    Some(s) if start <= s.1 + len => s.1 = s.1.max(back),
+                    _ => spans.push((start, back, a)),
+                }
             }
-            if back + len <= total {
+            let mut profile = OffsetProfile::constant(base, blend);
+            for &(start, back, a) in &spans {
+                if start >= 0.0 {
+                    profile.push(Transition {
+                        start,
+                        end: start + len,
+                        to: target,
+                    });
+                } else if a - chunk >= steep {
+                    profile.push(Transition {
+                        start: 0.0,
+                        end: a - chunk,
+                        to: target,
+                    });
+                } else {
+                    // Too close already at the start: start dropped back.
+                    profile.base = target;
+                }
+                if back + len > total {
+                    // Dropped back to the goal.
+                    break;
+                }
                 profile.push(Transition {
                     start: back,
                     end: back + len,
@@ -120,11 +219,21 @@ pub(super) fn respace(
                 });
             }
             p[i] = profile;
-            cache[i] = None;
+            cache[i].fill(unknown);
         }
     }
-    order
-        .iter()
-        .enumerate()
-        .find_map(|(rank, &i)| conflicts(i, p, &order[..rank], &mut cache).map(|(_, _, w)| w))
+    let (i, j, d) = order.iter().enumerate().find_map(|(rank, &i)| {
+        if rank == 0 {
+            return None;
+        }
+        conflicts(i, p, &order[..rank], &mut cache).1
+    })?;
+    let nominal = robots[i].p_m;
+    Some(TooClose {
+        lower: i,
+        higher: j,
+        d_m: d,
+        at: position(i, &p[i], d),
+        dropped_back_m: (nominal - p[i].range(f64::NEG_INFINITY, f64::INFINITY).0).max(0.0),
+    })
 }

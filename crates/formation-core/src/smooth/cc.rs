@@ -19,7 +19,7 @@ use super::SmoothStats;
 use crate::error::PlanError;
 use crate::obstacles::ObstacleMap;
 use nalgebra::{Point2, Vector2};
-use std::f64::consts::{FRAC_PI_2, TAU};
+use std::f64::consts::{FRAC_PI_2, PI, TAU};
 
 /// One CC turn: up to three pieces and the pose at its end.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -371,6 +371,7 @@ pub fn smooth_waypoints_cc(
         let target = waypoints[i + 1];
         let to_goal_pose = (i == n - 2).then_some(goal_heading_rad).flatten();
         let mut r = opts.turning_radius_m;
+        let mut long_way_fallback: Option<((CcTurn, Line), f64)> = None;
         loop {
             let kappa = 1.0 / r;
             // The turn scales with the radius: a smaller radius with the same sharpness would
@@ -402,7 +403,7 @@ pub fn smooth_waypoints_cc(
                     })
                 }
                 None => {
-                    let mut best: Option<(CcTurn, Line)> = None;
+                    let mut best: Option<(CcTurn, Line, bool)> = None;
                     for left in [true, false] {
                         if let Some((t, l)) = cc_case1(pose, target, left, kappa, sigma) {
                             stats.piece_tests += 1;
@@ -410,19 +411,35 @@ pub fn smooth_waypoints_cc(
                             let free = turn_is_free(&t, map, opts.clearance_m)
                                 && Piece::Line(l).is_free(map, opts.clearance_m);
                             if free
-                                && best.is_none_or(|(bt, bl)| {
+                                && best.is_none_or(|(bt, bl, _)| {
                                     len < bt.length_m + (bl.end - bl.start).norm()
                                 })
                             {
-                                best = Some((t, l));
+                                best = Some((t, l, left));
                             }
                         }
                     }
-                    best.map(|(t, l)| {
-                        push_turn(out, &t);
-                        push_line(out, l);
-                        (t.length_m > 0.0, t.end.heading_rad)
-                    })
+                    // A turn the long way round (more than half a circle: a loop where the other
+                    // side turns less) is kept only as a last resort: a smaller radius the short
+                    // way is tried first. A formation cannot follow a loop (its robots meet where
+                    // the path crosses itself).
+                    let long_way = |t: &CcTurn, left: bool| {
+                        let turned = t.end.heading_rad - pose.heading_rad;
+                        (if left { turned } else { -turned }).rem_euclid(TAU) > PI
+                    };
+                    match best {
+                        Some((t, l, left))
+                            if long_way(&t, left) && r > opts.min_turning_radius_m =>
+                        {
+                            long_way_fallback.get_or_insert(((t, l), r));
+                            None
+                        }
+                        other => other.map(|(t, l, _)| {
+                            push_turn(out, &t);
+                            push_line(out, l);
+                            (t.length_m > 0.0, t.end.heading_rad)
+                        }),
+                    }
                 }
             };
             if let Some((turned, heading)) = found {
@@ -436,6 +453,18 @@ pub fn smooth_waypoints_cc(
                 break;
             }
             if r <= opts.min_turning_radius_m {
+                if let Some(((t, l), r_long)) = long_way_fallback {
+                    push_turn(out, &t);
+                    push_line(out, l);
+                    if t.length_m > 0.0 {
+                        stats.min_radius_used_m = stats.min_radius_used_m.min(r_long);
+                    }
+                    pose = Pose {
+                        position: target,
+                        heading_rad: t.end.heading_rad,
+                    };
+                    break;
+                }
                 return Err(PlanError::SmoothingFailed {
                     pair: i,
                     radius_m: r,
