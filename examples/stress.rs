@@ -7,8 +7,9 @@
 //! ```
 //!
 //! `--maps DIR` draws the routes from every Moving AI `.map` under `DIR` instead (issue 9):
-//! `--routes N` (default 2) open-space routes per map (`--reference fast`: the reference searched
-//! with `SearchOptions::default()` rather than the formation default) (start and goal with no blocked cell within 2.5 m, heading along the
+//! `--routes N` (default 2) open-space routes per map (`--reference ring`: the reference searched
+//! with the paper's ring policy rather than the default fast search; `--extra-margin-m M`: the
+//! search's extra clearance) (start and goal with no blocked cell within 2.5 m, heading along the
 //! line to the goal), each planned for a 3-robot wedge (0.15 m, 0.6 m) and a 4-robot diamond
 //! (0.25 m, 1.0 m); `scenarios` is then the number of plans tried.
 //!
@@ -188,7 +189,7 @@ fn main() -> ExitCode {
     let mut only: Option<usize> = None;
     let mut maps: Option<std::path::PathBuf> = None;
     let mut routes = 2usize;
-    let mut fast = false;
+    let mut ring = false;
     let mut extra_margin: Option<f64> = None;
     while let Some(a) = it.next() {
         let parsed = match a.as_str() {
@@ -206,8 +207,8 @@ fn main() -> ExitCode {
                 .map(|v| extra_margin = Some(v)),
             "--reference" => it
                 .next()
-                .filter(|v| v == "fast" || v == "default")
-                .map(|v| fast = v == "fast"),
+                .filter(|v| v == "ring" || v == "default")
+                .map(|v| ring = v == "ring"),
             "--verbose" => {
                 verbose = true;
                 Some(())
@@ -216,7 +217,7 @@ fn main() -> ExitCode {
         };
         if parsed.is_none() {
             eprintln!(
-                "usage: stress --scenarios N --seed S [--verbose] [--only I] | stress --maps DIR [--routes N] [--reference default|fast] [--extra-margin-m M] [--seed S] [--verbose]"
+                "usage: stress --scenarios N --seed S [--verbose] [--only I] | stress --maps DIR [--routes N] [--reference default|ring] [--extra-margin-m M] [--seed S] [--verbose]"
             );
             return ExitCode::from(2);
         }
@@ -224,7 +225,7 @@ fn main() -> ExitCode {
     // Panics are counted; keep the default hook from printing each one.
     std::panic::set_hook(Box::new(|_| {}));
     if let Some(dir) = maps {
-        return map_routes(&dir, routes, fast, extra_margin, seed, verbose);
+        return map_routes(&dir, routes, ring, extra_margin, seed, verbose);
     }
     let (mut planned, mut typed, mut contacts, mut violations, mut panics) =
         (0usize, 0usize, 0usize, 0usize, 0usize);
@@ -324,7 +325,7 @@ fn route(start: Pose, goal: Pose) -> String {
 fn map_routes(
     dir: &std::path::Path,
     routes: usize,
-    fast: bool,
+    ring: bool,
     extra_margin: Option<f64>,
     seed: u64,
     verbose: bool,
@@ -341,9 +342,9 @@ fn map_routes(
         Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).expect("valid"),
     ];
     let mut opts = paper_scenario(PaperScenario::A).options;
-    if fast {
-        // The library's default (fast) search instead of the formation default.
-        opts.reference.search = formation::search::SearchOptions::default();
+    if ring {
+        // The paper's ring search for the reference instead of the default (fast) one.
+        opts.reference.search.children = formation::search::Children::Ring;
     }
     if let Some(m) = extra_margin {
         opts.extra_search_margin_m = m;

@@ -107,8 +107,10 @@ fn digests_repeat_within_a_run() {
 // Scenarios A and B updated when continuous-curvature smoothing became the formations' default
 // (issue 9); their shapes and adjusted robots are unchanged (tests/formation.rs, corridor). The two
 // Moving AI digests were updated when the default search became jump point search with corner
-// tightening (issue 10): different, shorter way-points.
-const GOLDEN_A: (usize, u64) = (8676, 16273752052448667215);
+// tightening (issue 10): different, shorter way-points. Scenario A updated when formations searched
+// their reference with the default (jump) search and re-spacing got a derived allowance (issue 9,
+// branch issue9-routes): R3's drop-back is shallower; shapes and adjusted robots unchanged.
+const GOLDEN_A: (usize, u64) = (8712, 7033856822745449668);
 const GOLDEN_B: (usize, u64) = (7794, 16951084097121352256);
 const GOLDEN_DEN312D: (usize, u64) = (158, 12590921860856487459);
 const GOLDEN_BERLIN_256: (usize, u64) = (160, 17675208866787009506);
