@@ -18,6 +18,7 @@ use crate::error::PlanError;
 use crate::obstacles::ObstacleMap;
 use crate::plan::{search_between, smooth_between, PlanOptions, PlanStats, PlanWorkspace};
 use crate::plan::{RouteEnd, RouteOptions};
+use crate::search::Children;
 use crate::smooth::formation_radius_floor;
 
 /// Extra clearance of the smoothed reference over the band tests, metres: the band tests'
@@ -48,7 +49,10 @@ pub(super) fn plan_reference_for(
         .map(|r| r.q_m.abs() + r.radius_m)
         .fold(0.0, f64::max)
         + margin;
-    if wide > ref_clearance + 1e-9 && ws.may_connect(map, start.position(), goal.position(), wide) {
+    if opts.wide_reference
+        && wide > ref_clearance + 1e-9
+        && ws.may_connect(map, start.position(), goal.position(), wide)
+    {
         if let Ok(stats) = plan_at(ws, map, formation, start, goal, opts, route, wide) {
             let wide_length = stats.length_m;
             // Only keep it if the narrow reference is not much shorter; no narrow path is
@@ -90,11 +94,26 @@ fn plan_at(
     ref_opts.smooth.min_turning_radius_m = floor;
     ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
     // The search does not depend on the turning radius: the fallback re-smooths the same path.
+    let smooth = |ws: &mut PlanWorkspace, searched, ref_opts: &mut PlanOptions| {
+        ref_opts.smooth.min_turning_radius_m = floor;
+        match smooth_between(ws, map, start, goal, ref_opts, route, searched) {
+            Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
+                ref_opts.smooth.min_turning_radius_m = robot_floor;
+                smooth_between(ws, map, start, goal, ref_opts, route, searched)
+            }
+            other => other,
+        }
+    };
     let searched = search_between(ws, map, start, goal, &ref_opts, route)?;
-    match smooth_between(ws, map, start, goal, &ref_opts, route, searched) {
-        Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
-            ref_opts.smooth.min_turning_radius_m = robot_floor;
-            smooth_between(ws, map, start, goal, &ref_opts, route, searched)
+    match smooth(ws, searched, &mut ref_opts) {
+        // A fast search's way-points may sit where no turn fits; the ring's (`k = 4`) way-points
+        // lie on a coarser lattice off the corners: search once more with it (counted).
+        Err(PlanError::SmoothingFailed { .. }) if ref_opts.search.children != Children::Ring => {
+            ref_opts.search.children = Children::Ring;
+            let searched = search_between(ws, map, start, goal, &ref_opts, route)?;
+            let mut stats = smooth(ws, searched, &mut ref_opts)?;
+            stats.ring_retries += 1;
+            Ok(stats)
         }
         other => other,
     }
