@@ -1,7 +1,12 @@
 //! The search for the reference point (DESIGN.md section 3): one entry point, [`search`], and
-//! three child policies chosen by [`SearchOptions::children`].
+//! the child policies chosen by [`SearchOptions::children`].
 //!
-//! - [`Children::Jps`] (the default): jump point search without corner cutting on the clearance
+//! - [`Children::Auto`] (the default): the subgoal graph below on maps where it is sparse, the
+//!   jump search on the others (decided once per map and clearance from the graph's degree).
+//! - [`Children::Subgoal`]: A* with landmark bounds on the subgoal graph ([`SubgoalGraph`]) of
+//!   the clearance mask, octile-optimal, the jump search as its fallback. See the `subgoal`
+//!   module's docs.
+//! - [`Children::Jps`]: jump point search without corner cutting on the clearance
 //!   mask of a [`SearchIndex`] (prepared once per map and clearance, cached in the workspace),
 //!   then the exact 8-connected lattice search as a fallback when it cannot answer. See the
 //!   `jps` module's docs for why the result is exact, at most the octile optimum long (with no
@@ -54,31 +59,42 @@ const NO_PARENT: u32 = u32::MAX;
 /// Which cells a node expands to: the child policy.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
 pub enum Children {
-    /// The default: jump point search without corner cutting on the clearance mask (cell centres
-    /// that keep the clearance), octile costs, then the caller's Algorithm 1. `k`, the heuristic,
-    /// its weight, `goal_visibility_stop`, `reduce_k`, `start_heading_rad` and `block_pruning` do
-    /// not apply; the start-to-goal segment is tested first. Falls back to the exact 8-connected
+    /// Jump point search without corner cutting on the clearance mask (cell centres that keep
+    /// the clearance), octile costs, then the caller's Algorithm 1. `k`, the heuristic, its
+    /// weight, `goal_visibility_stop`, `reduce_k`, `start_heading_rad` and `block_pruning` do not
+    /// apply; the start-to-goal segment is tested first. Falls back to the exact 8-connected
     /// lattice search when it cannot answer (counted in [`SearchStats::fallback`]).
-    #[default]
     Jps,
     /// Every cell on the square ring `max(|dx|, |dy|) = k`: `8k` children (the paper's loose A*,
     /// the default before the jump search).
     Ring,
     /// Only the 8 compass cells at distance `k` (the narrow reading of the paper's Fig. 2).
     Compass,
-    /// A* on the simple subgoal graph ([`SubgoalGraph`]) of the clearance mask, then the
-    /// caller's Algorithm 1; the same options apply as for [`Children::Jps`]. When it cannot
-    /// answer, the [`Children::Jps`] search (and its lattice fallback) runs instead, counted in
-    /// [`SearchStats::subgoal_fallback`].
+    /// A* on the simple subgoal graph ([`SubgoalGraph`]) of the clearance mask with landmark
+    /// heuristics, then the caller's Algorithm 1; the same options apply as for
+    /// [`Children::Jps`]. When it cannot answer, the [`Children::Jps`] search (and its lattice
+    /// fallback) runs instead, counted in [`SearchStats::subgoal_fallback`].
     Subgoal,
+    /// The default: [`Children::Subgoal`] on maps whose subgoal graph is sparse (at most
+    /// [`AUTO_MAX_DEGREE`] edges per subgoal on average), [`Children::Jps`] on the others (open
+    /// maps with many mutually visible corners, where relaxing the edges costs more than the
+    /// jump search's word scans; the graph is then dropped, so its memory is not held twice).
+    /// Decided once per map and clearance, when the graph is prepared.
+    #[default]
+    Auto,
 }
+
+/// [`Children::Auto`] uses the subgoal graph when its subgoals have at most this many edges on
+/// average (measured: 2-8 on room, maze, random and game maps, 17-31 on the street maps, where
+/// the jump search was faster).
+pub const AUTO_MAX_DEGREE: f64 = 12.0;
 
 /// Options of the loose A*. `SearchOptions::default()` is the planner the examples use.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SearchOptions {
     /// Step `k` in cells, `1..=MAX_STEP`. Default 4.
     pub k: u32,
-    /// Child policy. Default [`Children::Jps`]; `Ring` and `Compass` are the paper's loose A*.
+    /// Child policy. Default [`Children::Auto`]; `Ring` and `Compass` are the paper's loose A*.
     pub children: Children,
     /// Heuristic. Default [`Heuristic::Case1`] with a 1 m turning radius.
     pub heuristic: Heuristic,
@@ -108,7 +124,7 @@ impl Default for SearchOptions {
     fn default() -> Self {
         SearchOptions {
             k: 4,
-            children: Children::Jps,
+            children: Children::Auto,
             heuristic: Heuristic::default(),
             heuristic_weight: 1.0,
             clearance_m: 0.0,
@@ -272,6 +288,8 @@ pub struct SearchWorkspace {
     /// The subgoal graph of `index`, built on the first [`Children::Subgoal`] query.
     subgoals: Option<SubgoalGraph>,
     subgoal: subgoal::SubgoalState,
+    /// The (map id, clearance bits) whose graph [`Children::Auto`] found too dense.
+    dense: Option<(u64, u64)>,
     // The lattice buffers below are empty until a lattice query needs them.
     g: Vec<f64>,
     parent: Vec<u32>,
@@ -311,6 +329,7 @@ impl SearchWorkspace {
             jps_cells: Vec::new(),
             subgoals: None,
             subgoal: subgoal::SubgoalState::default(),
+            dense: None,
             g: Vec::new(),
             parent: Vec::new(),
             stamp: Vec::new(),
@@ -335,8 +354,26 @@ impl SearchWorkspace {
     ) -> Result<Option<PrepareStats>, PlanError> {
         opts.validate()?;
         self.check_size(map)?;
-        match opts.children {
-            Children::Jps => {
+        let mut children = opts.children;
+        let mut auto_graph = None;
+        if children == Children::Auto {
+            let built = self.ensure_index(map, opts.clearance_m)?;
+            let index = self.index.take().expect("ensured above");
+            let (policy, graph) = self.resolve(children, &index);
+            self.index = Some(index);
+            children = policy;
+            auto_graph = Some((built, graph));
+        }
+        let sum = |a: Option<PrepareStats>, b: Option<PrepareStats>| match (a, b) {
+            (Some(a), Some(b)) => Some(PrepareStats {
+                prepare_ms: a.prepare_ms + b.prepare_ms,
+                bytes: a.bytes + b.bytes,
+                mask_cells: a.mask_cells,
+            }),
+            (a, b) => a.or(b),
+        };
+        let built = match children {
+            Children::Jps | Children::Auto => {
                 let built = self.ensure_index(map, opts.clearance_m)?;
                 self.jps.ensure(self.width * self.height);
                 let room = (self.width * self.height / 64).clamp(16, 1024);
@@ -349,24 +386,22 @@ impl SearchWorkspace {
                 let index = self.index.take().expect("ensured above");
                 let graph = self.ensure_subgoals(&index);
                 self.index = Some(index);
-                self.jps.ensure(self.width * self.height);
+                // The jump search's per-cell state is its fallback's: allocated on first need.
                 let room = (self.width * self.height / 64).clamp(16, 1024);
                 self.jps_cells.reserve(room);
                 self.path.reserve(room);
-                Ok(match (built, graph) {
-                    (Some(a), Some(b)) => Some(PrepareStats {
-                        prepare_ms: a.prepare_ms + b.prepare_ms,
-                        bytes: a.bytes + b.bytes,
-                        mask_cells: a.mask_cells,
-                    }),
-                    (a, b) => a.or(b),
-                })
+                Ok(sum(built, graph))
             }
             Children::Ring | Children::Compass => {
                 self.ensure_lattice();
                 Ok(None)
             }
-        }
+        }?;
+        // With `Auto`, what was built while choosing (the index, the graph even if dropped).
+        Ok(match auto_graph {
+            Some((index, graph)) => sum(sum(index, graph), built),
+            None => built,
+        })
     }
 
     /// Heap bytes this workspace holds now (its cached index included).
@@ -418,6 +453,32 @@ impl SearchWorkspace {
         let (index, stats) = SearchIndex::prepare(map, clearance_m)?;
         self.index = Some(index);
         Ok(Some(stats))
+    }
+
+    /// The policy that runs for `children` on `index` ([`Children::Auto`] decided: the graph is
+    /// built to see its degree, and dropped if it is too dense), and the graph's preparation
+    /// cost when one was built.
+    fn resolve(
+        &mut self,
+        children: Children,
+        index: &SearchIndex,
+    ) -> (Children, Option<PrepareStats>) {
+        if children != Children::Auto {
+            return (children, None);
+        }
+        let key = (index.map_id, index.clearance_m.to_bits());
+        if self.dense == Some(key) {
+            return (Children::Jps, None);
+        }
+        let built = self.ensure_subgoals(index);
+        let graph = self.subgoals.as_ref().expect("ensured above");
+        if graph.average_degree() <= AUTO_MAX_DEGREE {
+            return (Children::Subgoal, built);
+        }
+        self.subgoals = None;
+        self.subgoal = subgoal::SubgoalState::default();
+        self.dense = Some(key);
+        (Children::Jps, built)
     }
 
     /// Builds the subgoal graph of `index` unless the one held is for it.
@@ -514,25 +575,40 @@ pub fn search(
 ) -> Result<SearchStats, PlanError> {
     opts.validate()?;
     ws.check_size(map)?;
-    if opts.children == Children::Jps {
+    if matches!(
+        opts.children,
+        Children::Jps | Children::Subgoal | Children::Auto
+    ) {
         let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
         let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
         ws.ensure_index(map, opts.clearance_m)?;
         let index = ws.index.take().expect("ensured above");
-        let result = search_jps(ws, map, &index, start, start_cell, goal, goal_cell, opts);
-        ws.index = Some(index);
-        return result;
-    }
-    if opts.children == Children::Subgoal {
-        let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
-        let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
-        ws.ensure_index(map, opts.clearance_m)?;
-        let index = ws.index.take().expect("ensured above");
-        let result = search_subgoal(ws, map, &index, start, start_cell, goal, goal_cell, opts);
+        let result = search_prepared(ws, map, &index, start, start_cell, goal, goal_cell, opts);
         ws.index = Some(index);
         return result;
     }
     search_lattice(ws, map, start, goal, opts)
+}
+
+/// The prepared policies on `index`: [`Children::Auto`] resolved, then the graph or the jump
+/// search.
+#[allow(clippy::too_many_arguments)]
+fn search_prepared(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    index: &SearchIndex,
+    start: Point2<f64>,
+    start_cell: usize,
+    goal: Point2<f64>,
+    goal_cell: usize,
+    opts: &SearchOptions,
+) -> Result<SearchStats, PlanError> {
+    match ws.resolve(opts.children, index).0 {
+        Children::Subgoal => {
+            search_subgoal(ws, map, index, start, start_cell, goal, goal_cell, opts)
+        }
+        _ => search_jps(ws, map, index, start, start_cell, goal, goal_cell, opts),
+    }
 }
 
 /// [`search`] with the default policy's index passed explicitly (prepared by
@@ -566,7 +642,10 @@ pub fn search_with_index(
 ) -> Result<SearchStats, PlanError> {
     opts.validate()?;
     ws.check_size(map)?;
-    if !matches!(opts.children, Children::Jps | Children::Subgoal) {
+    if !matches!(
+        opts.children,
+        Children::Jps | Children::Subgoal | Children::Auto
+    ) {
         return search_lattice(ws, map, start, goal, opts);
     }
     if !index.is_for(map) || index.clearance_m().to_bits() != opts.clearance_m.to_bits() {
@@ -578,10 +657,7 @@ pub fn search_with_index(
     }
     let start_cell = check_endpoint(map, Endpoint::Start, start, opts.clearance_m)?;
     let goal_cell = check_endpoint(map, Endpoint::Goal, goal, opts.clearance_m)?;
-    if opts.children == Children::Subgoal {
-        return search_subgoal(ws, map, index, start, start_cell, goal, goal_cell, opts);
-    }
-    search_jps(ws, map, index, start, start_cell, goal, goal_cell, opts)
+    search_prepared(ws, map, index, start, start_cell, goal, goal_cell, opts)
 }
 
 /// The subgoal policy: direct segment, then A* on the subgoal graph, then the jump search (and
@@ -925,7 +1001,7 @@ fn fill_offsets(offsets: &mut Vec<(i32, i32)>, k: i32, children: Children) {
     offsets.clear();
     match children {
         // The jump search has no offsets; its fallback uses the ring.
-        Children::Ring | Children::Jps | Children::Subgoal => {
+        Children::Ring | Children::Jps | Children::Subgoal | Children::Auto => {
             // Counter-clockwise around the ring, starting east.
             for dy in -k + 1..=k {
                 offsets.push((k, dy));

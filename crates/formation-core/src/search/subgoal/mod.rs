@@ -1,0 +1,343 @@
+//! The subgoal-graph policy, [`super::Children::Subgoal`]: simple subgoal graphs (Uras, Koenig
+//! and Hernandez, ICAPS 2013) on the clearance mask of a [`SearchIndex`], octile costs.
+//!
+//! - *Subgoals* are the mask cells at convex corners of the mask: a diagonal neighbour out of the
+//!   mask while both orthogonal cells between are in it.
+//! - *Edges* join direct-h-reachable subgoal pairs: reachable by a diagonal-first octile-shortest
+//!   move sequence on the mask (no corner cutting) with no other subgoal on the way, found once
+//!   per map by the paper's bounded sweeps; undirected, stored compactly (CSR, `u32` ids). Their
+//!   cost is the octile distance, so the graph search returns an octile-optimal cell path (the
+//!   paper's theorem: a shortest grid path can always be split at subgoals into direct-h-reachable
+//!   pieces).
+//! - *Query*: start and goal are joined to their direct-h-reachable subgoals by the same sweep,
+//!   then A* on the graph (state per subgoal, none per cell), then each edge is refined into its
+//!   diagonal-first or straight-first move sequence checked on the mask. The caller tests every
+//!   segment exactly when the clearance is positive and falls back to the jump search if anything
+//!   fails.
+//!
+//! - *Heuristic*: the octile distance, raised by landmark bounds (`landmarks` module) as far
+//!   as memory allows.
+//!
+//! Memory: 3.5 bits per cell (subgoal bit set and its rank, stop bits by rows and by columns)
+//! plus 4 bytes per subgoal (its column and row, packed), 4 per subgoal and per directed edge (CSR) and
+//! 4 per subgoal and landmark in the graph; 20 bytes per subgoal in the query state. Landmarks are
+//! added only while the whole (index, graph, query state) stays within 15 bytes per cell.
+
+mod landmarks;
+mod query;
+mod sweep;
+
+use super::index::{PrepareStats, SearchIndex};
+use landmarks::Landmarks;
+pub(crate) use query::{SubgoalOutcome, SubgoalState};
+use std::cmp::Ordering;
+use std::f64::consts::SQRT_2;
+use std::time::Instant;
+use sweep::{StopBits, Stops, DIAGONALS};
+
+/// Bytes per cell the policy's state may take in all (index, graph, query state), and the part
+/// of it the landmarks may fill: they are added only while the total stays within it.
+const BYTES_PER_CELL_BUDGET: f64 = 15.0;
+
+/// The subgoal graph of one [`SearchIndex`] (one map and clearance).
+///
+/// ```
+/// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+/// use formation_core::search::{SearchIndex, SubgoalGraph};
+/// use nalgebra::Point2;
+/// // One occupied cell in an open 8 x 8 map: its 4 diagonal neighbours are the subgoals, and
+/// // each sees the two next to it around the block directly (4 undirected edges).
+/// let mut cells = vec![false; 64];
+/// cells[3 * 8 + 3] = true;
+/// let grid = OccupancyGrid::new(8, 8, 1.0, Point2::origin(), &cells).unwrap();
+/// let map = ObstacleMap::new(&grid);
+/// let (index, _) = SearchIndex::prepare(&map, 0.0).unwrap();
+/// let (graph, stats) = SubgoalGraph::prepare(&index);
+/// assert_eq!(graph.subgoal_count(), 4);
+/// assert_eq!(graph.edge_count(), 8); // directed
+/// assert!(graph.is_subgoal(2, 2) && graph.is_subgoal(4, 4) && !graph.is_subgoal(3, 2));
+/// assert_eq!(stats.bytes, graph.bytes());
+/// ```
+#[derive(Debug, Clone)]
+pub struct SubgoalGraph {
+    pub(crate) map_id: u64,
+    pub(crate) clearance_m: f64,
+    width: usize,
+    words_per_row: usize,
+    /// Bit `x % 64` of word `y * words_per_row + x / 64`: cell `(x, y)` is a subgoal.
+    bits: Vec<u64>,
+    /// Subgoals in the words before each word: a subgoal's id is its rank in row-major order.
+    rank: Vec<u32>,
+    /// Column and row of each subgoal packed as `y << x_bits | x` (no division on the hot path;
+    /// `x_bits + y_bits <= 28` as a map has at most 2^26 cells).
+    xy: Vec<u32>,
+    x_bits: u32,
+    /// Edges of subgoal `i`: `targets[offsets[i]..offsets[i + 1]]`.
+    offsets: Vec<u32>,
+    targets: Vec<u32>,
+    /// Mask boundaries and subgoals by rows and by columns, for the sweeps.
+    stops: StopBits,
+    /// Distances from a few landmarks, for the query's heuristic.
+    landmarks: Landmarks,
+}
+
+#[inline]
+pub(super) fn octile(a: (i64, i64), b: (i64, i64)) -> f64 {
+    let (dx, dy) = ((a.0 - b.0).abs() as f64, (a.1 - b.1).abs() as f64);
+    dx.max(dy) + (SQRT_2 - 1.0) * dx.min(dy)
+}
+
+impl SubgoalGraph {
+    /// Finds the subgoals of `index`'s mask and the edges between direct-h-reachable pairs.
+    pub fn prepare(index: &SearchIndex) -> (Self, PrepareStats) {
+        Self::build(index, None)
+    }
+
+    /// [`SubgoalGraph::prepare`] with `landmarks` landmarks (capped at 8) when given, else as
+    /// many as the memory budget allows.
+    pub(crate) fn build(index: &SearchIndex, landmarks: Option<usize>) -> (Self, PrepareStats) {
+        let t0 = Instant::now();
+        let (w, h) = (index.width, index.height);
+        let wpr = w.div_ceil(64);
+        let mut bits = vec![0u64; wpr * h];
+        let x_bits = usize::BITS - (w.max(2) - 1).leading_zeros();
+        let mut xy = Vec::new();
+        let mut mask_cells = 0;
+        for y in 0..h as i64 {
+            for x in 0..w as i64 {
+                if !index.free(x, y) {
+                    continue;
+                }
+                mask_cells += 1;
+                let corner = DIAGONALS.iter().any(|&(dx, dy)| {
+                    index.free(x + dx, y) && index.free(x, y + dy) && !index.free(x + dx, y + dy)
+                });
+                if corner {
+                    let (ux, uy) = (x as usize, y as usize);
+                    bits[uy * wpr + ux / 64] |= 1 << (ux % 64);
+                    xy.push(((uy as u32) << x_bits) | ux as u32);
+                }
+            }
+        }
+        let mut rank = Vec::with_capacity(bits.len());
+        let mut total = 0u32;
+        for b in &bits {
+            rank.push(total);
+            total += b.count_ones();
+        }
+        let mut graph = SubgoalGraph {
+            map_id: index.map_id,
+            clearance_m: index.clearance_m,
+            width: w,
+            words_per_row: wpr,
+            bits,
+            rank,
+            xy,
+            x_bits,
+            offsets: Vec::new(),
+            targets: Vec::new(),
+            stops: StopBits::new(index, |_, _| false),
+            landmarks: Landmarks::default(),
+        };
+        graph.stops = StopBits::new(index, |x, y| graph.is_subgoal(x, y));
+        let mut pairs: Vec<(u32, u32)> = Vec::new();
+        {
+            let g = &graph;
+            let stops = g.stops(index, None);
+            for u in 0..g.xy.len() as u32 {
+                let s = g.coords(u);
+                stops.direct_h_reachable(s, &mut |v| {
+                    if v != u {
+                        pairs.push((u, v));
+                        pairs.push((v, u));
+                    }
+                });
+            }
+        }
+        pairs.sort_unstable();
+        pairs.dedup();
+        let n = graph.xy.len();
+        let mut offsets = Vec::with_capacity(n + 1);
+        let mut targets = Vec::with_capacity(pairs.len());
+        let mut at = 0;
+        for u in 0..n as u32 {
+            offsets.push(targets.len() as u32);
+            while at < pairs.len() && pairs[at].0 == u {
+                targets.push(pairs[at].1);
+                at += 1;
+            }
+        }
+        offsets.push(targets.len() as u32);
+        drop(pairs);
+        graph.offsets = offsets;
+        graph.targets = targets;
+        graph.prune_redundant_edges();
+        graph.xy.shrink_to_fit();
+        graph.landmarks = graph.landmarks_within_budget(index, landmarks);
+        let stats = PrepareStats {
+            prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
+            bytes: graph.bytes(),
+            mask_cells,
+        };
+        (graph, stats)
+    }
+
+    /// Removes each edge `u v` for which some `w` has live edges `u w` and `w v` with
+    /// `octile(u, w) + octile(w, v) = octile(u, v)` exactly (compared as counts of straight and
+    /// diagonal steps, so no rounding). Each removal keeps every graph distance (the path through
+    /// `w` is as short and its edges are still there when the edge goes), so the graph stays
+    /// octile-optimal; it only has fewer edges to relax.
+    fn prune_redundant_edges(&mut self) {
+        let steps = |a: u32, b: u32| -> (i64, i64) {
+            let (pa, pb) = (self.coords(a), self.coords(b));
+            let (dx, dy) = ((pa.0 - pb.0).abs(), (pa.1 - pb.1).abs());
+            (dx.max(dy) - dx.min(dy), dx.min(dy))
+        };
+        let mut alive = vec![true; self.targets.len()];
+        let list =
+            |u: u32| self.offsets[u as usize] as usize..self.offsets[u as usize + 1] as usize;
+        for u in 0..self.xy.len() as u32 {
+            for e in list(u) {
+                let v = self.targets[e];
+                if v < u || !alive[e] {
+                    continue;
+                }
+                let direct = steps(u, v);
+                let (ru, rv) = (list(u), list(v));
+                let (mut i, mut j) = (ru.start, rv.start);
+                let mut redundant = false;
+                while i < ru.end && j < rv.end {
+                    let (wu, wv) = (self.targets[i], self.targets[j]);
+                    match wu.cmp(&wv) {
+                        Ordering::Less => i += 1,
+                        Ordering::Greater => j += 1,
+                        Ordering::Equal => {
+                            if alive[i] && alive[j] {
+                                let (a, b) = (steps(u, wu), steps(wu, v));
+                                if (a.0 + b.0, a.1 + b.1) == direct {
+                                    redundant = true;
+                                    break;
+                                }
+                            }
+                            i += 1;
+                            j += 1;
+                        }
+                    }
+                }
+                if redundant {
+                    alive[e] = false;
+                    let back = rv.start + self.targets[rv].binary_search(&u).expect("symmetric");
+                    alive[back] = false;
+                }
+            }
+        }
+        let mut offsets = Vec::with_capacity(self.offsets.len());
+        let mut targets = Vec::with_capacity(alive.iter().filter(|&&a| a).count());
+        for u in 0..self.xy.len() as u32 {
+            offsets.push(targets.len() as u32);
+            for e in list(u) {
+                if alive[e] {
+                    targets.push(self.targets[e]);
+                }
+            }
+        }
+        offsets.push(targets.len() as u32);
+        self.offsets = offsets;
+        self.targets = targets;
+    }
+
+    /// As many landmarks (up to 8) as fit the budget of [`BYTES_PER_CELL_BUDGET`] with the index,
+    /// the graph and the query state ([`SubgoalState::bytes_for`]).
+    fn landmarks_within_budget(&self, index: &SearchIndex, forced: Option<usize>) -> Landmarks {
+        let n = self.xy.len();
+        let cells = (index.width * index.height) as f64;
+        let used = index.bytes() + self.bytes() + SubgoalState::bytes_for(n);
+        let room = BYTES_PER_CELL_BUDGET * cells - used as f64;
+        let count = match forced {
+            Some(count) => count,
+            None if n == 0 || room <= 0.0 => 0,
+            None => (room / (4.0 * n as f64)) as usize,
+        };
+        let cost = |u: u32, v: u32| octile(self.coords(u), self.coords(v));
+        Landmarks::build(n, count, &self.offsets, &self.targets, &cost)
+    }
+
+    /// Number of landmarks of the query's heuristic.
+    pub fn landmark_count(&self) -> usize {
+        self.landmarks.count
+    }
+
+    /// The sweep's stops: the subgoals, and `extra` (a cell and the id it reports) first.
+    fn stops<'a>(&'a self, index: &'a SearchIndex, extra: Option<((i64, i64), u32)>) -> Stops<'a> {
+        Stops {
+            index,
+            bits: &self.stops,
+            graph: self,
+            extra,
+        }
+    }
+
+    /// Number of subgoals.
+    pub fn subgoal_count(&self) -> usize {
+        self.xy.len()
+    }
+
+    /// Directed edges per subgoal (0 without subgoals).
+    pub fn average_degree(&self) -> f64 {
+        self.targets.len() as f64 / self.xy.len().max(1) as f64
+    }
+
+    /// Number of directed edges (twice the undirected ones).
+    pub fn edge_count(&self) -> usize {
+        self.targets.len()
+    }
+
+    /// Heap bytes held.
+    pub fn bytes(&self) -> usize {
+        self.bits.capacity() * 8
+            + (self.rank.capacity()
+                + self.xy.capacity()
+                + self.offsets.capacity()
+                + self.targets.capacity())
+                * 4
+            + self.stops.bytes()
+            + self.landmarks.bytes()
+    }
+
+    /// Whether cell `(ix, iy)` is a subgoal.
+    pub fn is_subgoal(&self, ix: usize, iy: usize) -> bool {
+        self.id_at(ix as i64, iy as i64).is_some()
+    }
+
+    /// Whether this graph was prepared from `index`.
+    pub fn is_for(&self, index: &SearchIndex) -> bool {
+        self.map_id == index.map_id && self.clearance_m.to_bits() == index.clearance_m.to_bits()
+    }
+
+    #[inline]
+    pub(super) fn id_at(&self, x: i64, y: i64) -> Option<u32> {
+        if x < 0 || y < 0 || x as usize >= self.width {
+            return None;
+        }
+        let (x, y) = (x as usize, y as usize);
+        let word = y * self.words_per_row + x / 64;
+        let b = *self.bits.get(word)?;
+        if b >> (x % 64) & 1 == 0 {
+            return None;
+        }
+        let below = b & ((1u64 << (x % 64)) - 1);
+        Some(self.rank[word] + below.count_ones())
+    }
+
+    #[inline]
+    pub(super) fn coords(&self, id: u32) -> (i64, i64) {
+        let c = self.xy[id as usize];
+        (
+            (c & ((1 << self.x_bits) - 1)) as i64,
+            (c >> self.x_bits) as i64,
+        )
+    }
+}
+
+#[cfg(test)]
+mod tests;

@@ -1,0 +1,375 @@
+//! The query on a [`SubgoalGraph`]: start and goal joined to the graph by the sweep, A* with
+//! the landmark heuristic (re-opening closed subgoals, see the `landmarks` module), and the
+//! refinement of the graph path into mask cells.
+
+use super::landmarks::MAX_LANDMARKS;
+use super::sweep::legal;
+use super::{octile, SubgoalGraph};
+use crate::search::index::SearchIndex;
+use std::cmp::Ordering;
+use std::collections::BinaryHeap;
+
+/// An open-list entry, 16 bytes: smallest `f` first, then largest `g` (only a tie-break), then
+/// smallest node. No stale check beyond "closed" is needed: with a consistent heuristic an
+/// improved entry always pops before the old one.
+#[derive(Debug, Clone, Copy)]
+struct Open {
+    f: f64,
+    g: f32,
+    node: u32,
+}
+
+impl PartialEq for Open {
+    fn eq(&self, other: &Self) -> bool {
+        self.cmp(other) == Ordering::Equal
+    }
+}
+impl Eq for Open {}
+impl PartialOrd for Open {
+    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
+        Some(self.cmp(other))
+    }
+}
+impl Ord for Open {
+    fn cmp(&self, other: &Self) -> Ordering {
+        other
+            .f
+            .total_cmp(&self.f)
+            .then(self.g.total_cmp(&other.g))
+            .then(other.node.cmp(&self.node))
+    }
+}
+
+/// Outcome of one graph search.
+pub(crate) enum SubgoalOutcome {
+    /// The cells of the path, start first, in `out` (consecutive cells are joined by mask moves).
+    Found,
+    /// No path on the graph, or an edge could not be refined on the mask.
+    NoPath,
+    /// More than the budget of expansions.
+    Budget,
+}
+
+/// The per-query state of the graph search, sized by the subgoal count (20 bytes per subgoal:
+/// `g`, parent and stamp in a 16-byte slot, and room for a quarter of them on the open list, which grows past that
+/// once if a query needs it).
+#[derive(Debug, Clone, Default)]
+pub(crate) struct SubgoalState {
+    /// Per subgoal (and the start and the goal, last), in one place: one cache line per visit.
+    slots: Vec<Slot>,
+    generation: u32,
+    open: BinaryHeap<Open>,
+    start_edges: Vec<u32>,
+    nodes: Vec<u32>,
+    /// Per landmark, the bounds on its distance to the goal (see the `landmarks` module).
+    lo: [f64; MAX_LANDMARKS],
+    hi: [f64; MAX_LANDMARKS],
+}
+
+/// A subgoal's search state, 16 bytes.
+#[derive(Debug, Clone, Copy, Default)]
+struct Slot {
+    g: f64,
+    parent: u32,
+    /// `generation << 3 | seen << 2 | reaches the goal << 1 | closed`.
+    stamp: u32,
+}
+
+const SEEN: u32 = 4;
+const TO_GOAL: u32 = 2;
+const CLOSED: u32 = 1;
+
+impl SubgoalState {
+    /// The bytes [`SubgoalState::ensure`] allocates for a graph of `subgoals`.
+    pub fn bytes_for(subgoals: usize) -> usize {
+        let n = subgoals + 2;
+        n * (8 + 4 + 4) + Self::open_room(n) * std::mem::size_of::<Open>() + 2 * 256 * 4
+    }
+
+    fn open_room(n: usize) -> usize {
+        (n / 8).max(64)
+    }
+
+    pub fn ensure(&mut self, graph: &SubgoalGraph) {
+        let n = graph.subgoal_count() + 2;
+        if self.slots.len() != n {
+            self.slots = vec![Slot::default(); n];
+            self.generation = 0;
+            self.open = BinaryHeap::with_capacity(Self::open_room(n));
+            self.start_edges = Vec::with_capacity(256);
+            self.nodes = Vec::with_capacity(256);
+        }
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.slots.capacity() * std::mem::size_of::<Slot>()
+            + self.open.capacity() * std::mem::size_of::<Open>()
+            + (self.start_edges.capacity() + self.nodes.capacity()) * 4
+    }
+
+    /// Removes the open-list entries that can no longer be expanded (their subgoal closed, or
+    /// reached since with a smaller `g`), in place, so a full list need not grow; it grows only if
+    /// that frees less than a quarter of it.
+    fn drop_stale_entries(&mut self) {
+        let slots = &self.slots;
+        self.open.retain(|e| {
+            let s = slots[e.node as usize];
+            s.stamp & CLOSED == 0 && e.g <= s.g as f32
+        });
+        if self.open.len() > self.open.capacity() / 4 * 3 {
+            self.open.reserve(self.open.capacity());
+        }
+    }
+
+    fn next_generation(&mut self) {
+        self.generation += 1;
+        if self.generation >= 1 << 28 {
+            self.slots.fill(Slot::default());
+            self.generation = 1;
+        }
+        self.open.clear();
+        self.start_edges.clear();
+        self.nodes.clear();
+    }
+
+    /// A* on `graph` from cell `s` to cell `t` (both in the mask); the refined cells go to `out`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn run(
+        &mut self,
+        index: &SearchIndex,
+        graph: &SubgoalGraph,
+        s: (usize, usize),
+        t: (usize, usize),
+        max_expansions: u64,
+        expansions: &mut u64,
+        out: &mut Vec<(usize, usize)>,
+    ) -> SubgoalOutcome {
+        self.next_generation();
+        if s == t {
+            out.push(s);
+            return SubgoalOutcome::Found;
+        }
+        let n = graph.subgoal_count() as u32;
+        let (start, goal) = (n, n + 1);
+        let (s, t) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
+        let gen = self.generation;
+        let lm = &graph.landmarks;
+        let count = lm.count;
+        self.lo = [f64::NEG_INFINITY; MAX_LANDMARKS];
+        self.hi = [f64::INFINITY; MAX_LANDMARKS];
+        // Subgoals that reach the goal directly (the goal cell itself when it is a subgoal), and
+        // the landmark bounds on the goal's distance through them.
+        {
+            let (slots, lo, hi) = (&mut self.slots, &mut self.lo, &mut self.hi);
+            let mut mark = |v: u32| {
+                let vi = v as usize;
+                if slots[vi].stamp == gen << 3 | TO_GOAL {
+                    return;
+                }
+                slots[vi].stamp = gen << 3 | TO_GOAL;
+                let to_goal = octile(graph.coords(v), t);
+                for l in 0..count {
+                    let d = f64::from(lm.dist[vi * count + l]);
+                    if d.is_finite() {
+                        lo[l] = lo[l].max(d - to_goal);
+                        hi[l] = hi[l].min(d + to_goal);
+                    }
+                }
+            };
+            if let Some(id) = graph.id_at(t.0, t.1) {
+                mark(id);
+            }
+            graph.stops(index, None).direct_h_reachable(t, &mut mark);
+        }
+        {
+            let edges = &mut self.start_edges;
+            if let Some(id) = graph.id_at(s.0, s.1) {
+                edges.push(id);
+            }
+            graph
+                .stops(index, Some((t, goal)))
+                .direct_h_reachable(s, &mut |v| edges.push(v));
+        }
+        let at = |v: u32| -> (i64, i64) {
+            match v {
+                v if v == start => s,
+                v if v == goal => t,
+                v => graph.coords(v),
+            }
+        };
+        let (lo, hi, margin) = (self.lo, self.hi, lm.margin);
+        // Octile distance raised by the landmark bounds; infinite when a landmark reaches the
+        // goal and not `v` (then `v` cannot reach it either).
+        let heuristic = |v: u32, pv: (i64, i64)| -> f64 {
+            let mut h = octile(pv, t);
+            if v >= n {
+                return if v == goal { 0.0 } else { h };
+            }
+            let row = &lm.dist[v as usize * count..][..count];
+            for l in 0..count {
+                if lo[l] == f64::NEG_INFINITY {
+                    continue;
+                }
+                let d = f64::from(row[l]);
+                if d.is_infinite() {
+                    return f64::INFINITY;
+                }
+                h = h.max(lo[l] - d - margin).max(d - hi[l] - margin);
+            }
+            h
+        };
+        self.slots[start as usize] = Slot {
+            g: 0.0,
+            parent: u32::MAX,
+            stamp: gen << 3 | SEEN,
+        };
+        self.open.push(Open {
+            f: octile(s, t),
+            g: 0.0,
+            node: start,
+        });
+        while let Some(top) = self.open.pop() {
+            let u = top.node;
+            let ui = u as usize;
+            let Slot {
+                g: gu, stamp: su, ..
+            } = self.slots[ui];
+            if su & CLOSED != 0 || top.g > gu as f32 {
+                continue;
+            }
+            self.slots[ui].stamp = su | CLOSED;
+            *expansions += 1;
+            if *expansions > max_expansions {
+                return SubgoalOutcome::Budget;
+            }
+            if u == goal {
+                return self.refine(index, graph, start, goal, s, t, out);
+            }
+            let pu = at(u);
+            let relax = |this: &mut Self, v: u32| {
+                let vi = v as usize;
+                let pv = at(v);
+                let gv = gu + octile(pu, pv);
+                let slot = &mut this.slots[vi];
+                let sv = slot.stamp;
+                let current = sv >> 3 == gen;
+                if current && sv & SEEN != 0 && gv >= slot.g {
+                    return;
+                }
+                let h = heuristic(v, pv);
+                if h == f64::INFINITY {
+                    return;
+                }
+                // Seen and open again (re-opened if it was closed), keeping the goal mark.
+                let keep = if current { sv & TO_GOAL } else { 0 };
+                *slot = Slot {
+                    g: gv,
+                    parent: u,
+                    stamp: gen << 3 | SEEN | keep,
+                };
+                if this.open.len() == this.open.capacity() {
+                    this.drop_stale_entries();
+                }
+                this.open.push(Open {
+                    f: gv + h,
+                    g: gv as f32,
+                    node: v,
+                });
+            };
+            if u == start {
+                for i in 0..self.start_edges.len() {
+                    let v = self.start_edges[i];
+                    relax(self, v);
+                }
+                continue;
+            }
+            if su & TO_GOAL != 0 {
+                relax(self, goal);
+            }
+            let (a, b) = (graph.offsets[ui] as usize, graph.offsets[ui + 1] as usize);
+            for &v in &graph.targets[a..b] {
+                relax(self, v);
+            }
+        }
+        SubgoalOutcome::NoPath
+    }
+
+    /// The graph path into mask cells: each edge becomes its diagonal-first or straight-first
+    /// octile move sequence, whichever is legal on the mask.
+    #[allow(clippy::too_many_arguments)]
+    fn refine(
+        &mut self,
+        index: &SearchIndex,
+        graph: &SubgoalGraph,
+        start: u32,
+        goal: u32,
+        s: (i64, i64),
+        t: (i64, i64),
+        out: &mut Vec<(usize, usize)>,
+    ) -> SubgoalOutcome {
+        let mut v = goal;
+        while v != u32::MAX {
+            self.nodes.push(v);
+            v = self.slots[v as usize].parent;
+        }
+        let at = |v: u32| -> (i64, i64) {
+            match v {
+                v if v == start => s,
+                v if v == goal => t,
+                v => graph.coords(v),
+            }
+        };
+        out.push((s.0 as usize, s.1 as usize));
+        for i in (1..self.nodes.len()).rev() {
+            let (a, b) = (at(self.nodes[i]), at(self.nodes[i - 1]));
+            let (ddx, ddy) = (b.0 - a.0, b.1 - a.1);
+            let diag = ddx.abs().min(ddy.abs());
+            let (sx, sy) = (ddx.signum(), ddy.signum());
+            let straight = if ddx.abs() > ddy.abs() {
+                (sx, 0)
+            } else {
+                (0, sy)
+            };
+            let rest = ddx.abs().max(ddy.abs()) - diag;
+            let diag_first = walk(index, a, (sx, sy), diag)
+                .and_then(|m| walk(index, m, straight, rest).map(|_| m));
+            let mid = match diag_first {
+                Some(m) => m,
+                None => {
+                    let Some(m) = walk(index, a, straight, rest) else {
+                        return SubgoalOutcome::NoPath;
+                    };
+                    if walk(index, m, (sx, sy), diag).is_none() {
+                        return SubgoalOutcome::NoPath;
+                    }
+                    m
+                }
+            };
+            for p in [mid, b] {
+                let p = (p.0 as usize, p.1 as usize);
+                if out.last() != Some(&p) {
+                    out.push(p);
+                }
+            }
+        }
+        SubgoalOutcome::Found
+    }
+}
+
+/// `steps` legal moves from `a` along `d` on the mask: the end cell, or `None`.
+pub(super) fn walk(
+    index: &SearchIndex,
+    a: (i64, i64),
+    d: (i64, i64),
+    steps: i64,
+) -> Option<(i64, i64)> {
+    let (mut x, mut y) = a;
+    for _ in 0..steps {
+        if !legal(index, x, y, d.0, d.1) {
+            return None;
+        }
+        x += d.0;
+        y += d.1;
+    }
+    Some((x, y))
+}

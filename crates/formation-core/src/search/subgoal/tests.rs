@@ -1,0 +1,113 @@
+//! The subgoal graph's query against Dijkstra on the mask.
+use super::query::walk;
+use super::sweep::{legal, CARDINALS, DIAGONALS};
+use super::*;
+use crate::grid::OccupancyGrid;
+use crate::obstacles::ObstacleMap;
+use nalgebra::Point2;
+
+/// Octile distances from `s` on the mask (8-connected, no corner cutting), by Dijkstra.
+fn dijkstra(index: &SearchIndex, s: (i64, i64)) -> Vec<f64> {
+    let (w, h) = (index.width as i64, index.height as i64);
+    let mut dist = vec![f64::INFINITY; (w * h) as usize];
+    let mut done = vec![false; (w * h) as usize];
+    dist[(s.1 * w + s.0) as usize] = 0.0;
+    loop {
+        let Some(u) = (0..dist.len())
+            .filter(|&i| !done[i] && dist[i].is_finite())
+            .min_by(|&a, &b| dist[a].total_cmp(&dist[b]))
+        else {
+            return dist;
+        };
+        done[u] = true;
+        let (x, y) = (u as i64 % w, u as i64 / w);
+        for (dx, dy) in CARDINALS.iter().chain(DIAGONALS.iter()) {
+            if legal(index, x, y, *dx, *dy) {
+                let v = ((y + dy) * w + x + dx) as usize;
+                let d = dist[u] + octile((0, 0), (*dx, *dy));
+                if d < dist[v] {
+                    dist[v] = d;
+                }
+            }
+        }
+    }
+}
+
+/// The graph search finds a path exactly when the mask connects the cells, and its refined
+/// cell path is made of legal straight runs of exactly the octile optimum's length.
+#[test]
+fn graph_paths_are_octile_optimal_on_random_maps() {
+    let mut seed = 0x2545_f491_4f6c_dd1du64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let mut checked = 0;
+    // A map narrower than a word and one wider than a word (the stop bits' word boundaries),
+    // with no landmarks, a few and the most.
+    for ((w, h), sources, landmarks) in [
+        ((24usize, 20usize), 12, 0),
+        ((24, 20), 12, 3),
+        ((70, 66), 3, 8),
+        ((130, 20), 3, 2),
+    ] {
+        for density in [10u64, 25, 40] {
+            for _ in 0..3 {
+                let cells: Vec<bool> = (0..w * h).map(|_| next() % 100 < density).collect();
+                let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+                let map = ObstacleMap::new(&grid);
+                let (index, _) = SearchIndex::prepare(&map, 0.0).unwrap();
+                let (graph, _) = SubgoalGraph::build(&index, Some(landmarks));
+                assert_eq!(graph.landmark_count(), landmarks.min(graph.subgoal_count()));
+                let mut state = SubgoalState::default();
+                state.ensure(&graph);
+                let free: Vec<(usize, usize)> = (0..w * h)
+                    .filter(|&i| !cells[i])
+                    .map(|i| (i % w, i / w))
+                    .collect();
+                for _ in 0..sources {
+                    let s = free[next() as usize % free.len()];
+                    let dist = dijkstra(&index, (s.0 as i64, s.1 as i64));
+                    for _ in 0..12 {
+                        let t = free[next() as usize % free.len()];
+                        let mut out = Vec::new();
+                        let mut exp = 0;
+                        let outcome = state.run(&index, &graph, s, t, u64::MAX, &mut exp, &mut out);
+                        let best = dist[t.1 * w + t.0];
+                        match outcome {
+                            SubgoalOutcome::Found => {
+                                assert_eq!(out.first(), Some(&s));
+                                assert_eq!(out.last(), Some(&t));
+                                let mut len = 0.0;
+                                for p in out.windows(2) {
+                                    let (a, b) = (
+                                        (p[0].0 as i64, p[0].1 as i64),
+                                        (p[1].0 as i64, p[1].1 as i64),
+                                    );
+                                    let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+                                    assert!(dx == 0 || dy == 0 || dx.abs() == dy.abs());
+                                    let steps = dx.abs().max(dy.abs());
+                                    assert!(walk(&index, a, (dx.signum(), dy.signum()), steps)
+                                        .is_some());
+                                    len += octile(a, b);
+                                }
+                                assert!(
+                                    (len - best).abs() < 1e-9,
+                                    "{s:?} -> {t:?}: {len} vs optimum {best}"
+                                );
+                                checked += 1;
+                            }
+                            SubgoalOutcome::NoPath => {
+                                assert!(best.is_infinite(), "{s:?} -> {t:?}: missed {best}")
+                            }
+                            SubgoalOutcome::Budget => panic!("no budget was set"),
+                        }
+                    }
+                }
+            }
+        }
+    }
+    assert!(checked > 1000, "only {checked} connected pairs");
+}
