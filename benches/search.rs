@@ -10,8 +10,10 @@
 //! Problems: per map, the 50 problems of the 5 longest buckets of its scenario. Maps: street
 //! (`Berlin_0_256`, `Berlin_0_512`), room (`32room_000`, `8room_000`), random (`random512-10-0`,
 //! `random512-40-0`), maze (`maze512-1-0`, `maze512-32-0`), game (`dao/brc202d`, `dao/den312d`).
-//! The shared set is read from `../shared/data/movingai`; `8room_000`, `random512-40-0` and
-//! `maze512-32-0` from the directory named by the environment variable `FORMATION_EXTRA_MAPS`
+//! Held out (other seeds and sizes of the synthetic classes, used to tune nothing):
+//! `random512-40-1`, `16room_000`, `maze512-16-0`.
+//! The shared set is read from `../shared/data/movingai`; `8room_000`, `random512-40-0`,
+//! `maze512-32-0` and the held-out maps from the directory named by the environment variable `FORMATION_EXTRA_MAPS`
 //! (laid out as `maps/<set>/` and `scen/<set>/`, as `cargo run --example gen_maps` writes it).
 //! A map whose files are missing is skipped with a printed `SKIP` line.
 //! Run as a test (`cargo test --all-targets`, no `--bench` argument) it does only `den312d`.
@@ -19,8 +21,11 @@
 //! `FORMATION_BENCH_PLANNERS=polyanya,pathfinding_astar` to the planners named.
 //!
 //! Planners (every row of ours is search + Algorithm 1, [`SearchWorkspace::reduce_path`]):
-//! - `ours_default_alg1`: [`SearchOptions::default`] (jump point search on the clearance mask);
+//! - `ours_default_alg1`: [`SearchOptions::default`] ([`Children::Auto`]: the subgoal graph where
+//!   it is sparse, the jump search elsewhere; the `MEMORY` line names the policy it chose);
 //! - `ours_subgoal_alg1`: the subgoal-graph policy ([`Children::Subgoal`]), otherwise default;
+//! - `ours_jps_alg1`: jump point search on the clearance mask ([`Children::Jps`]), otherwise
+//!   default;
 //! - `ours_ring_k4_alg1`: the paper's ring children with `k = 4`, otherwise default (skipped,
 //!   with a note, while it is the same options as the default);
 //! - `ours_compass_k8_alg1`: the paper's compass children with `k = 8`, otherwise default;
@@ -74,7 +79,7 @@ enum Source {
     Extra,
 }
 
-const MAPS: [(Source, &str, &str); 10] = [
+const MAPS: [(Source, &str, &str); 13] = [
     (Source::Shared, "street", "Berlin_0_256"),
     (Source::Shared, "street", "Berlin_0_512"),
     (Source::Shared, "room", "32room_000"),
@@ -85,6 +90,10 @@ const MAPS: [(Source, &str, &str); 10] = [
     (Source::Extra, "maze", "maze512-32-0"),
     (Source::Shared, "dao", "brc202d"),
     (Source::Shared, "dao", "den312d"),
+    // Held out: other seeds and sizes of the synthetic classes, not used to tune anything.
+    (Source::Extra, "random", "random512-40-1"),
+    (Source::Extra, "room", "16room_000"),
+    (Source::Extra, "maze", "maze512-16-0"),
 ];
 
 /// Problems per map: those of the longest `LONGEST_BUCKETS` buckets.
@@ -514,6 +523,10 @@ fn bench_search(c: &mut Criterion) {
         children: Children::Subgoal,
         ..SearchOptions::default()
     };
+    let jump = SearchOptions {
+        children: Children::Jps,
+        ..SearchOptions::default()
+    };
     if ring_k4 == default {
         println!("NOTE ours_ring_k4_alg1 is SearchOptions::default() today: reported as ours_default_alg1");
     }
@@ -542,17 +555,24 @@ fn bench_search(c: &mut Criterion) {
         let map = timed_build(cn, "ours_obstacle_map", || ObstacleMap::new(&case.grid));
         let new_ws = || SearchWorkspace::new(w, h).expect("a Moving AI map fits a workspace");
         let first = timed_build(cn, "ours_workspace", new_ws);
-        let mut wss = [first, new_ws(), new_ws(), new_ws(), new_ws()];
+        let mut wss = [first, new_ws(), new_ws(), new_ws(), new_ws(), new_ws()];
         // What the default and the subgoal policy prepare once per map and clearance, timed apart
         // (a query prepares it lazily otherwise).
         for (i, opts, name) in [
             (0, &default, "ours_default_prepare"),
             (4, &subgoal, "ours_subgoal_prepare"),
+            (5, &jump, "ours_jps_prepare"),
         ] {
             let ws = &mut wss[i];
             timed_build(cn, name, || ws.prepare(&map, opts)).expect("prepare");
+            let policy = if ws.subgoal_graph().is_some() {
+                "subgoal"
+            } else {
+                "jps"
+            };
+            let landmarks = ws.subgoal_graph().map_or(0, |g| g.landmark_count());
             println!(
-                "MEMORY map={cn} planner={name} bytes_per_cell={:.1}",
+                "MEMORY map={cn} planner={name} bytes_per_cell={:.1} policy={policy} landmarks={landmarks}",
                 ws.bytes() as f64 / (w * h) as f64
             );
         }
@@ -568,7 +588,7 @@ fn bench_search(c: &mut Criterion) {
         let ps = &case.problems;
         let ends: Vec<_> = ps.iter().map(|p| (cell(p.start), cell(p.goal))).collect();
 
-        let [ws1, ws2, ws3, ws4, ws5] = &mut wss;
+        let [ws1, ws2, ws3, ws4, ws5, ws6] = &mut wss;
         let mut planners: Vec<(&str, Planner<'_>)> = vec![(
             "ours_default_alg1",
             Box::new(|i| ours(&map, ws1, &ps[i], &default)),
@@ -582,6 +602,10 @@ fn bench_search(c: &mut Criterion) {
         planners.push((
             "ours_subgoal_alg1",
             Box::new(|i| ours(&map, ws5, &ps[i], &subgoal)),
+        ));
+        planners.push((
+            "ours_jps_alg1",
+            Box::new(|i| ours(&map, ws6, &ps[i], &jump)),
         ));
         planners.push((
             "ours_compass_k8_alg1",

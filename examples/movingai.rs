@@ -5,8 +5,10 @@
 //!     [--clearance-m X] [--smooth-radius-m R] [--dump <file.jsonl>]
 //! ```
 //!
-//! `--planner` chooses the child policy: `jps` (the default: jump point search on the clearance
-//! mask), `subgoal` (A* on the simple subgoal graph of the mask), `ring` and `compass` (the paper's loose A* with step `--k`), `exact` (8-connected A*,
+//! `--planner` chooses the child policy: `auto` (the default, `Children::Auto`: the subgoal graph
+//! where it is sparse, else the jump search), `jps` (jump point search on the clearance mask),
+//! `subgoal` (A* with landmark bounds on the subgoal graph of the mask), `ring` and `compass`
+//! (the paper's loose A* with step `--k`), `exact` (8-connected A*,
 //! `SearchOptions::exact_8_connected`). `--help` lists every option.
 //!
 //! Loads the map the scenario names (next to the scen file, or in `../maps/<set>/` as the
@@ -57,14 +59,14 @@ struct Args {
 }
 
 const USAGE: &str =
-    "usage: movingai <path/to/x.map.scen> [--planner jps|subgoal|ring|compass|exact] [--k K]
+    "usage: movingai <path/to/x.map.scen> [--planner auto|jps|subgoal|ring|compass|exact] [--k K]
     [--clearance-m X] [--euclidean] [--weight W] [--no-goal-stop] [--compass] [--block-pruning]
     [--smooth-radius-m R] [--dump <file.jsonl>] [--help]";
 
 fn parse_args() -> Result<Args, String> {
     let mut it = std::env::args().skip(1);
     let mut scen = None;
-    let mut planner = String::from("jps");
+    let mut planner = String::from("auto");
     let (mut smooth_radius_m, mut dump) = (None, None);
     let mut block_pruning = SearchOptions::default().block_pruning;
     let defaults = SearchOptions::default();
@@ -152,6 +154,7 @@ fn main() -> ExitCode {
 fn run(args: &Args) -> Result<(), String> {
     let problems = load_scenario(&args.scen).map_err(|e| e.to_string())?;
     let children = match args.planner.as_str() {
+        "auto" => args.compass.unwrap_or(Children::Auto),
         "jps" => args.compass.unwrap_or(Children::Jps),
         "ring" => Children::Ring,
         "compass" => Children::Compass,
@@ -159,7 +162,7 @@ fn run(args: &Args) -> Result<(), String> {
         "exact" => Children::Ring,
         other => {
             return Err(format!(
-                "unknown planner {other:?} (expected jps, subgoal, ring, compass or exact)"
+                "unknown planner {other:?} (expected auto, jps, subgoal, ring, compass or exact)"
             ))
         }
     };

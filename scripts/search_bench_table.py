@@ -16,14 +16,17 @@ PEERS = ["pathfinding_astar", "grid_pathfinding_jps", "polyanya"]
 
 
 def parse(lines):
-    rows, order, builds, current = {}, [], {}, None
+    rows, order, builds, memory, current = {}, [], {}, {}, None
     for line in lines:
-        m = re.match(r"(RATIO|TIME|BUILD) map=(\S+) planner=(\S+) (.*)", line)
+        m = re.match(r"(RATIO|TIME|BUILD|MEMORY) map=(\S+) planner=(\S+) (.*)", line)
         if m:
             kind, mp, pl, rest = m.groups()
             fields = dict(kv.split("=") for kv in rest.split())
             if kind == "BUILD":
                 builds.setdefault(mp, {})[pl] = float(fields["ms"])
+                continue
+            if kind == "MEMORY":
+                memory.setdefault(mp, {})[pl] = fields
                 continue
             if (mp, pl) not in rows:
                 rows[(mp, pl)] = {}
@@ -40,7 +43,7 @@ def parse(lines):
             value = float(m.group(1)) * UNITS[m.group(2)]
             rows.setdefault((mp, pl), {})["crit_us"] = value / int(n)
             current = None
-    return rows, order, builds
+    return rows, order, builds, memory
 
 
 def fmt_us(us):
@@ -48,7 +51,7 @@ def fmt_us(us):
 
 
 def main():
-    rows, order, builds = parse(open(sys.argv[1], encoding="utf-8"))
+    rows, order, builds, memory = parse(open(sys.argv[1], encoding="utf-8"))
     print("| map | planner | median/query | criterion mean/query | vs A* | vs JPS | vs polyanya "
           "| length ratio median / max | solved |")
     print("|---|---|---:|---:|---:|---:|---:|---:|---:|")
@@ -73,6 +76,18 @@ def main():
     for mp, b in builds.items():
         print(f"| {mp} | " + " | ".join(f"{b.get(k, float('nan')):.1f}" for k in
                                        ["ours_obstacle_map", "ours_workspace", "grid_pathfinding_jps", "polyanya"]) + " |")
+
+    print()
+    print("| map | prepare (ms): default / subgoal / jps | bytes per cell: default / subgoal / jps "
+          "| default's policy | landmarks |")
+    print("|---|---:|---:|---|---:|")
+    for mp, mem in memory.items():
+        b = builds.get(mp, {})
+        names = ["ours_default_prepare", "ours_subgoal_prepare", "ours_jps_prepare"]
+        prep = " / ".join(f"{b[n]:.1f}" if n in b else "-" for n in names)
+        bpc = " / ".join(mem[n]["bytes_per_cell"] if n in mem else "-" for n in names)
+        d = mem.get("ours_default_prepare", {})
+        print(f"| {mp} | {prep} | {bpc} | {d.get('policy', '-')} | {d.get('landmarks', '-')} |")
 
 
 if __name__ == "__main__":
