@@ -285,7 +285,8 @@ pub struct SearchWorkspace {
     index: Option<SearchIndex>,
     jps: jps::JpsState,
     jps_cells: Vec<(usize, usize)>,
-    /// The subgoal graph of `index`, built on the first [`Children::Subgoal`] query.
+    /// The subgoal graph of `index`, built on the first [`Children::Subgoal`] or
+    /// [`Children::Auto`] query.
     subgoals: Option<SubgoalGraph>,
     subgoal: subgoal::SubgoalState,
     /// The (map id, clearance bits) whose graph [`Children::Auto`] found too dense.
@@ -342,9 +343,11 @@ impl SearchWorkspace {
         })
     }
 
-    /// Allocates now what queries with `opts` on `map` would allocate on first use: the default
-    /// policy's index (prepared for `map` and `opts.clearance_m` unless already held) and state,
-    /// or the lattice buffers. Returns the index's preparation cost when one was built.
+    /// Allocates now what queries with `opts` on `map` would allocate on first use: the prepared
+    /// policies' index (for `map` and `opts.clearance_m` unless already held), the subgoal graph
+    /// ([`Children::Subgoal`], and [`Children::Auto`], which decides here) and their state, or
+    /// the lattice buffers. Returns what was built and its cost (index and graph summed; for
+    /// `Auto` on a dense map that includes the graph it built and dropped).
     ///
     /// Errors: bad options, [`PlanError::WorkspaceMismatch`].
     pub fn prepare(
@@ -493,7 +496,8 @@ impl SearchWorkspace {
         Some(stats)
     }
 
-    /// The subgoal graph cached by the last [`Children::Subgoal`] query, if any.
+    /// The subgoal graph cached by the last [`Children::Subgoal`] or [`Children::Auto`] query,
+    /// if any (none when `Auto` found it dense).
     pub fn subgoal_graph(&self) -> Option<&SubgoalGraph> {
         self.subgoals.as_ref()
     }
