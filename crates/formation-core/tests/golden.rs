@@ -110,7 +110,9 @@ fn digests_repeat_within_a_run() {
 // tightening (issue 10): different, shorter way-points. Scenario A updated when formations searched
 // their reference with the default (jump) search and re-spacing got a derived allowance (issue 9,
 // branch issue9-routes): R3's drop-back is shallower; shapes and adjusted robots unchanged.
+// den312d updated again when the default became `Children::Auto` (the subgoal graph with landmark
+// bounds there; Berlin keeps the jump search): another octile-optimal cell path.
 const GOLDEN_A: (usize, u64) = (8712, 7033856822745449668);
 const GOLDEN_B: (usize, u64) = (7794, 16951084097121352256);
-const GOLDEN_DEN312D: (usize, u64) = (158, 12590921860856487459);
+const GOLDEN_DEN312D: (usize, u64) = (160, 11917760856271999050);
 const GOLDEN_BERLIN_256: (usize, u64) = (160, 17675208866787009506);

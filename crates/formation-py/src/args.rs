@@ -134,6 +134,7 @@ pub(crate) fn search_options(
     max_expansions: u64,
 ) -> PyResult<SearchOptions> {
     let children = match children {
+        "auto" => Children::Auto,
         "jps" => Children::Jps,
         "subgoal" => Children::Subgoal,
         "ring" => Children::Ring,
@@ -142,7 +143,7 @@ pub(crate) fn search_options(
             return Err(invalid(
                 py,
                 format!(
-                    "children must be 'jps' (the default), 'subgoal', 'ring' or 'compass', got {other:?}"
+                    "children must be 'auto' (the default), 'jps', 'subgoal', 'ring' or 'compass', got {other:?}"
                 ),
             ))
         }

@@ -117,7 +117,7 @@ impl Planner {
     }
 
     /// The loose A* (and Algorithm 1 with `reduce=True`): way-points `(N, 2)` and statistics.
-    #[pyo3(signature = (start, goal, *, k = 4, children = "jps", heuristic = "case1", turning_radius_m = 1.0,
+    #[pyo3(signature = (start, goal, *, k = 4, children = "auto", heuristic = "case1", turning_radius_m = 1.0,
         heuristic_weight = 1.0, clearance_m = 0.0, goal_visibility_stop = true, reduce_k = true,
         max_expansions = 10_000_000, start_heading_rad = None, reduce = true))]
     #[allow(clippy::too_many_arguments)]
@@ -167,7 +167,7 @@ impl Planner {
     /// `search` for many queries on a pool of `threads` threads (default: one per core), with
     /// the GIL released once for the whole batch. Returns one entry per query, in order: a
     /// `(waypoints, stats)` tuple, or the `FormationError` instance that query raised.
-    #[pyo3(signature = (starts, goals, *, threads = None, k = 4, children = "jps", heuristic = "case1",
+    #[pyo3(signature = (starts, goals, *, threads = None, k = 4, children = "auto", heuristic = "case1",
         turning_radius_m = 1.0, heuristic_weight = 1.0, clearance_m = 0.0, goal_visibility_stop = true,
         reduce_k = true, max_expansions = 10_000_000, reduce = true))]
     #[allow(clippy::too_many_arguments)]
@@ -238,7 +238,7 @@ impl Planner {
     /// and `search` statistics.
     #[pyo3(signature = (start, goal, *, turning_radius_m = 1.0, min_turning_radius_m = 0.1, radius_reduction = 0.8,
         clearance_m = 0.0, v_max_mps = 0.5, omega_max_radps = 1.0, a_max_mps2 = 0.5, constant_speed_mps = None,
-        dt_s = 0.05, k = 4, children = "jps", heuristic = "case1", max_expansions = 10_000_000))]
+        dt_s = 0.05, k = 4, children = "auto", heuristic = "case1", max_expansions = 10_000_000))]
     #[allow(clippy::too_many_arguments)]
     fn plan<'py>(
         &self,
@@ -326,7 +326,7 @@ impl Planner {
 
     /// `plan_formation` on this planner's map (same options and result).
     #[pyo3(signature = (formation, start, goal, *, margin_m = 0.05, dt_s = 0.05, blend = "cubic",
-        turning_radius_m = 1.0, min_turning_radius_m = 0.1, k = 4, children = "ring", max_expansions = 10_000_000))]
+        turning_radius_m = 1.0, min_turning_radius_m = 0.1, k = 4, children = "auto", max_expansions = 10_000_000))]
     #[allow(clippy::too_many_arguments)]
     fn plan_formation(
         &self,
