@@ -58,6 +58,63 @@ pub fn reduce_waypoints(
     Ok(n - write)
 }
 
+/// Algorithm 1's sweep over a polyline given as runs `(from, to, steps)`: each run is a
+/// collision-free segment whose `steps - 1` evenly spaced interior points may become way-points
+/// too (a grid path's runs of cells: it turns where its runs meet, often in open space, and the
+/// pulled path may leave a run anywhere along it). The kept way-points go to `out`.
+///
+/// Per run: if the anchor sees the run's end, the run is skipped; otherwise a bisection finds a
+/// point `q` of the run that the anchor sees while the next point is hidden, and `q` becomes the
+/// anchor (the rest of the run is input). So every segment of the result was tested free or lies
+/// on an input run, the result is never longer (triangle inequality), and a run costs
+/// `1 + log2(steps)` segment tests at most. Allocates nothing once `out` has room.
+pub(crate) fn reduce_runs_into(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    start: Point2<f64>,
+    runs: impl Iterator<Item = (Point2<f64>, Point2<f64>, usize)>,
+    out: &mut Vec<Point2<f64>>,
+) -> Result<(), PlanError> {
+    check_non_negative("clearance_m", clearance_m)?;
+    out.clear();
+    out.push(start);
+    let (mut anchor, mut current) = (start, start);
+    for (from, to, steps) in runs {
+        if to == from || steps == 0 {
+            continue;
+        }
+        let at = |k: usize| {
+            if k >= steps {
+                to
+            } else {
+                from + (to - from) * (k as f64 / steps as f64)
+            }
+        };
+        if current == anchor || map.segment_is_free(anchor, to, clearance_m) {
+            // From the anchor itself the run is input; otherwise the anchor sees its end.
+            current = to;
+            continue;
+        }
+        // The anchor sees point 0 (`current`) and not point `steps`: bisect.
+        let (mut seen, mut hidden) = (0, steps);
+        while hidden - seen > 1 {
+            let mid = seen + (hidden - seen) / 2;
+            if map.segment_is_free(anchor, at(mid), clearance_m) {
+                seen = mid;
+            } else {
+                hidden = mid;
+            }
+        }
+        anchor = at(seen);
+        out.push(anchor);
+        current = to;
+    }
+    if current != anchor {
+        out.push(current);
+    }
+    Ok(())
+}
+
 /// Moves interior way-points onto obstacle corners where that shortens the path: our addition
 /// after Algorithm 1 (DESIGN.md section 4), used by the default search. A path through cell
 /// centres bends a little before each obstacle corner it rounds; the shortest path grazes the

@@ -10,22 +10,46 @@
 //!   the goal point are tested too.
 //! - *Length.* Jump point search returns an optimal path of the 8-connected grid without corner
 //!   cutting (the Moving AI rules); Algorithm 1 never lengthens a path. So with no clearance and
-//!   endpoints at cell centres the planned length is at most the octile optimum.
+//!   endpoints at cell centres the planned length is at most the octile optimum. Costs are kept
+//!   exactly, as counts of straight and diagonal steps (`g = straight + diagonal * sqrt 2`).
+//! - *Intermediate diagonal cells* (Harabor and Grastien 2014): where a cell `c` of a diagonal
+//!   jump has a straight jump point, plain JPS would queue `c` and, on expanding it, scan the same
+//!   two lines again. Here `c`, if not reached before, is expanded at once (its cost and direction
+//!   recorded and marked `VIA`, not queued) and the diagonal goes on. A `VIA` cell reached better
+//!   later is queued as usual and its expansion then takes all 8 directions, so everything its
+//!   first expansion reached is reached better too; a cell reached before stops the diagonal as in
+//!   plain JPS. So the search still expands every cell with its least cost, in `f` order.
 //! - *Completeness.* If the jump search finds nothing, or an endpoint's cell is not in the mask,
-//!   or a tested segment fails, the exact 8-connected lattice search (`k = 1`, ring children,
-//!   every edge tested exactly) runs instead; it is complete for the cell graph. The stats say
-//!   so ([`super::SearchStats::fallback`]).
+//!   or a tested segment fails, or a cost passes `2^28 - 1` steps of a kind (beyond any path on
+//!   a map of at most [`crate::grid::MAX_CELLS`] cells), the exact 8-connected lattice search (`k = 1`, ring children, every
+//!   edge tested exactly) runs instead; it is complete for the cell graph. The stats say so
+//!   ([`super::SearchStats::fallback`]).
 //!
-//! Memory: 12 bytes per cell (`g` and a stamp that also holds the direction of the parent), an
-//! open list of 16-byte entries with room for a sixteenth of the cells and a stack for a 256th
-//! (both grow only past that, once), and the index's 2 bits per cell.
+//! Memory: 8 bytes per cell (one word: the cost, the direction of the move that reached the
+//! cell and two flags, so a visit touches one cache line) and a bit per cell saying which words
+//! this search wrote (it stays in cache, and clearing it per query is cheap), an open list of 16-byte
+//! entries with room for a sixteenth of the cells and a stack for a 256th (both grow only past
+//! that, once), and the index's 2 bits per cell.
 
 use super::index::SearchIndex;
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::f64::consts::SQRT_2;
 
-/// The 8 directions, counter-clockwise from east; the index is what a stamp stores.
+/// Bits of each step count in a cell word.
+const STEP_BITS: u32 = 28;
+/// The largest count of straight (or of diagonal) steps a cost can hold.
+const STEP_MAX: u64 = (1 << STEP_BITS) - 1;
+/// The cost bits of a cell word.
+const COST_MASK: u64 = (1 << (2 * STEP_BITS)) - 1;
+/// Where the direction (3 bits) starts in a cell word.
+const DIR_SHIFT: u32 = 2 * STEP_BITS;
+/// Cell-word bit: the cell was expanded.
+const CLOSED: u64 = 1 << (DIR_SHIFT + 3);
+/// Cell-word bit: an intermediate diagonal cell expanded during a diagonal jump.
+const VIA: u64 = 1 << (DIR_SHIFT + 4);
+
+/// The 8 directions, counter-clockwise from east; the index is what a cell word stores.
 const DIRS: [(i64, i64); 8] = [
     (1, 0),
     (1, 1),
@@ -37,56 +61,75 @@ const DIRS: [(i64, i64); 8] = [
     (1, -1),
 ];
 
-/// An open-list entry, 16 bytes. `g` only breaks ties (deeper first). No stale check is needed
-/// beyond "closed": with a consistent heuristic an improved entry always pops before the old one.
-#[derive(Debug, Clone, Copy)]
-struct Open {
-    f: f64,
-    g: f32,
-    node: u32,
+/// An exact octile cost: `straight + diagonal * sqrt 2` cells, packed as `diagonal << 28 |
+/// straight` (each count at most [`STEP_MAX`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+struct Cost(u64);
+
+impl Cost {
+    const ZERO: Cost = Cost(0);
+
+    #[inline]
+    fn straight(self) -> u64 {
+        self.0 & STEP_MAX
+    }
+
+    #[inline]
+    fn diagonal(self) -> u64 {
+        self.0 >> STEP_BITS
+    }
+
+    #[inline]
+    fn cells(self) -> f64 {
+        self.straight() as f64 + self.diagonal() as f64 * SQRT_2
+    }
+
+    /// This cost plus `steps` moves in direction `dir`; `None` past [`STEP_MAX`].
+    #[inline]
+    fn plus(self, dir: usize, steps: usize) -> Option<Cost> {
+        let (s, d) = if dir % 2 == 1 {
+            (self.straight(), self.diagonal() + steps as u64)
+        } else {
+            (self.straight() + steps as u64, self.diagonal())
+        };
+        (s <= STEP_MAX && d <= STEP_MAX).then_some(Cost(d << STEP_BITS | s))
+    }
 }
 
-impl PartialEq for Open {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for Open {}
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Open {
-    /// `BinaryHeap` pops the greatest: smallest `f`, then largest `g`, then smallest node.
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .f
-            .total_cmp(&self.f)
-            .then(self.g.total_cmp(&other.g))
-            .then(other.node.cmp(&self.node))
-    }
+/// An open-list entry, 16 bytes, ordered as one integer: `f`, then `g` (larger first: deeper
+/// first), then the node. `f` and `g` are non-negative, so their IEEE bit patterns order as
+/// integers. No stale check is needed beyond "closed": with a consistent heuristic an improved
+/// entry always pops before the old one.
+#[inline]
+fn open_key(f: f64, g: f64, node: u32) -> Reverse<u128> {
+    let deeper_first = !(g as f32).to_bits();
+    Reverse((f.to_bits() as u128) << 64 | (deeper_first as u128) << 32 | node as u128)
 }
 
 /// The jump search's per-cell state, sized for one map.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct JpsState {
-    g: Vec<f64>,
-    /// `generation << 4 | closed << 3 | direction of the move that reached the cell`.
-    stamp: Vec<u32>,
-    generation: u32,
-    open: BinaryHeap<Open>,
+    /// Per cell: `VIA | CLOSED | direction << DIR_SHIFT | cost`; valid only where `seen`.
+    cell: Vec<u64>,
+    /// One bit per cell: reached in this search. Small enough to stay in cache, so testing a
+    /// cell that was not reached costs no miss on `cell`.
+    seen: Vec<u64>,
+    /// The range of `seen` words set in this search (cleared by the next one).
+    dirty: (usize, usize),
+    open: BinaryHeap<Reverse<u128>>,
     /// Cells reached with the same `f` as the cell being expanded: that is the minimum, so they
     /// are expanded next without going through the heap (with a consistent heuristic any order
     /// among the minimal cells keeps the search optimal).
     now: Vec<u32>,
+    /// A cost passed [`STEP_MAX`]: the search gives up (the caller falls back).
+    overflow: bool,
 }
 
 /// Outcome of one jump search.
 pub(crate) enum JpsOutcome {
     /// Cells of the path, goal first (reversed), in `out`.
     Found,
-    /// The open list emptied.
+    /// The open list emptied (or a cost overflowed: the caller's fallback answers).
     NoPath,
     /// More than the budget of expansions.
     Budget,
@@ -94,40 +137,74 @@ pub(crate) enum JpsOutcome {
 
 impl JpsState {
     pub fn ensure(&mut self, cells: usize) {
-        if self.g.len() != cells {
-            self.g = vec![0.0; cells];
-            self.stamp = vec![0; cells];
-            self.generation = 0;
+        if self.cell.len() != cells {
+            self.cell = vec![0; cells];
+            self.seen = vec![0; cells.div_ceil(64)];
+            self.dirty = (usize::MAX, 0);
             self.open = BinaryHeap::with_capacity((cells / 16).max(64));
             self.now = Vec::with_capacity((cells / 256).max(64));
         }
     }
 
     pub fn bytes(&self) -> usize {
-        self.g.capacity() * 8
-            + self.stamp.capacity() * 4
-            + self.open.capacity() * std::mem::size_of::<Open>()
+        self.cell.capacity() * 8
+            + self.seen.capacity() * 8
+            + self.open.capacity() * std::mem::size_of::<Reverse<u128>>()
             + self.now.capacity() * 4
     }
 
-    fn next_generation(&mut self) {
-        self.generation += 1;
-        if self.generation >= 1 << 27 {
-            self.stamp.fill(0);
-            self.generation = 1;
+    fn clear(&mut self) {
+        let (lo, hi) = self.dirty;
+        if lo <= hi {
+            self.seen[lo..=hi].fill(0);
         }
+        self.dirty = (usize::MAX, 0);
         self.open.clear();
         self.now.clear();
+        self.overflow = false;
+    }
+
+    /// Cell `n`'s word if it was reached in this search.
+    #[inline]
+    fn word(&self, n: usize) -> Option<u64> {
+        (self.seen[n / 64] >> (n % 64) & 1 == 1).then(|| self.cell[n])
     }
 
     #[inline]
-    fn seen(&self, n: usize) -> bool {
-        self.stamp[n] >> 4 == self.generation
+    fn set(&mut self, n: usize, flags: u64, dir: usize, g: Cost) {
+        let i = n / 64;
+        self.seen[i] |= 1 << (n % 64);
+        self.dirty = (self.dirty.0.min(i), self.dirty.1.max(i));
+        self.cell[n] = flags | (dir as u64) << DIR_SHIFT | g.0;
     }
 
+    /// Records cost `g` for cell `j` reached by `steps` moves in direction `dir` from a cell of
+    /// cost `from`, if that improves it, and queues it (`h` its heuristic): into `now` when its
+    /// `f` equals the current minimum `f_min`.
     #[inline]
-    fn closed(&self, n: usize) -> bool {
-        self.seen(n) && self.stamp[n] & 8 != 0
+    #[allow(clippy::too_many_arguments)]
+    fn relax(&mut self, j: usize, from: Cost, dir: usize, steps: usize, f_min: f64, h: f64) {
+        let Some(g) = from.plus(dir, steps) else {
+            self.overflow = true;
+            return;
+        };
+        let gl = g.cells();
+        // A `VIA` cell reached better keeps the mark: its expansion then takes all 8
+        // directions, so the children of its eager expansion are reached better too.
+        let mut via = 0;
+        if let Some(old) = self.word(j) {
+            if old & CLOSED != 0 || gl >= Cost(old & COST_MASK).cells() {
+                return;
+            }
+            via = old & VIA;
+        }
+        self.set(j, via, dir, g);
+        let f = gl + h;
+        if f <= f_min {
+            self.now.push(j as u32);
+        } else {
+            self.open.push(open_key(f, gl, j as u32));
+        }
     }
 
     /// Jump point search from cell `s` to cell `t` on `index`; on success the cells of the path
@@ -142,28 +219,31 @@ impl JpsState {
         out: &mut Vec<(usize, usize)>,
     ) -> JpsOutcome {
         let w = index.width;
-        self.next_generation();
+        self.clear();
         let id = |x: usize, y: usize| y * w + x;
         let octile = |x: usize, y: usize| {
             let (dx, dy) = (x.abs_diff(t.0) as f64, y.abs_diff(t.1) as f64);
             dx.max(dy) + (SQRT_2 - 1.0) * dx.min(dy)
         };
         let start = id(s.0, s.1);
-        self.g[start] = 0.0;
-        self.stamp[start] = self.generation << 4;
+        self.set(start, 0, 0, Cost::ZERO);
         self.now.push(start as u32);
         loop {
+            if self.overflow {
+                return JpsOutcome::NoPath;
+            }
             let n = if let Some(n) = self.now.pop() {
                 n as usize
-            } else if let Some(top) = self.open.pop() {
-                top.node as usize
+            } else if let Some(Reverse(key)) = self.open.pop() {
+                key as u32 as usize
             } else {
                 break;
             };
-            if self.closed(n) {
+            let word = self.cell[n];
+            if word & CLOSED != 0 {
                 continue;
             }
-            self.stamp[n] |= 8;
+            self.cell[n] = word | CLOSED;
             *expansions += 1;
             if *expansions > max_expansions {
                 return JpsOutcome::Budget;
@@ -176,57 +256,123 @@ impl JpsState {
                     JpsOutcome::NoPath
                 };
             }
-            let d = (self.stamp[n] & 7) as usize;
-            let (dirs, count): ([usize; 8], usize) = if n == start {
-                ([0, 1, 2, 3, 4, 5, 6, 7], 8)
+            let d = (word >> DIR_SHIFT & 7) as usize;
+            let mut dirs = [0, 1, 2, 3, 4, 5, 6, 7];
+            let count = if n == start || word & VIA != 0 {
+                8
             } else if d % 2 == 1 {
-                ([d, (d + 7) % 8, (d + 1) % 8, 0, 0, 0, 0, 0], 3)
+                // Diagonal: the natural successors only (no forced ones without corner cutting).
+                dirs[..3].copy_from_slice(&[d, (d + 7) % 8, (d + 1) % 8]);
+                3
             } else {
-                (
-                    [
-                        d,
-                        (d + 1) % 8,
-                        (d + 7) % 8,
-                        (d + 2) % 8,
-                        (d + 6) % 8,
-                        0,
-                        0,
-                        0,
-                    ],
-                    5,
-                )
-            };
-            let gn = self.g[n];
-            let fn_ = gn + octile(x, y);
-            for &dir in &dirs[..count] {
-                let Some((jx, jy)) = jump(index, x, y, dir, t) else {
-                    continue;
-                };
-                let steps = jx.abs_diff(x).max(jy.abs_diff(y));
-                let gj = gn + step_cost(dir, steps);
-                let j = id(jx, jy);
-                if self.seen(j) && (self.closed(j) || gj >= self.g[j]) {
-                    continue;
+                // Straight: on from here, and to each side where it is forced (the side cell
+                // is walkable, the one behind it is not; otherwise the cells that way are
+                // reached more cheaply, or as cheaply by a diagonal first, from behind).
+                let (bx, by) = (x as i64 - DIRS[d].0, y as i64 - DIRS[d].1);
+                let mut count = 1;
+                dirs[0] = d;
+                for (side, diagonal) in [((d + 2) % 8, (d + 1) % 8), ((d + 6) % 8, (d + 7) % 8)] {
+                    let (sx, sy) = DIRS[side];
+                    if index.free(x as i64 + sx, y as i64 + sy) && !index.free(bx + sx, by + sy) {
+                        dirs[count] = diagonal;
+                        dirs[count + 1] = side;
+                        count += 2;
+                    }
                 }
-                self.g[j] = gj;
-                self.stamp[j] = self.generation << 4 | dir as u32;
-                let fj = gj + octile(jx, jy);
-                if fj <= fn_ {
-                    self.now.push(j as u32);
+                count
+            };
+            let gn = Cost(word & COST_MASK);
+            let f_min = gn.cells() + octile(x, y);
+            for &dir in &dirs[..count] {
+                let (dx, dy) = DIRS[dir];
+                if dx == 0 || dy == 0 {
+                    let Some((jx, jy)) = straight_jump(index, x, y, dir, t) else {
+                        continue;
+                    };
+                    let steps = jx.abs_diff(x).max(jy.abs_diff(y));
+                    self.relax(id(jx, jy), gn, dir, steps, f_min, octile(jx, jy));
                 } else {
-                    self.open.push(Open {
-                        f: fj,
-                        g: gj as f32,
-                        node: j as u32,
-                    });
+                    self.diagonal_jump(index, (x, y), gn, dir, t, f_min, &octile);
                 }
             }
         }
         JpsOutcome::NoPath
     }
 
-    /// Walks back from `last` to `start` along the stored directions: the parent of a jump point
-    /// is the closed cell behind it whose `g` plus the jump's cost is exactly its `g`.
+    /// The diagonal jump from `(x, y)` (cost `gn`) in direction `dir`, with intermediate cells
+    /// expanded on the way (see the module docs).
+    #[allow(clippy::too_many_arguments)]
+    #[inline]
+    fn diagonal_jump(
+        &mut self,
+        index: &SearchIndex,
+        (x, y): (usize, usize),
+        gn: Cost,
+        dir: usize,
+        t: (usize, usize),
+        f_min: f64,
+        octile: &impl Fn(usize, usize) -> f64,
+    ) {
+        let w = index.width;
+        let (dx, dy) = DIRS[dir];
+        let (hdir, vdir) = (if dx > 0 { 0 } else { 4 }, if dy > 0 { 2 } else { 6 });
+        let (mut cx, mut cy) = (x as i64, y as i64);
+        let mut steps = 0;
+        loop {
+            // No corner cutting: both orthogonal neighbours must be walkable.
+            if !(index.free(cx + dx, cy) && index.free(cx, cy + dy) && index.free(cx + dx, cy + dy))
+            {
+                return;
+            }
+            cx += dx;
+            cy += dy;
+            steps += 1;
+            let (ux, uy) = (cx as usize, cy as usize);
+            let c = uy * w + ux;
+            if (ux, uy) == t {
+                self.relax(c, gn, dir, steps, f_min, 0.0);
+                return;
+            }
+            let h = index.scan_row(ux, uy, dx > 0, (t.1 == uy).then_some(t.0));
+            let v = index.scan_col(ux, uy, dy > 0, (t.0 == ux).then_some(t.1));
+            if h.is_none() && v.is_none() {
+                continue;
+            }
+            if self.word(c).is_some() {
+                // Reached before: plain JPS (queue it if this is better, stop here).
+                self.relax(c, gn, dir, steps, f_min, octile(ux, uy));
+                return;
+            }
+            let Some(gc) = gn.plus(dir, steps) else {
+                self.overflow = true;
+                return;
+            };
+            self.set(c, VIA, dir, gc);
+            if let Some(hx) = h {
+                self.relax(
+                    uy * w + hx,
+                    gc,
+                    hdir,
+                    hx.abs_diff(ux),
+                    f_min,
+                    octile(hx, uy),
+                );
+            }
+            if let Some(vy) = v {
+                self.relax(
+                    vy * w + ux,
+                    gc,
+                    vdir,
+                    vy.abs_diff(uy),
+                    f_min,
+                    octile(ux, vy),
+                );
+            }
+        }
+    }
+
+    /// Walks back from `last` to `start` along the stored directions: the parent of a cell is
+    /// the expanded (or `VIA`) cell behind it whose cost plus the jump's is exactly its cost.
     fn trace(
         &self,
         index: &SearchIndex,
@@ -235,10 +381,14 @@ impl JpsState {
         out: &mut Vec<(usize, usize)>,
     ) -> bool {
         let w = index.width as i64;
+        let cost = |word: u64| Cost(word & COST_MASK);
         let mut n = last;
         out.push((n % index.width, n / index.width));
         while n != start {
-            let dir = (self.stamp[n] & 7) as usize;
+            let Some(word) = self.word(n) else {
+                return false;
+            };
+            let dir = (word >> DIR_SHIFT & 7) as usize;
             let (dx, dy) = DIRS[dir];
             let (x, y) = ((n as i64) % w, (n as i64) / w);
             let mut found = None;
@@ -248,7 +398,8 @@ impl JpsState {
                     break;
                 }
                 let p = (py * w + px) as usize;
-                if self.closed(p) && self.g[p] + step_cost(dir, m as usize) == self.g[n] {
+                let settled = self.word(p).filter(|pw| pw & (CLOSED | VIA) != 0);
+                if settled.is_some_and(|pw| cost(pw).plus(dir, m as usize) == Some(cost(word))) {
                     found = Some(p);
                     break;
                 }
@@ -263,18 +414,9 @@ impl JpsState {
     }
 }
 
+/// The straight jump from `(x, y)` in direction `dir` (even): the next jump point, or `None`.
 #[inline]
-fn step_cost(dir: usize, steps: usize) -> f64 {
-    if dir % 2 == 1 {
-        steps as f64 * SQRT_2
-    } else {
-        steps as f64
-    }
-}
-
-/// The jump from `(x, y)` in direction `dir`: the next jump point, or `None`.
-#[inline]
-fn jump(
+fn straight_jump(
     index: &SearchIndex,
     x: usize,
     y: usize,
@@ -289,31 +431,135 @@ fn jump(
         (0, _) => index
             .scan_col(x, y, dy > 0, (t.0 == x).then_some(t.1))
             .map(|c| (x, c)),
-        _ => {
-            let (mut cx, mut cy) = (x as i64, y as i64);
-            loop {
-                // No corner cutting: both orthogonal neighbours must be walkable.
-                if !(index.free(cx + dx, cy)
-                    && index.free(cx, cy + dy)
-                    && index.free(cx + dx, cy + dy))
-                {
-                    return None;
+        _ => None,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::OccupancyGrid;
+    use crate::obstacles::ObstacleMap;
+    use nalgebra::Point2;
+
+    /// Dijkstra on the 8-connected grid of `free` cells without corner cutting: the exact octile
+    /// optimum from `s` to every cell (an oracle sharing no code with the jump search).
+    fn dijkstra(free: &[bool], w: usize, h: usize, s: usize) -> Vec<f64> {
+        let mut dist = vec![f64::INFINITY; w * h];
+        let mut heap = BinaryHeap::new();
+        dist[s] = 0.0;
+        heap.push(Reverse((0u64, s)));
+        let ok = |x: i64, y: i64| {
+            x >= 0 && y >= 0 && x < w as i64 && y < h as i64 && free[y as usize * w + x as usize]
+        };
+        while let Some(Reverse((bits, n))) = heap.pop() {
+            let d = f64::from_bits(bits);
+            if d > dist[n] {
+                continue;
+            }
+            let (x, y) = ((n % w) as i64, (n / w) as i64);
+            for (dx, dy) in DIRS {
+                let (nx, ny) = (x + dx, y + dy);
+                if !ok(nx, ny) || (dx != 0 && dy != 0 && !(ok(x + dx, y) && ok(x, y + dy))) {
+                    continue;
                 }
-                cx += dx;
-                cy += dy;
-                let (ux, uy) = (cx as usize, cy as usize);
-                if (ux, uy) == t {
-                    return Some(t);
-                }
-                let h = index.scan_row(ux, uy, dx > 0, (t.1 == uy).then_some(t.0));
-                if h.is_some()
-                    || index
-                        .scan_col(ux, uy, dy > 0, (t.0 == ux).then_some(t.1))
-                        .is_some()
-                {
-                    return Some((ux, uy));
+                let m = ny as usize * w + nx as usize;
+                let nd = d + if dx != 0 && dy != 0 { SQRT_2 } else { 1.0 };
+                if nd < dist[m] - 1e-12 {
+                    dist[m] = nd;
+                    heap.push(Reverse((nd.to_bits(), m)));
                 }
             }
         }
+        dist
+    }
+
+    /// The cost of a jump path (goal first), checking every unit step: in the mask, straight or
+    /// diagonal runs only, no corner cutting.
+    fn walk(index: &SearchIndex, cells: &[(usize, usize)]) -> f64 {
+        let mut len = 0.0;
+        for pair in cells.windows(2) {
+            let ((bx, by), (ax, ay)) = (pair[0], pair[1]);
+            let (dx, dy) = (bx as i64 - ax as i64, by as i64 - ay as i64);
+            let steps = dx.abs().max(dy.abs());
+            assert!(steps > 0 && (dx == 0 || dy == 0 || dx.abs() == dy.abs()));
+            let (ux, uy) = (dx.signum(), dy.signum());
+            let (mut x, mut y) = (ax as i64, ay as i64);
+            for _ in 0..steps {
+                assert!(index.free(x + ux, y + uy));
+                if ux != 0 && uy != 0 {
+                    assert!(index.free(x + ux, y) && index.free(x, y + uy), "corner cut");
+                }
+                x += ux;
+                y += uy;
+            }
+            len += steps as f64 * if ux != 0 && uy != 0 { SQRT_2 } else { 1.0 };
+        }
+        len
+    }
+
+    #[test]
+    fn jump_search_cost_is_the_exact_octile_optimum_on_random_maps() {
+        let mut seed = 0x5eed_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let (mut found, mut unreachable) = (0, 0);
+        for round in 0..60 {
+            let (w, h) = (8 + (next() % 70) as usize, 8 + (next() % 70) as usize);
+            let density = [0.05, 0.2, 0.35, 0.45][round % 4];
+            let occupied: Vec<bool> = (0..w * h)
+                .map(|_| (next() % 1000) as f64 / 1000.0 < density)
+                .collect();
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &occupied).unwrap();
+            let map = ObstacleMap::new(&grid);
+            let (index, _) = SearchIndex::prepare(&map, 0.0).unwrap();
+            let free: Vec<bool> = occupied.iter().map(|o| !o).collect();
+            let mut state = JpsState::default();
+            state.ensure(w * h);
+            let free_cells: Vec<usize> = (0..w * h).filter(|&n| free[n]).collect();
+            for _ in 0..15 {
+                let s = free_cells[(next() % free_cells.len() as u64) as usize];
+                let dist = dijkstra(&free, w, h, s);
+                for _ in 0..8 {
+                    let t = free_cells[(next() % free_cells.len() as u64) as usize];
+                    let (mut expansions, mut out) = (0, Vec::new());
+                    let outcome = state.run(
+                        &index,
+                        (s % w, s / w),
+                        (t % w, t / w),
+                        u64::MAX,
+                        &mut expansions,
+                        &mut out,
+                    );
+                    match outcome {
+                        JpsOutcome::Found => {
+                            assert_eq!(out.first(), Some(&(t % w, t / w)));
+                            assert_eq!(out.last(), Some(&(s % w, s / w)));
+                            let len = walk(&index, &out);
+                            assert!(
+                                (len - dist[t]).abs() < 1e-9,
+                                "round {round}: {s} -> {t}: jump {len}, optimum {}",
+                                dist[t]
+                            );
+                            found += 1;
+                        }
+                        JpsOutcome::NoPath => {
+                            assert!(dist[t].is_infinite(), "round {round}: {s} -> {t} missed");
+                            unreachable += 1;
+                        }
+                        JpsOutcome::Budget => panic!("no budget was set"),
+                    }
+                }
+            }
+        }
+        // Both kinds of answer were exercised.
+        assert!(
+            found > 3000 && unreachable > 100,
+            "{found} found, {unreachable} unreachable"
+        );
     }
 }

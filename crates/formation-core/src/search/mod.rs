@@ -790,7 +790,23 @@ fn search_jps(
                 let exact = clearance == 0.0
                     || (1..ws.path.len()).all(|i| tested(&mut stats, ws.path[i - 1], ws.path[i]));
                 if exact {
-                    pull_taut(map, clearance, &mut ws.path)?;
+                    // String pulling that may leave a run of the jump path anywhere along it,
+                    // not only at the jump points.
+                    let centre = |&(x, y): &(usize, usize)| grid.cell_center(x, y);
+                    let cells = &ws.jps_cells;
+                    let (first, last) = (centre(&cells[cells.len() - 1]), centre(&cells[0]));
+                    let runs = std::iter::once((start, first, 1))
+                        .chain(cells.windows(2).rev().map(|pair| {
+                            let steps = pair[0]
+                                .0
+                                .abs_diff(pair[1].0)
+                                .max(pair[0].1.abs_diff(pair[1].1));
+                            (centre(&pair[1]), centre(&pair[0]), steps)
+                        }))
+                        .chain(std::iter::once((last, goal, 1)));
+                    crate::reduce::reduce_runs_into(map, clearance, start, runs, &mut ws.path)?;
+                    crate::reduce::tighten_to_corners(map, clearance, &mut ws.path)?;
+                    crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)?;
                     stats.k_succeeded = Some(1);
                     stats.length_m = crate::reduce::polyline_length(&ws.path);
                     return Ok(stats);
