@@ -209,3 +209,50 @@ pub fn tighten_to_corners(
 pub fn polyline_length(path: &[Point2<f64>]) -> f64 {
     path.windows(2).map(|s| (s[1] - s[0]).norm()).sum()
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::OccupancyGrid;
+
+    fn p(x: f64, y: f64) -> Point2<f64> {
+        Point2::new(x, y)
+    }
+
+    /// A grid path that turns in open space is pulled off the turn; one that must round an
+    /// obstacle keeps a way-point on the run, seen from the anchor; nothing gets longer and every
+    /// segment is free.
+    #[test]
+    fn runs_are_left_anywhere_along_them() {
+        // 20 x 20, a wall at x = 10 for y in 0..12.
+        let mut cells = vec![false; 400];
+        for y in 0..12 {
+            cells[y * 20 + 10] = true;
+        }
+        let grid = OccupancyGrid::new(20, 20, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let mut out = Vec::new();
+        // Open space: diagonal first, then straight; the start sees the goal's whole run.
+        let (s, turn, g) = (p(0.5, 12.5), p(6.5, 18.5), p(9.5, 18.5));
+        reduce_runs_into(
+            &map,
+            0.0,
+            s,
+            [(s, turn, 6), (turn, g, 3)].into_iter(),
+            &mut out,
+        )
+        .unwrap();
+        assert_eq!(out, vec![s, g]);
+        // Around the wall's end: up the left side, across above it, down the right side.
+        let (s, a, b, g) = (p(5.5, 2.5), p(5.5, 14.5), p(14.5, 14.5), p(14.5, 2.5));
+        let runs = [(s, a, 12), (a, b, 9), (b, g, 12)];
+        reduce_runs_into(&map, 0.0, s, runs.into_iter(), &mut out).unwrap();
+        let before = polyline_length(&[s, a, b, g]);
+        assert!(out.len() >= 3 && out[0] == s && out[out.len() - 1] == g);
+        assert!(polyline_length(&out) < before - 1.0, "{out:?}");
+        assert!(out.windows(2).all(|w| map.segment_is_free(w[0], w[1], 0.0)));
+        // A kept way-point lies on an input run, not only at its ends.
+        assert!(out[1..out.len() - 1].iter().any(|q| *q != a && *q != b));
+        assert!(reduce_runs_into(&map, -1.0, s, runs.into_iter(), &mut out).is_err());
+    }
+}

@@ -123,6 +123,8 @@ pub(crate) struct JpsState {
     now: Vec<u32>,
     /// A cost passed [`STEP_MAX`]: the search gives up (the caller falls back).
     overflow: bool,
+    /// Room for a copy of the path during the string pulling (the caller's).
+    pub scratch: Vec<nalgebra::Point2<f64>>,
 }
 
 /// Outcome of one jump search.
@@ -143,6 +145,7 @@ impl JpsState {
             self.dirty = (usize::MAX, 0);
             self.open = BinaryHeap::with_capacity((cells / 16).max(64));
             self.now = Vec::with_capacity((cells / 256).max(64));
+            self.scratch = Vec::with_capacity((cells / 64).clamp(16, 1024));
         }
     }
 
@@ -151,6 +154,7 @@ impl JpsState {
             + self.seen.capacity() * 8
             + self.open.capacity() * std::mem::size_of::<Reverse<u128>>()
             + self.now.capacity() * 4
+            + self.scratch.capacity() * std::mem::size_of::<nalgebra::Point2<f64>>()
     }
 
     fn clear(&mut self) {

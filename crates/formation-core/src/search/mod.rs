@@ -805,6 +805,18 @@ fn search_jps(
                         }))
                         .chain(std::iter::once((last, goal, 1)));
                     crate::reduce::reduce_runs_into(map, clearance, start, runs, &mut ws.path)?;
+                    // The same sweep from the goal back over the pulled path: a turn that the
+                    // forward sweep had to keep can leave its first segment anywhere too.
+                    let back = &mut ws.jps.scratch;
+                    back.clear();
+                    back.extend(ws.path.iter().rev());
+                    let res = grid.resolution_m();
+                    let runs = back.windows(2).map(|s| {
+                        let steps = ((s[1] - s[0]).norm() / res).ceil() as usize;
+                        (s[0], s[1], steps)
+                    });
+                    crate::reduce::reduce_runs_into(map, clearance, back[0], runs, &mut ws.path)?;
+                    ws.path.reverse();
                     crate::reduce::tighten_to_corners(map, clearance, &mut ws.path)?;
                     crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)?;
                     stats.k_succeeded = Some(1);
