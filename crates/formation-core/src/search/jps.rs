@@ -19,17 +19,23 @@
 //!   later is queued as usual and its expansion then takes all 8 directions, so everything its
 //!   first expansion reached is reached better too; a cell reached before stops the diagonal as in
 //!   plain JPS. So the search still expands every cell with its least cost, in `f` order.
+//! - *Successors.* A diagonally reached cell goes on diagonally and along the diagonal's two
+//!   straight parts (without corner cutting a diagonal move has no forced neighbours); a straight
+//!   one goes on straight and, on each side where the side cell is walkable and the one behind it
+//!   is not (a forced neighbour), to that side and diagonally towards it. The unit test
+//!   `jump_search_cost_is_the_exact_octile_optimum_on_random_maps` holds the cost against Dijkstra.
 //! - *Completeness.* If the jump search finds nothing, or an endpoint's cell is not in the mask,
 //!   or a tested segment fails, or a cost passes `2^28 - 1` steps of a kind (beyond any path on
-//!   a map of at most [`crate::grid::MAX_CELLS`] cells), the exact 8-connected lattice search (`k = 1`, ring children, every
-//!   edge tested exactly) runs instead; it is complete for the cell graph. The stats say so
-//!   ([`super::SearchStats::fallback`]).
+//!   a map of at most [`crate::grid::MAX_CELLS`] cells), the exact 8-connected lattice search
+//!   (`k = 1`, ring children, every edge tested exactly) runs instead; it is complete for the cell
+//!   graph. The stats say so ([`super::SearchStats::fallback`]).
 //!
 //! Memory: 8 bytes per cell (one word: the cost, the direction of the move that reached the
 //! cell and two flags, so a visit touches one cache line) and a bit per cell saying which words
-//! this search wrote (it stays in cache, and clearing it per query is cheap), an open list of 16-byte
-//! entries with room for a sixteenth of the cells and a stack for a 256th (both grow only past
-//! that, once), and the index's 2 bits per cell.
+//! this search wrote (it stays in cache, and clearing it per query is cheap), an open list of
+//! 16-byte entries with room for a sixteenth of the cells, a stack for a 256th and a path copy
+//! for a 64th (at most 1024 points; all grow only past that, once), and the index's 2 bits per
+//! cell: about 9.5 bytes per cell in all.
 
 use super::index::SearchIndex;
 use std::cmp::Reverse;
