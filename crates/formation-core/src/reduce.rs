@@ -58,6 +58,63 @@ pub fn reduce_waypoints(
     Ok(n - write)
 }
 
+/// Algorithm 1's sweep over a polyline given as runs `(from, to, steps)`: each run is a
+/// collision-free segment whose `steps - 1` evenly spaced interior points may become way-points
+/// too (a grid path's runs of cells: it turns where its runs meet, often in open space, and the
+/// pulled path may leave a run anywhere along it). The kept way-points go to `out`.
+///
+/// Per run: if the anchor sees the run's end, the run is skipped; otherwise a bisection finds a
+/// point `q` of the run that the anchor sees while the next point is hidden, and `q` becomes the
+/// anchor (the rest of the run is input). So every segment of the result was tested free or lies
+/// on an input run, the result is never longer (triangle inequality), and a run costs
+/// `1 + log2(steps)` segment tests at most. Allocates nothing once `out` has room.
+pub(crate) fn reduce_runs_into(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    start: Point2<f64>,
+    runs: impl Iterator<Item = (Point2<f64>, Point2<f64>, usize)>,
+    out: &mut Vec<Point2<f64>>,
+) -> Result<(), PlanError> {
+    check_non_negative("clearance_m", clearance_m)?;
+    out.clear();
+    out.push(start);
+    let (mut anchor, mut current) = (start, start);
+    for (from, to, steps) in runs {
+        if to == from || steps == 0 {
+            continue;
+        }
+        let at = |k: usize| {
+            if k >= steps {
+                to
+            } else {
+                from + (to - from) * (k as f64 / steps as f64)
+            }
+        };
+        if current == anchor || map.segment_is_free(anchor, to, clearance_m) {
+            // From the anchor itself the run is input; otherwise the anchor sees its end.
+            current = to;
+            continue;
+        }
+        // The anchor sees point 0 (`current`) and not point `steps`: bisect.
+        let (mut seen, mut hidden) = (0, steps);
+        while hidden - seen > 1 {
+            let mid = seen + (hidden - seen) / 2;
+            if map.segment_is_free(anchor, at(mid), clearance_m) {
+                seen = mid;
+            } else {
+                hidden = mid;
+            }
+        }
+        anchor = at(seen);
+        out.push(anchor);
+        current = to;
+    }
+    if current != anchor {
+        out.push(current);
+    }
+    Ok(())
+}
+
 /// Moves interior way-points onto obstacle corners where that shortens the path: our addition
 /// after Algorithm 1 (DESIGN.md section 4), used by the default search. A path through cell
 /// centres bends a little before each obstacle corner it rounds; the shortest path grazes the
@@ -151,4 +208,51 @@ pub fn tighten_to_corners(
 /// ```
 pub fn polyline_length(path: &[Point2<f64>]) -> f64 {
     path.windows(2).map(|s| (s[1] - s[0]).norm()).sum()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::OccupancyGrid;
+
+    fn p(x: f64, y: f64) -> Point2<f64> {
+        Point2::new(x, y)
+    }
+
+    /// A grid path that turns in open space is pulled off the turn; one that must round an
+    /// obstacle keeps a way-point on the run, seen from the anchor; nothing gets longer and every
+    /// segment is free.
+    #[test]
+    fn runs_are_left_anywhere_along_them() {
+        // 20 x 20, a wall at x = 10 for y in 0..12.
+        let mut cells = vec![false; 400];
+        for y in 0..12 {
+            cells[y * 20 + 10] = true;
+        }
+        let grid = OccupancyGrid::new(20, 20, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let mut out = Vec::new();
+        // Open space: diagonal first, then straight; the start sees the goal's whole run.
+        let (s, turn, g) = (p(0.5, 12.5), p(6.5, 18.5), p(9.5, 18.5));
+        reduce_runs_into(
+            &map,
+            0.0,
+            s,
+            [(s, turn, 6), (turn, g, 3)].into_iter(),
+            &mut out,
+        )
+        .unwrap();
+        assert_eq!(out, vec![s, g]);
+        // Around the wall's end: up the left side, across above it, down the right side.
+        let (s, a, b, g) = (p(5.5, 2.5), p(5.5, 14.5), p(14.5, 14.5), p(14.5, 2.5));
+        let runs = [(s, a, 12), (a, b, 9), (b, g, 12)];
+        reduce_runs_into(&map, 0.0, s, runs.into_iter(), &mut out).unwrap();
+        let before = polyline_length(&[s, a, b, g]);
+        assert!(out.len() >= 3 && out[0] == s && out[out.len() - 1] == g);
+        assert!(polyline_length(&out) < before - 1.0, "{out:?}");
+        assert!(out.windows(2).all(|w| map.segment_is_free(w[0], w[1], 0.0)));
+        // A kept way-point lies on an input run, not only at its ends.
+        assert!(out[1..out.len() - 1].iter().any(|q| *q != a && *q != b));
+        assert!(reduce_runs_into(&map, -1.0, s, runs.into_iter(), &mut out).is_err());
+    }
 }

@@ -111,8 +111,10 @@ fn digests_repeat_within_a_run() {
 // their reference with the default (jump) search and re-spacing got a derived allowance (issue 9,
 // branch issue9-routes): R3's drop-back is shallower; shapes and adjusted robots unchanged.
 // den312d updated again when the default became `Children::Auto` (the subgoal graph with landmark
-// bounds there; Berlin keeps the jump search): another octile-optimal cell path.
+// bounds there; Berlin keeps the jump search): another octile-optimal cell path; and Berlin when the
+// jump search pruned its straight successors to the forced ones and the string pulling learned to
+// leave a run of the jump path anywhere along it (fewer way-points).
 const GOLDEN_A: (usize, u64) = (8712, 7033856822745449668);
 const GOLDEN_B: (usize, u64) = (7794, 16951084097121352256);
 const GOLDEN_DEN312D: (usize, u64) = (160, 11917760856271999050);
-const GOLDEN_BERLIN_256: (usize, u64) = (160, 17675208866787009506);
+const GOLDEN_BERLIN_256: (usize, u64) = (142, 1552358417191798863);
