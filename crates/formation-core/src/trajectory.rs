@@ -10,9 +10,10 @@
 
 use crate::error::{check_positive, PlanError};
 use crate::smooth::{Piece, Pose};
+use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A path of pieces with cumulative arc length.
-#[derive(Debug, Clone, Default, PartialEq)]
+#[derive(Debug, Default)]
 pub struct ReferencePath {
     pieces: Vec<Piece>,
     /// Arc length at the start of each piece, then the total.
@@ -20,6 +21,29 @@ pub struct ReferencePath {
     /// `atan2` of each line piece's direction (0 for other pieces), computed once in
     /// `recompute`: the same value `Piece::pose_at` computes, without a libm call per query.
     line_headings_rad: Vec<f64>,
+    /// The piece of the last look-up: queries mostly walk along the path, so the next one is
+    /// usually in it or the next piece, and a binary search is needed only otherwise. Only a
+    /// hint: every look-up returns the piece a binary search would (atomic so the path stays
+    /// `Sync`; relaxed, its value never changes a result).
+    last_piece: AtomicUsize,
+}
+
+impl Clone for ReferencePath {
+    fn clone(&self) -> Self {
+        ReferencePath {
+            pieces: self.pieces.clone(),
+            starts_m: self.starts_m.clone(),
+            line_headings_rad: self.line_headings_rad.clone(),
+            last_piece: AtomicUsize::new(self.last_piece.load(Ordering::Relaxed)),
+        }
+    }
+}
+
+impl PartialEq for ReferencePath {
+    /// Two paths are equal when their pieces are (the look-up hint is not part of the value).
+    fn eq(&self, other: &Self) -> bool {
+        self.pieces == other.pieces
+    }
 }
 
 impl ReferencePath {
@@ -29,6 +53,7 @@ impl ReferencePath {
             pieces: Vec::with_capacity(pieces),
             starts_m: Vec::with_capacity(pieces + 1),
             line_headings_rad: Vec::with_capacity(pieces),
+            last_piece: AtomicUsize::new(0),
         }
     }
 
@@ -100,15 +125,27 @@ impl ReferencePath {
         self.starts_m.get(i).copied().unwrap_or(0.0)
     }
 
-    /// Index of the piece that holds arc length `s_m` and the arc length into it.
+    /// Index of the piece that holds arc length `s_m` and the arc length into it: the first
+    /// piece whose end is at or after `s_m` (clamped to `[0, S]`), the last for `S`.
     fn locate(&self, s_m: f64) -> Option<(usize, f64)> {
-        if self.pieces.is_empty() {
+        let n = self.pieces.len();
+        if n == 0 {
             return None;
         }
         let s = s_m.clamp(0.0, self.length_m());
-        let i = self.starts_m[1..]
-            .partition_point(|&end| end < s)
-            .min(self.pieces.len() - 1);
+        let ends = &self.starts_m[1..];
+        // Piece i is the answer iff the previous piece ends before s and piece i does not (or
+        // is the last): try the hint and the piece after it before searching.
+        let holds = |i: usize| (i == 0 || ends[i - 1] < s) && (i + 1 == n || ends[i] >= s);
+        let hint = self.last_piece.load(Ordering::Relaxed).min(n - 1);
+        let i = if holds(hint) {
+            hint
+        } else if hint + 1 < n && holds(hint + 1) {
+            hint + 1
+        } else {
+            ends.partition_point(|&end| end < s).min(n - 1)
+        };
+        self.last_piece.store(i, Ordering::Relaxed);
         Some((i, s - self.starts_m[i]))
     }
 
@@ -119,6 +156,29 @@ impl ReferencePath {
 
     /// [`pose_at`](Self::pose_at) and [`curvature_at`](Self::curvature_at) with one look-up of
     /// the piece (the values are the same bit for bit).
+    ///
+    /// ```
+    /// use formation_core::smooth::{Arc, Line, Piece};
+    /// use formation_core::trajectory::ReferencePath;
+    /// use nalgebra::Point2;
+    /// use std::f64::consts::FRAC_PI_2;
+    /// // 2 m east, then a left quarter turn of radius 1 m around (2, 1).
+    /// let p = ReferencePath::from_pieces(&[
+    ///     Piece::Line(Line { start: Point2::new(0.0, 0.0), end: Point2::new(2.0, 0.0) }),
+    ///     Piece::Arc(Arc { center: Point2::new(2.0, 1.0), radius_m: 1.0,
+    ///                      start_angle_rad: -FRAC_PI_2, sweep_rad: FRAC_PI_2 }),
+    /// ]);
+    /// let (pose, k) = p.pose_and_curvature_at(1.0);
+    /// assert_eq!((pose.position, pose.heading_rad, k), (Point2::new(1.0, 0.0), 0.0, 0.0));
+    /// let (pose, k) = p.pose_and_curvature_at(2.0 + FRAC_PI_2);
+    /// assert!((pose.position - Point2::new(3.0, 1.0)).norm() < 1e-12);
+    /// assert!((pose.heading_rad - FRAC_PI_2).abs() < 1e-12);
+    /// assert_eq!(k, 1.0);
+    /// // Past the end: the end pose (clamped); the same values as the two separate look-ups.
+    /// let (pose, k) = p.pose_and_curvature_at(10.0);
+    /// assert_eq!((pose, k), (p.pose_at(10.0), p.curvature_at(10.0)));
+    /// assert!((pose.position - Point2::new(3.0, 1.0)).norm() < 1e-12);
+    /// ```
     pub fn pose_and_curvature_at(&self, s_m: f64) -> (Pose, f64) {
         let Some((i, ds)) = self.locate(s_m) else {
             return (Pose::new(0.0, 0.0, 0.0), 0.0);
@@ -453,8 +513,49 @@ impl ReferenceTrajectory {
 
     /// [`s_at`](Self::s_at) and [`speed_at`](Self::speed_at) with one look-up of the segment
     /// (the same values bit for bit).
+    ///
+    /// ```
+    /// use formation_core::smooth::{Line, Piece};
+    /// use formation_core::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimits};
+    /// use nalgebra::Point2;
+    /// let path = ReferencePath::from_pieces(&[Piece::Line(Line {
+    ///     start: Point2::new(0.0, 0.0), end: Point2::new(10.0, 0.0) })]);
+    /// let law = SpeedLaw::Fastest(SpeedLimits { v_max_mps: 1.0, omega_max_radps: 1.0, a_max_mps2: 0.5 });
+    /// let t = ReferenceTrajectory::new(path, law).unwrap();
+    /// // Accelerating at 0.5 m/s^2 from rest: after 1 s, 0.25 m at 0.5 m/s.
+    /// assert_eq!(t.s_and_speed_at(1.0), (0.25, 0.5));
+    /// // Cruising, then braking to rest at the goal (12 s); clamped after it.
+    /// assert_eq!(t.s_and_speed_at(6.0), (5.0, 1.0));
+    /// assert_eq!(t.s_and_speed_at(20.0), (10.0, 0.0));
+    /// for x in [0.3, 2.0, 7.7, 11.9] {
+    ///     assert_eq!(t.s_and_speed_at(x), (t.s_at(x), t.speed_at(x)));
+    /// }
+    /// ```
     pub fn s_and_speed_at(&self, t_s: f64) -> (f64, f64) {
-        match self.segment_at_time(t_s) {
+        Self::s_and_speed_on(self.segment_at_time(t_s))
+    }
+
+    /// [`s_and_speed_at`](Self::s_and_speed_at) for times that mostly increase: `hint` is the
+    /// segment of the previous call (start with 0), so the look-up walks forward instead of
+    /// searching. The same values bit for bit.
+    pub(crate) fn s_and_speed_at_from(&self, t_s: f64, hint: &mut usize) -> (f64, f64) {
+        let segs = &self.segments;
+        let start = (*hint).min(segs.len().saturating_sub(1));
+        if segs.is_empty() || t_s.is_nan() || (start > 0 && segs[start].t0_s > t_s) {
+            return self.s_and_speed_at(t_s);
+        }
+        // The segment a binary search finds: the last one starting at or before t (or the first).
+        let mut i = start;
+        while segs.get(i + 1).is_some_and(|n| n.t0_s <= t_s) {
+            i += 1;
+        }
+        *hint = i;
+        let seg = &segs[i];
+        Self::s_and_speed_on(Some((seg, (t_s - seg.t0_s).clamp(0.0, seg.duration_s()))))
+    }
+
+    fn s_and_speed_on(at: Option<(&ProfileSegment, f64)>) -> (f64, f64) {
+        match at {
             Some((seg, tau)) => (
                 (seg.s0_m + seg.v0_mps * tau + 0.5 * seg.a_mps2 * tau * tau)
                     .clamp(seg.s0_m, seg.s1_m),

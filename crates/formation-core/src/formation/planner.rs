@@ -314,19 +314,16 @@ pub fn plan_formation_in(
     let track = Track::new(reference.path());
     let samples: Vec<Vec<RobotSample>> = (0..robots.len())
         .map(|i| {
+            // Time only increases: the profile segment is found by walking on from the last one.
+            let mut segment = 0;
             (0..=steps)
                 .map(|k| {
                     // A fixed step; past the end the robots stand at their goals.
                     let t = k as f64 * opts.dt_s;
+                    let (d, v_r) = reference.s_and_speed_at_from(t.min(duration), &mut segment);
                     RobotSample {
                         t_s: t,
-                        state: state_at(
-                            &track,
-                            &reference,
-                            t.min(duration),
-                            &p_profiles[i],
-                            &q_profiles[i],
-                        ),
+                        state: state_on(&track, d, v_r, &p_profiles[i], &q_profiles[i]),
                     }
                 })
                 .collect()
@@ -378,6 +375,11 @@ pub(crate) fn state_at(
     q: &OffsetProfile,
 ) -> RobotState {
     let (d, v_r) = reference.s_and_speed_at(t);
+    state_on(track, d, v_r, p, q)
+}
+
+/// The state of a robot when the reference has travelled `d` at speed `v_r`.
+fn state_on(track: &Track, d: f64, v_r: f64, p: &OffsetProfile, q: &OffsetProfile) -> RobotState {
     let (pv, dp, _) = p.eval(d);
     let (qv, dq, ddq) = q.eval(d + pv);
     track.robot_state(d, v_r, pv, dp, qv, dq, ddq)

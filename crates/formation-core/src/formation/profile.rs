@@ -140,6 +140,22 @@ impl OffsetProfile {
         (lo, hi)
     }
 
+    /// The value if it is constant over `[a, b]` (no transition overlaps the interval), else
+    /// `None`.
+    pub(crate) fn constant_on(&self, a: f64, b: f64) -> Option<f64> {
+        let mut v = self.base;
+        for t in &self.transitions {
+            if t.end <= a {
+                v = t.to;
+            } else if t.start >= b {
+                break;
+            } else {
+                return None;
+            }
+        }
+        Some(v)
+    }
+
     /// Whether the value ever differs from `base`.
     pub fn is_constant(&self) -> bool {
         self.transitions.iter().all(|t| t.to == self.base)

@@ -44,29 +44,52 @@ pub(super) fn speed_caps(
         let (qv, dq, ddq) = q[i].eval(d + pv);
         track.robot_state(d, 1.0, pv, dp, qv, dq, ddq).v_mps.abs()
     };
+    // Each piece's cap holds over the piece and `chunk / 4` beyond it on both sides.
+    let ext = chunk / 4.0;
     let mut start = 0.0;
     for piece in fine.pieces() {
         let len = piece.length_m();
-        let samples = ((len / (chunk / 4.0)).ceil() as usize).max(2);
+        let (a, b) = (start - ext, start + len + ext);
         let mut cap = f64::INFINITY;
         for (i, r) in formation.robots().iter().enumerate() {
+            let lim = &r.limits;
+            let mut limit = |fv: f64, fw: f64, dfv: f64| {
+                cap = cap.min(0.95 * lim.v_max_mps / fv.max(1e-9));
+                cap = cap.min(0.9 * lim.omega_max_radps / fw.max(1e-9));
+                cap = cap.min((0.5 * lim.a_max_mps2 / dfv.max(1e-9)).sqrt());
+            };
+            let constant = p[i]
+                .constant_on(a, b)
+                .and_then(|pv| q[i].constant_on(a + pv, b + pv).map(|qv| (pv, qv)));
+            if let Some((pv, qv)) = constant {
+                // Constant offsets (most of the way): with p' = q' = q'' = 0 the speed factor is
+                // F = |1 - q K(s)| at s = d + p, the turn-rate factor |F K_i| = |K| and
+                // dF/dd = -q dK/ds. K is linear on every piece, so the bounds over the stretch
+                // are exact (|1 - q K| is convex in K: largest at an end of K's range). Curvature
+                // jumps (the paper's smoothing) are capped separately below.
+                let bounds = track.curvature_bounds(a + pv, b + pv);
+                let fv = (1.0 - qv * bounds.k_min)
+                    .abs()
+                    .max((1.0 - qv * bounds.k_max).abs());
+                let fw = bounds.k_min.abs().max(bounds.k_max.abs());
+                max_factor = max_factor.max(fv);
+                limit(fv, fw, qv.abs() * bounds.max_abs_sharpness);
+                continue;
+            }
             let factors = |d: f64| {
                 let (pv, dp, _) = p[i].eval(d);
                 let (qv, dq, ddq) = q[i].eval(d + pv);
                 let st = track.robot_state(d, 1.0, pv, dp, qv, dq, ddq);
                 (st.v_mps.abs(), st.omega_radps.abs())
             };
-            // Samples across the piece and a little beyond, for the limits between samples.
+            // In a transition: samples across the piece and a little beyond.
+            let samples = ((len / ext).ceil() as usize).max(2);
             for k in 0..=samples {
-                let d = start - chunk / 4.0 + (len + chunk / 2.0) * k as f64 / samples as f64;
+                let d = a + (b - a) * k as f64 / samples as f64;
                 let (fv, fw) = factors(d);
                 max_factor = max_factor.max(fv);
                 let (fv2, _) = factors(d + 1e-4);
-                let dfv = ((fv2 - fv) / 1e-4).abs();
-                let lim = &r.limits;
-                cap = cap.min(0.95 * lim.v_max_mps / fv.max(1e-9));
-                cap = cap.min(0.9 * lim.omega_max_radps / fw.max(1e-9));
-                cap = cap.min((0.5 * lim.a_max_mps2 / dfv.max(1e-9)).sqrt());
+                limit(fv, fw, ((fv2 - fv) / 1e-4).abs());
             }
         }
         caps.push(cap);

@@ -37,6 +37,17 @@ pub struct RobotState {
     pub q_m: f64,
 }
 
+/// The range of the curvature over a stretch of track ([`Track::curvature_bounds`]).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct CurvatureBounds {
+    /// Smallest curvature, 1/m.
+    pub k_min: f64,
+    /// Largest curvature, 1/m.
+    pub k_max: f64,
+    /// Largest `|dK/ds|` of a clothoid in the stretch, 1/m^2 (0 on lines and arcs only).
+    pub max_abs_sharpness: f64,
+}
+
 impl<'a> Track<'a> {
     pub fn new(path: &'a ReferencePath) -> Self {
         let length = path.length_m();
@@ -75,6 +86,45 @@ impl<'a> Track<'a> {
         } else {
             self.path.pose_and_curvature_at(s)
         }
+    }
+
+    /// The range of the curvature `K(s)` over track arc lengths `[s_a, s_b]` (the extensions are
+    /// straight) and the largest `|dK/ds|` of a clothoid piece meeting it. `K` is linear on every
+    /// piece, so its extremes are at the ends of the pieces' parts in the range: exact.
+    pub fn curvature_bounds(&self, s_a: f64, s_b: f64) -> CurvatureBounds {
+        let mut b = CurvatureBounds {
+            k_min: f64::INFINITY,
+            k_max: f64::NEG_INFINITY,
+            max_abs_sharpness: 0.0,
+        };
+        let mut include = |k: f64| {
+            b.k_min = b.k_min.min(k);
+            b.k_max = b.k_max.max(k);
+        };
+        if s_a < 0.0 || s_b > self.length || self.path.pieces().is_empty() {
+            include(0.0);
+        }
+        let (lo, hi) = (s_a.max(0.0), s_b.min(self.length));
+        if lo <= hi {
+            let first = self.path.first_piece_ending_at_or_after(lo);
+            let mut start = self.path.start_of_piece_m(first);
+            for piece in &self.path.pieces()[first..] {
+                if start > hi {
+                    break;
+                }
+                let len = piece.length_m();
+                let (u, w) = (lo.max(start), hi.min(start + len));
+                if u <= w {
+                    include(piece.curvature_at(u - start));
+                    include(piece.curvature_at(w - start));
+                    if let Piece::Clothoid(c) = piece {
+                        b.max_abs_sharpness = b.max_abs_sharpness.max(c.sharpness.abs());
+                    }
+                }
+                start += len;
+            }
+        }
+        b
     }
 
     /// Barfoot-Clark: the state of a robot with offsets `p(d)` (with `dp/dd`) and `q(s)` (with
