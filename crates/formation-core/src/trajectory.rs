@@ -21,6 +21,9 @@ pub struct ReferencePath {
     /// `atan2` of each line piece's direction (0 for other pieces), computed once in
     /// `recompute`: the same value `Piece::pose_at` computes, without a libm call per query.
     line_headings_rad: Vec<f64>,
+    /// `(sin, cos)` of each line piece's cached heading (`(0, 1)` for other pieces): the
+    /// normal of the offset curves without a libm call per query.
+    line_sin_cos: Vec<(f64, f64)>,
     /// The piece of the last look-up: queries mostly walk along the path, so the next one is
     /// usually in it or the next piece, and a binary search is needed only otherwise. Only a
     /// hint: every look-up returns the piece a binary search would (atomic so the path stays
@@ -34,6 +37,7 @@ impl Clone for ReferencePath {
             pieces: self.pieces.clone(),
             starts_m: self.starts_m.clone(),
             line_headings_rad: self.line_headings_rad.clone(),
+            line_sin_cos: self.line_sin_cos.clone(),
             last_piece: AtomicUsize::new(self.last_piece.load(Ordering::Relaxed)),
         }
     }
@@ -53,6 +57,7 @@ impl ReferencePath {
             pieces: Vec::with_capacity(pieces),
             starts_m: Vec::with_capacity(pieces + 1),
             line_headings_rad: Vec::with_capacity(pieces),
+            line_sin_cos: Vec::with_capacity(pieces),
             last_piece: AtomicUsize::new(0),
         }
     }
@@ -90,14 +95,17 @@ impl ReferencePath {
     pub(crate) fn recompute(&mut self) {
         self.starts_m.clear();
         self.line_headings_rad.clear();
+        self.line_sin_cos.clear();
         let mut s = 0.0;
         for p in &self.pieces {
             self.starts_m.push(s);
             s += p.length_m();
-            self.line_headings_rad.push(match p {
+            let h = match p {
                 Piece::Line(l) => (l.end.y - l.start.y).atan2(l.end.x - l.start.x),
                 _ => 0.0,
-            });
+            };
+            self.line_headings_rad.push(h);
+            self.line_sin_cos.push((h.sin(), h.cos()));
         }
         self.starts_m.push(s);
     }
@@ -180,9 +188,34 @@ impl ReferencePath {
     /// assert!((pose.position - Point2::new(3.0, 1.0)).norm() < 1e-12);
     /// ```
     pub fn pose_and_curvature_at(&self, s_m: f64) -> (Pose, f64) {
-        let Some((i, ds)) = self.locate(s_m) else {
-            return (Pose::new(0.0, 0.0, 0.0), 0.0);
-        };
+        match self.locate(s_m) {
+            Some((i, ds)) => self.pose_and_curvature_in(i, ds),
+            None => (Pose::new(0.0, 0.0, 0.0), 0.0),
+        }
+    }
+
+    /// [`pose_and_curvature_at`](Self::pose_and_curvature_at) and `(sin, cos)` of the heading
+    /// (the values `heading.sin()` and `heading.cos()` give, read from a cache on lines).
+    pub(crate) fn pose_curvature_sin_cos_at(&self, s_m: f64) -> (Pose, f64, (f64, f64)) {
+        match self.locate(s_m) {
+            Some((i, ds)) => {
+                let (pose, k) = self.pose_and_curvature_in(i, ds);
+                let sc = match (&self.pieces[i], self.line_sin_cos.get(i)) {
+                    (Piece::Line(_), Some(&sc)) => sc,
+                    _ => (pose.heading_rad.sin(), pose.heading_rad.cos()),
+                };
+                (pose, k, sc)
+            }
+            None => (
+                Pose::new(0.0, 0.0, 0.0),
+                0.0,
+                (0.0_f64.sin(), 0.0_f64.cos()),
+            ),
+        }
+    }
+
+    /// Pose and curvature at arc length `ds` into piece `i`.
+    fn pose_and_curvature_in(&self, i: usize, ds: f64) -> (Pose, f64) {
         let piece = &self.pieces[i];
         let pose = match piece {
             // `Piece::pose_at` for a line, with the heading read from the cache.

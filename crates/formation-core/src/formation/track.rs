@@ -2,7 +2,7 @@
 //! start behind the reference point and stop behind it), the Barfoot-Clark robot kinematics on it
 //! (DESIGN.md section 7, eqs. 4-8), and exact clearance tests of offset tracks.
 
-use crate::obstacles::ObstacleMap;
+use crate::obstacles::{ObstacleMap, SLACK_CELLS};
 use crate::smooth::{Piece, Pose};
 use crate::trajectory::ReferencePath;
 use nalgebra::{Point2, Vector2};
@@ -13,6 +13,9 @@ pub(crate) struct Track<'a> {
     pub path: &'a ReferencePath,
     start: Pose,
     end: Pose,
+    /// `(sin, cos)` of the start and end headings (the extensions' normals).
+    start_sin_cos: (f64, f64),
+    end_sin_cos: (f64, f64),
     length: f64,
 }
 
@@ -51,16 +54,34 @@ pub(crate) struct CurvatureBounds {
 impl<'a> Track<'a> {
     pub fn new(path: &'a ReferencePath) -> Self {
         let length = path.length_m();
+        let (start, end) = (path.pose_at(0.0), path.pose_at(length));
         Track {
             path,
-            start: path.pose_at(0.0),
-            end: path.pose_at(length),
+            start,
+            end,
+            start_sin_cos: (start.heading_rad.sin(), start.heading_rad.cos()),
+            end_sin_cos: (end.heading_rad.sin(), end.heading_rad.cos()),
             length,
         }
     }
 
     pub fn length(&self) -> f64 {
         self.length
+    }
+
+    /// [`Track::pose`] and the unit normal to the left of the heading, `(-sin, cos)` (the same
+    /// values as computed from the heading, from caches where the track is straight).
+    pub fn pose_and_normal(&self, s: f64) -> (Pose, f64, Vector2<f64>) {
+        let (pose, k, (sn, cs)) = if s < 0.0 {
+            let (pose, k) = self.pose(s);
+            (pose, k, self.start_sin_cos)
+        } else if s > self.length {
+            let (pose, k) = self.pose(s);
+            (pose, k, self.end_sin_cos)
+        } else {
+            self.path.pose_curvature_sin_cos_at(s)
+        };
+        (pose, k, Vector2::new(-sn, cs))
     }
 
     /// Pose and curvature at arc length `s` (any real `s`).
@@ -145,8 +166,7 @@ impl<'a> Track<'a> {
         ddq: f64,
     ) -> RobotState {
         let s = d + p;
-        let (pose, k) = self.pose(s);
-        let n = Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
+        let (pose, k, n) = self.pose_and_normal(s);
         let w = 1.0 - q * k;
         let sign = if w >= 0.0 { 1.0 } else { -1.0 };
         let big_q = (dq * dq + w * w).sqrt();
@@ -189,16 +209,52 @@ impl<'a> Track<'a> {
     ) -> bool {
         let (q_mid, half) = ((q_lo + q_hi) / 2.0, (q_hi - q_lo) / 2.0);
         let clearance = clearance_m + half;
+        let (lo, hi) = (s_a.max(0.0), s_b.min(self.length));
+        // Where the band reaches an arc's or a clothoid's centre side within `min_inner_m`: no
+        // (a property of the path, not of the map).
+        let too_tight = |piece: &Piece| match piece {
+            Piece::Line(_) => false,
+            Piece::Arc(a) => {
+                // Offset q to the left moves the point toward the centre on a left turn.
+                let radius = a.radius_m - a.sweep_rad.signum() * q_mid;
+                radius - half < min_inner_m
+            }
+            // The inner edge of the band is the one that stops first.
+            Piece::Clothoid(c) => [c.curvature_start, c.curvature_end()].iter().any(|&k| {
+                [q_lo, q_hi]
+                    .iter()
+                    .any(|&q| q * k > 0.0 && 1.0 / k.abs() - q.abs() < min_inner_m)
+            }),
+        };
+        if !self.all_parts(lo, hi, |piece, _, _, _| !too_tight(piece)) {
+            return false;
+        }
+        if self.clear_by_distance(map, s_a, s_b, q_lo.abs().max(q_hi.abs()) + clearance_m) {
+            return true;
+        }
+        self.band_is_free_exactly(map, s_a, s_b, q_mid, clearance)
+    }
+
+    /// The exact part of [`Track::band_is_free`]: the offset curve at `q_mid` from `s_a` to
+    /// `s_b` with clearance `clearance` (already widened by half the band).
+    fn band_is_free_exactly(
+        &self,
+        map: &ObstacleMap,
+        s_a: f64,
+        s_b: f64,
+        q_mid: f64,
+        clearance: f64,
+    ) -> bool {
         let offset_segment = |a: f64, b: f64| {
-            let (pa, _) = self.pose(a);
+            let (pa, _, na) = self.pose_and_normal(a);
             let (pb, _) = self.pose(b);
-            let na = Vector2::new(-pa.heading_rad.sin(), pa.heading_rad.cos());
             map.segment_is_free(
                 pa.position + q_mid * na,
                 pb.position + q_mid * na,
                 clearance,
             )
         };
+        let (lo, hi) = (s_a.max(0.0), s_b.min(self.length));
         // Extensions before the start and after the goal are straight.
         if s_a < 0.0 && !offset_segment(s_a, s_b.min(0.0)) {
             return false;
@@ -206,51 +262,45 @@ impl<'a> Track<'a> {
         if s_b > self.length && !offset_segment(s_a.max(self.length), s_b) {
             return false;
         }
-        let (lo, hi) = (s_a.max(0.0), s_b.min(self.length));
+        self.all_parts(lo, hi, |piece, start, u, w| match piece {
+            Piece::Line(_) => offset_segment(u, w),
+            Piece::Arc(a) => {
+                let sigma = a.sweep_rad.signum();
+                let radius = a.radius_m - sigma * q_mid;
+                let a0 = a.start_angle_rad + sigma * (u - start) / a.radius_m;
+                let sweep = sigma * (w - u) / a.radius_m;
+                map.arc_is_free(a.center, radius, a0, sweep, clearance)
+            }
+            Piece::Clothoid(c) => c.part(u - start, w - start).offset_is_free(
+                map,
+                q_mid,
+                clearance,
+                f64::NEG_INFINITY,
+            ),
+        })
+    }
+
+    /// Whether `test(piece, start of the piece, u, w)` holds for the part `[u, w]` of every
+    /// piece of the path that meets `[lo, hi]` (true if none does), in order, stopping at the
+    /// first that fails.
+    fn all_parts(
+        &self,
+        lo: f64,
+        hi: f64,
+        mut test: impl FnMut(&Piece, f64, f64, f64) -> bool,
+    ) -> bool {
         if lo > hi {
             return true;
         }
-        // Pieces that end before `lo` are skipped by the loop below; start at the first one that
-        // does not (`starts_m` is the same running sum the loop would compute).
+        // Pieces that end before `lo` do not meet the range: start at the first one that does
+        // not (`starts_m` is the same running sum a walk from the start would compute).
         let first = self.path.first_piece_ending_at_or_after(lo);
         let mut start = self.path.start_of_piece_m(first);
         for piece in &self.path.pieces()[first..] {
             let len = piece.length_m();
             let (u, w) = (lo.max(start), hi.min(start + len));
-            if u <= w {
-                let free = match piece {
-                    Piece::Line(_) => offset_segment(u, w),
-                    Piece::Arc(a) => {
-                        let sigma = a.sweep_rad.signum();
-                        // Offset q to the left moves the point toward the centre on a left turn.
-                        let radius = a.radius_m - sigma * q_mid;
-                        if radius - half < min_inner_m {
-                            return false;
-                        }
-                        let a0 = a.start_angle_rad + sigma * (u - start) / a.radius_m;
-                        let sweep = sigma * (w - u) / a.radius_m;
-                        map.arc_is_free(a.center, radius, a0, sweep, clearance)
-                    }
-                    Piece::Clothoid(c) => {
-                        // The inner edge of the band is the one that stops first.
-                        for k in [c.curvature_start, c.curvature_end()] {
-                            for q in [q_lo, q_hi] {
-                                if q * k > 0.0 && 1.0 / k.abs() - q.abs() < min_inner_m {
-                                    return false;
-                                }
-                            }
-                        }
-                        c.part(u - start, w - start).offset_is_free(
-                            map,
-                            q_mid,
-                            clearance,
-                            f64::NEG_INFINITY,
-                        )
-                    }
-                };
-                if !free {
-                    return false;
-                }
+            if u <= w && !test(piece, start, u, w) {
+                return false;
             }
             start += len;
             if start > hi {
@@ -258,5 +308,90 @@ impl<'a> Track<'a> {
             }
         }
         true
+    }
+
+    /// A quick accept by the distance transform: every point of the track within `[s_a, s_b]`
+    /// is within `(s_b - s_a) / 2` of the point at the middle (the track has unit speed), so a
+    /// robot whose offset is at most `reach_m - clearance` from it is inside the disc of radius
+    /// `(s_b - s_a) / 2 + reach_m` around that point; if the middle point's cell is farther
+    /// than that from every occupied square and the map border, the band is free. Exact, never
+    /// sampled: a `false` only means "test exactly".
+    fn clear_by_distance(&self, map: &ObstacleMap, s_a: f64, s_b: f64, reach_m: f64) -> bool {
+        let (centre, _) = self.pose(0.5 * (s_a + s_b));
+        let radius = 0.5 * (s_b - s_a) + reach_m;
+        let grid = map.grid();
+        match grid.cell_at(centre.position) {
+            Some((ix, iy)) => {
+                // The exact tests count touching within SLACK_CELLS as blocked: keep twice that.
+                map.cell_clearance_m(ix, iy) > radius + 2.0 * SLACK_CELLS * grid.resolution_m()
+            }
+            None => false,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::OccupancyGrid;
+    use crate::smooth::{Arc, Line};
+
+    /// The distance-transform accept never accepts a band the exact test rejects (lines and
+    /// arcs, where the exact test is exact), and accepts a good share of the bands in open
+    /// space.
+    #[test]
+    fn quick_accept_implies_the_exact_test() {
+        // A 40 x 40 map of 0.5 m cells, about 8 % occupied (a fixed LCG, deterministic).
+        let (w, h) = (40, 40);
+        let mut x = 12345u64;
+        let mut rnd = move || {
+            x = x
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (x >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let cells: Vec<bool> = (0..w * h).map(|_| rnd() < 0.08).collect();
+        let grid = OccupancyGrid::new(w, h, 0.5, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let path = ReferencePath::from_pieces(&[
+            Piece::Line(Line {
+                start: Point2::new(2.0, 2.0),
+                end: Point2::new(12.0, 2.0),
+            }),
+            Piece::Arc(Arc {
+                center: Point2::new(12.0, 6.0),
+                radius_m: 4.0,
+                start_angle_rad: -std::f64::consts::FRAC_PI_2,
+                sweep_rad: std::f64::consts::PI,
+            }),
+            Piece::Line(Line {
+                start: Point2::new(12.0, 10.0),
+                end: Point2::new(4.0, 18.0),
+            }),
+        ]);
+        let track = Track::new(&path);
+        let (mut quick, mut exact_free) = (0, 0);
+        for _ in 0..20_000 {
+            let s_a = -1.0 + rnd() * (track.length() + 2.0);
+            let s_b = s_a + 0.02 + rnd() * 0.5;
+            let q_lo = -0.6 + rnd() * 1.2;
+            let q_hi = q_lo + rnd() * 0.3;
+            let clearance = 0.05 + rnd() * 0.3;
+            let (q_mid, half) = ((q_lo + q_hi) / 2.0, (q_hi - q_lo) / 2.0);
+            let exact = track.band_is_free_exactly(&map, s_a, s_b, q_mid, clearance + half);
+            let reach = q_lo.abs().max(q_hi.abs()) + clearance;
+            if track.clear_by_distance(&map, s_a, s_b, reach) {
+                quick += 1;
+                assert!(
+                    exact,
+                    "quick accept of a blocked band at s = [{s_a}, {s_b}]"
+                );
+            }
+            exact_free += usize::from(exact);
+        }
+        assert!(
+            quick > 1000,
+            "only {quick} quick accepts of {exact_free} free bands"
+        );
     }
 }

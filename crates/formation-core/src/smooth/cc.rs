@@ -107,31 +107,64 @@ pub fn cc_turn(start: Pose, delta_rad: f64, kappa: f64, sigma: f64) -> CcTurn {
     }
 }
 
-/// Displacement of a CC turn that starts at the origin heading 0 (cheaper than building it).
-fn turn_displacement(delta: f64, kappa: f64, sigma: f64) -> Vector2<f64> {
-    let turn = delta.signum();
-    let d = delta.abs();
-    if d == 0.0 {
-        return Vector2::zeros();
+/// The clothoids' displacements of full-curvature CC turns (peak `kappa`) left and right, which
+/// do not depend on the deflection: computed once per primitive instead of at every step of its
+/// shooting (the same calls, so the same values bit for bit).
+struct TurnShape {
+    kappa: f64,
+    sigma: f64,
+    /// `[left, right]`: (entry clothoid, exit clothoid) displacements.
+    full: [(Vector2<f64>, Vector2<f64>); 2],
+}
+
+impl TurnShape {
+    fn new(kappa: f64, sigma: f64) -> Self {
+        let l = kappa / sigma;
+        let full = [1.0, -1.0].map(|turn: f64| {
+            (
+                clothoid_displacement(0.0, turn * sigma, l),
+                clothoid_displacement(turn * kappa, -turn * sigma, l),
+            )
+        });
+        TurnShape { kappa, sigma, full }
     }
-    let (peak, sweep) = if d >= kappa * kappa / sigma {
-        (kappa, d - kappa * kappa / sigma)
-    } else {
-        ((sigma * d).sqrt(), 0.0)
-    };
-    let l = peak / sigma;
-    let c1 = clothoid_displacement(0.0, turn * sigma, l);
-    let h1 = turn * 0.5 * peak * l;
-    let mut v = c1;
-    let mut h = h1;
-    if sweep > 0.0 {
-        let r = 1.0 / peak;
-        // Chord of the arc in the frame of its start heading.
-        let chord = Vector2::new(r * sweep.sin(), turn * r * (1.0 - sweep.cos()));
-        v += rotate(chord, h);
-        h += turn * sweep;
+
+    /// Displacement of a CC turn of deflection `delta` that starts at the origin heading 0
+    /// (cheaper than building it).
+    fn displacement(&self, delta: f64) -> Vector2<f64> {
+        let (kappa, sigma) = (self.kappa, self.sigma);
+        let turn = delta.signum();
+        let d = delta.abs();
+        if d == 0.0 {
+            return Vector2::zeros();
+        }
+        let full = d >= kappa * kappa / sigma;
+        let (peak, sweep) = if full {
+            (kappa, d - kappa * kappa / sigma)
+        } else {
+            ((sigma * d).sqrt(), 0.0)
+        };
+        let l = peak / sigma;
+        let (c_in, c_out) = if full {
+            self.full[usize::from(turn < 0.0)]
+        } else {
+            (
+                clothoid_displacement(0.0, turn * sigma, l),
+                clothoid_displacement(turn * peak, -turn * sigma, l),
+            )
+        };
+        let h1 = turn * 0.5 * peak * l;
+        let mut v = c_in;
+        let mut h = h1;
+        if sweep > 0.0 {
+            let r = 1.0 / peak;
+            // Chord of the arc in the frame of its start heading.
+            let chord = Vector2::new(r * sweep.sin(), turn * r * (1.0 - sweep.cos()));
+            v += rotate(chord, h);
+            h += turn * sweep;
+        }
+        v + rotate(c_out, h)
     }
-    v + rotate(clothoid_displacement(turn * peak, -turn * sigma, l), h)
 }
 
 /// Bisects `g` on `[a, b]` where it changes sign.
@@ -168,9 +201,10 @@ fn cc_case1_delta(
     kappa: f64,
     sigma: f64,
 ) -> Option<f64> {
+    let shape = TurnShape::new(kappa, sigma);
     let eval = |delta: f64| {
         let h = start.heading_rad + delta;
-        let e = start.position + rotate(turn_displacement(delta, kappa, sigma), start.heading_rad);
+        let e = start.position + rotate(shape.displacement(delta), start.heading_rad);
         let u = Vector2::new(h.cos(), h.sin());
         let w = target - e;
         (cross(u, w), u.dot(&w), w.norm())
@@ -241,11 +275,12 @@ pub fn cc_csc(start: Pose, goal: Pose, turns: (f64, f64), kappa: f64, sigma: f64
         let m = mod_2pi(turns.1 * (total - d1));
         turns.1 * m
     };
+    let shape = TurnShape::new(kappa, sigma);
     let eval = |d1: f64| {
         let d2 = second_of(d1);
         let h = start.heading_rad + d1;
-        let e1 = start.position + rotate(turn_displacement(d1, kappa, sigma), start.heading_rad);
-        let e2 = goal.position - rotate(turn_displacement(d2, kappa, sigma), h);
+        let e1 = start.position + rotate(shape.displacement(d1), start.heading_rad);
+        let e2 = goal.position - rotate(shape.displacement(d2), h);
         let u = Vector2::new(h.cos(), h.sin());
         let w = e2 - e1;
         (cross(u, w), u.dot(&w), w.norm())
@@ -274,7 +309,7 @@ pub fn cc_csc(start: Pose, goal: Pose, turns: (f64, f64), kappa: f64, sigma: f64
     let d1 = root?;
     let first = cc_turn(start, d1, kappa, sigma);
     let d2 = second_of(d1);
-    let e2 = goal.position - rotate(turn_displacement(d2, kappa, sigma), first.end.heading_rad);
+    let e2 = goal.position - rotate(shape.displacement(d2), first.end.heading_rad);
     let second = cc_turn(
         Pose {
             position: e2,
