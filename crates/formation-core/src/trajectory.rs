@@ -10,6 +10,7 @@
 
 use crate::error::{check_positive, PlanError};
 use crate::smooth::{Piece, Pose};
+use nalgebra::Point2;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
 /// A path of pieces with cumulative arc length.
@@ -24,6 +25,12 @@ pub struct ReferencePath {
     /// `(sin, cos)` of each line piece's cached heading (`(0, 1)` for other pieces): the
     /// normal of the offset curves without a libm call per query.
     line_sin_cos: Vec<(f64, f64)>,
+    /// Per piece: its first anchor in `anchors`, their count and spacing (clothoids only).
+    clothoid_anchors: Vec<(usize, usize, f64)>,
+    /// Exact points of the clothoids (position and `(sin, cos)` of the heading), spaced so that
+    /// the heading turns by at most [`ANCHOR_PHASE_RAD`] between two: a pose is integrated from
+    /// the anchor before it, not from the clothoid's start.
+    anchors: Vec<(Point2<f64>, (f64, f64))>,
     /// The piece of the last look-up: queries mostly walk along the path, so the next one is
     /// usually in it or the next piece, and a binary search is needed only otherwise. Only a
     /// hint: every look-up returns the piece a binary search would (atomic so the path stays
@@ -38,6 +45,8 @@ impl Clone for ReferencePath {
             starts_m: self.starts_m.clone(),
             line_headings_rad: self.line_headings_rad.clone(),
             line_sin_cos: self.line_sin_cos.clone(),
+            clothoid_anchors: self.clothoid_anchors.clone(),
+            anchors: self.anchors.clone(),
             last_piece: AtomicUsize::new(self.last_piece.load(Ordering::Relaxed)),
         }
     }
@@ -58,6 +67,8 @@ impl ReferencePath {
             starts_m: Vec::with_capacity(pieces + 1),
             line_headings_rad: Vec::with_capacity(pieces),
             line_sin_cos: Vec::with_capacity(pieces),
+            clothoid_anchors: Vec::with_capacity(pieces),
+            anchors: Vec::with_capacity(pieces),
             last_piece: AtomicUsize::new(0),
         }
     }
@@ -96,6 +107,8 @@ impl ReferencePath {
         self.starts_m.clear();
         self.line_headings_rad.clear();
         self.line_sin_cos.clear();
+        self.clothoid_anchors.clear();
+        self.anchors.clear();
         let mut s = 0.0;
         for p in &self.pieces {
             self.starts_m.push(s);
@@ -106,6 +119,23 @@ impl ReferencePath {
             };
             self.line_headings_rad.push(h);
             self.line_sin_cos.push((h.sin(), h.cos()));
+            let first = self.anchors.len();
+            self.clothoid_anchors.push(match p {
+                Piece::Clothoid(c) => {
+                    let len = c.length_m;
+                    let turn = c.curvature_start.abs().max(c.curvature_end().abs()) * len
+                        + 0.5 * c.sharpness.abs() * len * len;
+                    let n = ((turn / ANCHOR_PHASE_RAD).ceil() as usize).clamp(1, 4096);
+                    let step = len / n as f64;
+                    for j in 0..n {
+                        let pose = c.pose_at(j as f64 * step);
+                        self.anchors
+                            .push((pose.position, pose.heading_rad.sin_cos()));
+                    }
+                    (first, n, step)
+                }
+                _ => (first, 0, 0.0),
+            });
         }
         self.starts_m.push(s);
     }
@@ -235,6 +265,15 @@ impl ReferencePath {
                     },
                 }
             }
+            Piece::Clothoid(c) => match self.clothoid_anchors.get(i) {
+                Some(&(first, n, step)) if n > 0 => {
+                    let s = ds.clamp(0.0, c.length_m);
+                    let j = ((s / step) as usize).min(n - 1);
+                    let (at, sin_cos) = self.anchors[first + j];
+                    c.pose_from(j as f64 * step, at, sin_cos, s)
+                }
+                _ => piece.pose_at(ds),
+            },
             _ => piece.pose_at(ds),
         };
         (pose, piece.curvature_at(ds))
@@ -259,6 +298,10 @@ impl ReferencePath {
             .fold(0.0, f64::max)
     }
 }
+
+/// Largest heading change between two anchors of a clothoid, radians: the quadrature's
+/// sub-interval (smooth/clothoid.rs), so a pose from an anchor is one 8-point rule.
+const ANCHOR_PHASE_RAD: f64 = 0.25;
 
 /// Limits of the fastest speed law.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -619,5 +662,50 @@ impl ReferenceTrajectory {
     /// Angular speed `omega = v K_r` at time `t_s`, rad/s.
     pub fn omega_at(&self, t_s: f64) -> f64 {
         self.speed_at(t_s) * self.path.curvature_at(self.s_at(t_s))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::smooth::Clothoid;
+
+    /// Poses integrated from a clothoid's anchors are its poses (to rounding), the piece hint
+    /// never changes a look-up, and a long clothoid has anchors at most 0.25 rad apart.
+    #[test]
+    fn anchored_clothoid_poses_and_hinted_lookups_are_exact() {
+        let c = Clothoid {
+            start: Pose::new(1.0, -2.0, 0.3),
+            curvature_start: -0.4,
+            sharpness: 0.9,
+            length_m: 4.0,
+        };
+        let line = Piece::Line(crate::smooth::Line {
+            start: Point2::new(-3.0, -2.0),
+            end: Point2::new(1.0, -2.0),
+        });
+        let path = ReferencePath::from_pieces(&[line, Piece::Clothoid(c)]);
+        let (_, n, _) = path.clothoid_anchors[1];
+        assert!(n >= 4 * 7, "{n} anchors for a turn of about 7 rad");
+        // (s = 4 is the line's end: the first piece that ends there.)
+        for k in 1..=400 {
+            let s = 4.0 + 4.0 * k as f64 / 400.0;
+            let (pose, kappa) = path.pose_and_curvature_at(s);
+            let direct = c.pose_at(s - 4.0);
+            assert!(
+                (pose.position - direct.position).norm() < 1e-12,
+                "at s = {s}"
+            );
+            assert_eq!(pose.heading_rad, direct.heading_rad);
+            assert_eq!(kappa, c.curvature_at(s - 4.0));
+        }
+        // Look-ups in any order agree with a fresh path's (whose hint is 0).
+        for s in [7.9, 0.5, 4.0, 3.99, 8.0, -1.0, 6.0, 4.0 + 1e-12, 2.0] {
+            let fresh = ReferencePath::from_pieces(path.pieces());
+            assert_eq!(
+                path.pose_and_curvature_at(s),
+                fresh.pose_and_curvature_at(s)
+            );
+        }
     }
 }

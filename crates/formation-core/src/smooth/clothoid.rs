@@ -142,6 +142,30 @@ impl Clothoid {
         }
     }
 
+    /// [`pose_at`](Self::pose_at) from a known point at `s_anchor_m` (`<= s_m`): its position
+    /// and the `(sin, cos)` of its heading. The quadrature then covers `s - s_anchor` only; at
+    /// `s_anchor_m = 0` with the start pose the values are `pose_at`'s bit for bit.
+    pub(crate) fn pose_from(
+        &self,
+        s_anchor_m: f64,
+        anchor: Point2<f64>,
+        (sn, cs): (f64, f64),
+        s_m: f64,
+    ) -> Pose {
+        let s = s_m.clamp(0.0, self.length_m);
+        let d = clothoid_displacement(
+            self.curvature_at(s_anchor_m),
+            self.sharpness,
+            s - s_anchor_m,
+        );
+        Pose {
+            position: anchor + Vector2::new(cs * d.x - sn * d.y, sn * d.x + cs * d.y),
+            heading_rad: self.start.heading_rad
+                + self.curvature_start * s
+                + 0.5 * self.sharpness * s * s,
+        }
+    }
+
     /// The part between arc lengths `a` and `b` (`0 <= a < b <= length`).
     pub fn part(&self, a: f64, b: f64) -> Clothoid {
         Clothoid {
