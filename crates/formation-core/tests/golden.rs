@@ -108,7 +108,7 @@ fn digests_repeat_within_a_run() {
 // (issue 9); their shapes and adjusted robots are unchanged (tests/formation.rs, corridor). The two
 // Moving AI digests were updated when the default search became jump point search with corner
 // tightening (issue 10): different, shorter way-points.
-const GOLDEN_A: (usize, u64) = (8676, 16728987228349534313);
-const GOLDEN_B: (usize, u64) = (7794, 16951084097121352256);
+const GOLDEN_A: (usize, u64) = (8712, 17977275154495451511);
+const GOLDEN_B: (usize, u64) = (7794, 15899453366793832939);
 const GOLDEN_DEN312D: (usize, u64) = (158, 12590921860856487459);
 const GOLDEN_BERLIN_256: (usize, u64) = (160, 17675208866787009506);

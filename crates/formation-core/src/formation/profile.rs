@@ -44,6 +44,17 @@ impl Blend {
     }
 }
 
+/// Ranges of a profile over an interval ([`OffsetProfile::bounds_on`]): `(lo, hi)` each.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct ProfileBounds {
+    /// The value.
+    pub value: (f64, f64),
+    /// The first derivative.
+    pub d1: (f64, f64),
+    /// The second derivative.
+    pub d2: (f64, f64),
+}
+
 /// One change of value over `[start, end]`.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Transition {
@@ -154,6 +165,62 @@ impl OffsetProfile {
             }
         }
         Some(v)
+    }
+
+    /// The ranges of the value and of its first and second derivatives over `[a, b]`, exact:
+    /// each transition's value is monotone, its first derivative has its extreme in the middle
+    /// and its second derivative is linear (cubic) or has its extremes at `(3 +- sqrt 3) / 6`
+    /// (quintic); at a transition's ends both one-sided derivatives count.
+    pub(crate) fn bounds_on(&self, a: f64, b: f64) -> ProfileBounds {
+        let mut out = ProfileBounds {
+            value: (f64::INFINITY, f64::NEG_INFINITY),
+            d1: (f64::INFINITY, f64::NEG_INFINITY),
+            d2: (f64::INFINITY, f64::NEG_INFINITY),
+        };
+        let widen = |r: &mut (f64, f64), x: f64| {
+            r.0 = r.0.min(x);
+            r.1 = r.1.max(x);
+        };
+        let mut v = self.base;
+        // The constant stretch before each transition (and after the last) is (v, 0, 0).
+        let mut flat_from = f64::NEG_INFINITY;
+        let constant = |out: &mut ProfileBounds, v: f64, from: f64, to: f64| {
+            if from <= b && to >= a {
+                widen(&mut out.value, v);
+                widen(&mut out.d1, 0.0);
+                widen(&mut out.d2, 0.0);
+            }
+        };
+        for t in &self.transitions {
+            constant(&mut out, v, flat_from, t.start);
+            let len = t.end - t.start;
+            let (u, w) = (a.max(t.start), b.min(t.end));
+            if u <= w {
+                let dv = t.to - v;
+                let (b0, b1) = ((u - t.start) / len, (w - t.start) / len);
+                let mut betas = [b0, b1, 0.5, 0.5, 0.5];
+                if self.blend == Blend::Quintic {
+                    let r = 3.0_f64.sqrt() / 6.0;
+                    betas[3] = 0.5 - r;
+                    betas[4] = 0.5 + r;
+                }
+                for (k, &beta) in betas.iter().enumerate() {
+                    if k >= 2 && !(beta > b0 && beta < b1) {
+                        continue;
+                    }
+                    let (f0, f1, f2) = self.blend.eval(beta);
+                    if k < 2 {
+                        widen(&mut out.value, v + dv * f0);
+                    }
+                    widen(&mut out.d1, dv * f1 / len);
+                    widen(&mut out.d2, dv * f2 / (len * len));
+                }
+            }
+            v = t.to;
+            flat_from = t.end;
+        }
+        constant(&mut out, v, flat_from, f64::INFINITY);
+        out
     }
 
     /// Whether the value ever differs from `base`.

@@ -1,12 +1,22 @@
 //! The reference speed law (DESIGN.md section 6): caps on the reference speed, per sub-piece,
 //! so that every robot's speed, turn rate and acceleration stay within its limits.
 //!
+//! The caps come from bounds, not samples: a robot's speed factor `F = v_i / v_r`, turn-rate
+//! factor `|omega_i| / v_r` and slope `dF/dd` are bounded over each sub-piece (and `chunk / 4`
+//! beyond it on both sides). Where the robot's offsets are constant the bounds are exact
+//! (`|1 - qK|`, `|K|`, `|q dK/ds|` with `K` linear on every piece); in a transition they come
+//! from interval arithmetic on the exact ranges of `p`, `q`, their derivatives and `K` over
+//! sub-intervals of at most `chunk / 4` ([`factor_bounds`]). So the law does not depend on the
+//! sample step `dt_s`, except at curvature jumps (the paper's arc-and-line smoothing only),
+//! where the step `v_r |q| dK` a robot's speed makes is capped to half its acceleration budget
+//! over one sample step.
+//!
 //! Decision where the design is silent: the reference is capped on sub-pieces of at most
-//! `cap_step_m`; a robot's acceleration `a_r F + v_r^2 dF/dd` (with `F = v_i / v_r`) gets half of
-//! its budget for each term.
+//! `cap_step_m`; a robot's acceleration `a_r F + v_r^2 dF/dd` gets half of its budget for each
+//! term.
 
 use super::lateral::CURVATURE_JUMP;
-use super::profile::OffsetProfile;
+use super::profile::{OffsetProfile, ProfileBounds};
 use super::shape::Formation;
 use super::track::Track;
 use crate::trajectory::ReferencePath;
@@ -76,20 +86,17 @@ pub(super) fn speed_caps(
                 limit(fv, fw, qv.abs() * bounds.max_abs_sharpness);
                 continue;
             }
-            let factors = |d: f64| {
-                let (pv, dp, _) = p[i].eval(d);
-                let (qv, dq, ddq) = q[i].eval(d + pv);
-                let st = track.robot_state(d, 1.0, pv, dp, qv, dq, ddq);
-                (st.v_mps.abs(), st.omega_radps.abs())
-            };
-            // In a transition: samples across the piece and a little beyond.
-            let samples = ((len / ext).ceil() as usize).max(2);
-            for k in 0..=samples {
-                let d = a + (b - a) * k as f64 / samples as f64;
-                let (fv, fw) = factors(d);
-                max_factor = max_factor.max(fv);
-                let (fv2, _) = factors(d + 1e-4);
-                limit(fv, fw, ((fv2 - fv) / 1e-4).abs());
+            // In a transition: the Barfoot-Clark factors bounded over sub-intervals of at most
+            // `chunk / 4` by the ranges of p, q, their derivatives and K there.
+            let parts = ((len / ext).ceil() as usize).max(2);
+            for k in 0..parts {
+                let (u, w) = (
+                    a + (b - a) * k as f64 / parts as f64,
+                    a + (b - a) * (k + 1) as f64 / parts as f64,
+                );
+                let f = factor_bounds(track, &p[i], &q[i], u, w);
+                max_factor = max_factor.max(f.speed);
+                limit(f.speed, f.turn_rate, f.speed_change);
             }
         }
         caps.push(cap);
@@ -150,4 +157,147 @@ pub(super) fn speed_caps(
         }
     }
     (caps, max_factor)
+}
+
+/// Upper bounds of a robot's Barfoot-Clark factors over reference distances `[a, b]`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) struct FactorBounds {
+    /// `|v_i| / v_r = |1 + p'| Q`.
+    pub speed: f64,
+    /// `|omega_i| / v_r = |1 + p'| |K + ((1 - qK) q'' + K q'^2) / Q^2|`.
+    pub turn_rate: f64,
+    /// `|dF/dd| = |p'' Q + (1 + p')^2 (q' q'' + w w') / Q|` with `w = 1 - qK`,
+    /// `w' = -(q' K + q K')`.
+    pub speed_change: f64,
+}
+
+/// [`FactorBounds`] over `[a, b]` by interval arithmetic on the exact ranges of `p`, `q`, their
+/// derivatives and the curvature (conservative: each range is taken independently). Infinite
+/// where `Q` may vanish (the robot at the turn's centre).
+pub(super) fn factor_bounds(
+    track: &Track,
+    p: &OffsetProfile,
+    q: &OffsetProfile,
+    a: f64,
+    b: f64,
+) -> FactorBounds {
+    let abs_max = |r: (f64, f64)| r.0.abs().max(r.1.abs());
+    // Smallest |x| over a range.
+    let abs_min = |r: (f64, f64)| {
+        if r.0 <= 0.0 && r.1 >= 0.0 {
+            0.0
+        } else {
+            r.0.abs().min(r.1.abs())
+        }
+    };
+    let pb: ProfileBounds = p.bounds_on(a, b);
+    // s = d + p(d) is increasing, so it stays within these.
+    let (s_a, s_b) = (a + pb.value.0, b + pb.value.1);
+    let qb = q.bounds_on(s_a, s_b);
+    let kb = track.curvature_bounds(s_a, s_b);
+    let products = [
+        qb.value.0 * kb.k_min,
+        qb.value.0 * kb.k_max,
+        qb.value.1 * kb.k_min,
+        qb.value.1 * kb.k_max,
+    ];
+    let qk = (
+        products.iter().copied().fold(f64::INFINITY, f64::min),
+        products.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+    );
+    let w = (1.0 - qk.1, 1.0 - qk.0);
+    let along = abs_max((1.0 + pb.d1.0, 1.0 + pb.d1.1));
+    let (dq, ddq, k) = (
+        abs_max(qb.d1),
+        abs_max(qb.d2),
+        abs_max((kb.k_min, kb.k_max)),
+    );
+    let w_max = abs_max(w);
+    let q_max = (dq * dq + w_max * w_max).sqrt();
+    let q_min = (abs_min(qb.d1).powi(2) + abs_min(w).powi(2)).sqrt();
+    let dw = dq * k + abs_max(qb.value) * kb.max_abs_sharpness;
+    FactorBounds {
+        speed: along * q_max,
+        turn_rate: along * (k + (w_max * ddq + k * dq * dq) / (q_min * q_min)),
+        speed_change: abs_max(pb.d2) * q_max + along * along * (dq * ddq + w_max * dw) / q_min,
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formation::profile::{Blend, Transition};
+    use crate::smooth::{Arc, Line, Piece};
+
+    /// The interval bounds hold: at dense points of every interval the Barfoot-Clark factors
+    /// (and the speed factor's slope, by central differences) stay within them, through
+    /// transitions of p and q over a line, a clothoid-free arc and their joints.
+    #[test]
+    fn factor_bounds_hold_through_transitions() {
+        let path = ReferencePath::from_pieces(&[
+            Piece::Line(Line {
+                start: nalgebra::Point2::new(0.0, 0.0),
+                end: nalgebra::Point2::new(3.0, 0.0),
+            }),
+            Piece::Arc(Arc {
+                center: nalgebra::Point2::new(3.0, 2.0),
+                radius_m: 2.0,
+                start_angle_rad: -std::f64::consts::FRAC_PI_2,
+                sweep_rad: 1.5,
+            }),
+        ]);
+        let track = Track::new(&path);
+        for blend in [Blend::Cubic, Blend::Quintic] {
+            let mut q = OffsetProfile::constant(0.4, blend);
+            q.push(Transition {
+                start: 1.0,
+                end: 2.2,
+                to: 0.1,
+            });
+            q.push(Transition {
+                start: 3.5,
+                end: 4.5,
+                to: -0.3,
+            });
+            let mut p = OffsetProfile::constant(-0.5, blend);
+            p.push(Transition {
+                start: 0.5,
+                end: 2.5,
+                to: -1.1,
+            });
+            let factor = |d: f64| {
+                let (pv, dp, _) = p.eval(d);
+                let (qv, dq, ddq) = q.eval(d + pv);
+                let st = track.robot_state(d, 1.0, pv, dp, qv, dq, ddq);
+                (st.v_mps.abs(), st.omega_radps.abs())
+            };
+            let mut a = -0.5;
+            while a < 6.0 {
+                let b = a + 0.07;
+                let f = factor_bounds(&track, &p, &q, a, b);
+                for k in 0..=50 {
+                    let d = a + (b - a) * k as f64 / 50.0;
+                    let (fv, fw) = factor(d);
+                    assert!(
+                        fv <= f.speed * (1.0 + 1e-12),
+                        "speed {fv} > {} at {d}",
+                        f.speed
+                    );
+                    assert!(
+                        fw <= f.turn_rate * (1.0 + 1e-12) + 1e-12,
+                        "turn rate at {d}"
+                    );
+                    let h = 1e-6;
+                    if d - h >= a && d + h <= b {
+                        let slope = (factor(d + h).0 - factor(d - h).0).abs() / (2.0 * h);
+                        assert!(
+                            slope <= f.speed_change * (1.0 + 1e-6) + 1e-6,
+                            "slope at {d}"
+                        );
+                    }
+                }
+                a = b;
+            }
+        }
+    }
 }

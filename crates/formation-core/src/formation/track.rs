@@ -3,7 +3,7 @@
 //! (DESIGN.md section 7, eqs. 4-8), and exact clearance tests of offset tracks.
 
 use crate::obstacles::{ObstacleMap, SLACK_CELLS};
-use crate::smooth::{Piece, Pose};
+use crate::smooth::{Clothoid, Piece, Pose};
 use crate::trajectory::ReferencePath;
 use nalgebra::{Point2, Vector2};
 
@@ -271,12 +271,15 @@ impl<'a> Track<'a> {
                 let sweep = sigma * (w - u) / a.radius_m;
                 map.arc_is_free(a.center, radius, a0, sweep, clearance)
             }
-            Piece::Clothoid(c) => c.part(u - start, w - start).offset_is_free(
-                map,
-                q_mid,
-                clearance,
-                f64::NEG_INFINITY,
-            ),
+            // The part from the path's (anchored) pose at `u`: `c.part` would integrate from
+            // the clothoid's start.
+            Piece::Clothoid(c) => Clothoid {
+                start: self.path.pose_at(u),
+                curvature_start: c.curvature_at(u - start),
+                sharpness: c.sharpness,
+                length_m: w - u,
+            }
+            .offset_is_free(map, q_mid, clearance, f64::NEG_INFINITY),
         })
     }
 
