@@ -1,7 +1,9 @@
 //! Criterion benchmark `formation_maps` (issue 9): a 3-robot wedge (radius 0.15 m, spacing 0.6 m)
-//! on open-space routes of shared Moving AI maps, the whole formation plan in a reused
+//! on open-space routes of shared Moving AI maps (two street maps, a room, a game and a random
+//! map; the target is on the 512 x 512 ones), the whole formation plan in a reused
 //! `FormationWorkspace` side by side with the search alone (loose A* and Algorithm 1 at the same
-//! clearance) on the same route; the formation stage is the difference.
+//! clearance) on the same route; `formation_stage` times both back to back in each iteration and
+//! counts the difference (the formation stage, everything after the search).
 //!
 //! ```text
 //! cargo bench --bench formation_maps
@@ -16,6 +18,7 @@ use formation::scenarios::{
 };
 use formation::search::{search, SearchOptions, SearchWorkspace};
 use std::hint::black_box;
+use std::time::{Duration, Instant};
 
 fn bench(c: &mut Criterion) {
     let root =
@@ -24,6 +27,8 @@ fn bench(c: &mut Criterion) {
     let opts = paper_scenario(PaperScenario::A).options;
     for name in [
         "street/Berlin_0_256.map",
+        "street/Berlin_0_512.map",
+        "room/32room_000.map",
         "dao/den312d.map",
         "random/random512-10-0.map",
     ] {
@@ -55,6 +60,30 @@ fn bench(c: &mut Criterion) {
             g.bench_function(format!("route{k}/plan_formation"), |bch| {
                 bch.iter(|| {
                     black_box(plan_formation_in(&mut fws, &map, &formation, *a, *b, &opts).unwrap())
+                })
+            });
+            // The formation stage itself: each iteration times the search alone and then the
+            // whole plan back to back (the same machine state for both) and counts the
+            // difference, so a load change between the two benchmarks above does not show here.
+            g.bench_function(format!("route{k}/formation_stage"), |bch| {
+                bch.iter_custom(|iters| {
+                    let (mut searching, mut planning) = (Duration::ZERO, Duration::ZERO);
+                    for _ in 0..iters {
+                        let t0 = Instant::now();
+                        search(&mut sws, &map, a.position, b.position, &search_opts).unwrap();
+                        black_box(sws.reduce_path(&map, search_opts.clearance_m).unwrap());
+                        let t1 = Instant::now();
+                        black_box(
+                            plan_formation_in(&mut fws, &map, &formation, *a, *b, &opts).unwrap(),
+                        );
+                        planning += t1.elapsed();
+                        searching += t1 - t0;
+                    }
+                    // Under heavy load a search alone can take longer than the whole plan's
+                    // (which includes one): keep criterion's measurement positive.
+                    planning
+                        .saturating_sub(searching)
+                        .max(Duration::from_nanos(iters))
                 })
             });
         }

@@ -39,7 +39,9 @@ pub struct FormationOptions {
     pub margin_m: f64,
     /// Blend of the offset transitions. Default [`Blend::Cubic`] (the paper's).
     pub blend: Blend,
-    /// Sampling step of the robot trajectories, seconds (`> 0`). Default 0.05.
+    /// Sampling step of the robot trajectories, seconds (`> 0`). Default 0.05. The speed law
+    /// does not depend on it (its caps are bounds, `formation/speed.rs`), except at curvature
+    /// jumps of [`Smoothing::Paper`].
     pub dt_s: f64,
     /// Chunk of track tested at once, metres; `None` (default) is half the smallest robot radius.
     pub chunk_m: Option<f64>,
