@@ -36,7 +36,9 @@ pub struct FormationOptions {
     pub margin_m: f64,
     /// Blend of the offset transitions. Default [`Blend::Cubic`] (the paper's).
     pub blend: Blend,
-    /// Sampling step of the robot trajectories, seconds (`> 0`). Default 0.05.
+    /// Sampling step of the robot trajectories, seconds (`> 0`). Default 0.05. The speed law
+    /// does not depend on it (its caps are bounds, `formation/speed.rs`), except at curvature
+    /// jumps of [`Smoothing::Paper`].
     pub dt_s: f64,
     /// Chunk of track tested at once, metres; `None` (default) is half the smallest robot radius.
     pub chunk_m: Option<f64>,
@@ -343,19 +345,16 @@ fn plan_once(
     let track = Track::new(reference.path());
     let samples: Vec<Vec<RobotSample>> = (0..robots.len())
         .map(|i| {
+            // Time only increases: the profile segment is found by walking on from the last one.
+            let mut segment = 0;
             (0..=steps)
                 .map(|k| {
                     // A fixed step; past the end the robots stand at their goals.
                     let t = k as f64 * opts.dt_s;
+                    let (d, v_r) = reference.s_and_speed_at_from(t.min(duration), &mut segment);
                     RobotSample {
                         t_s: t,
-                        state: state_at(
-                            &track,
-                            &reference,
-                            t.min(duration),
-                            &p_profiles[i],
-                            &q_profiles[i],
-                        ),
+                        state: state_on(&track, d, v_r, &p_profiles[i], &q_profiles[i]),
                     }
                 })
                 .collect()
@@ -408,6 +407,11 @@ pub(crate) fn state_at(
     q: &OffsetProfile,
 ) -> RobotState {
     let (d, v_r) = reference.s_and_speed_at(t);
+    state_on(track, d, v_r, p, q)
+}
+
+/// The state of a robot when the reference has travelled `d` at speed `v_r`.
+fn state_on(track: &Track, d: f64, v_r: f64, p: &OffsetProfile, q: &OffsetProfile) -> RobotState {
     let (pv, dp, _) = p.eval(d);
     let (qv, dq, ddq) = q.eval(d + pv);
     track.robot_state(d, v_r, pv, dp, qv, dq, ddq)
