@@ -483,3 +483,110 @@ fn wide_reference_keeps_the_nominal_shape_where_the_map_allows() {
     let narrow = plan_formation(&map, f, start, goal, &narrow_opts).unwrap();
     assert!(narrow.shape_names().len() > 1, "{:?}", narrow.shape_names());
 }
+
+/// A room 30 m x 8 m (0.1 m cells, walls all round) whose centre becomes a corridor 1 m wide
+/// (walls beyond 0.5 m of the centre line) from `x = 4.5 m` on: the diamond's side robots
+/// (nominal offsets +-1 m, one metre behind the reference) must be in column about 2.2 m of their
+/// track after the start, less than the gentle 3 m transition needs.
+fn corridor_after_start() -> OccupancyGrid {
+    let (w, h, res) = (300usize, 80usize, 0.1);
+    let mut cells = vec![false; w * h];
+    for iy in 0..h {
+        for ix in 0..w {
+            let (x, y) = ((ix as f64 + 0.5) * res, (iy as f64 + 0.5) * res);
+            let wall = ix == 0 || iy == 0 || ix + 1 == w || iy + 1 == h;
+            let corridor = (4.5..25.0).contains(&x) && (y - 4.0).abs() > 0.5;
+            cells[iy * w + ix] = wall || corridor;
+        }
+    }
+    OccupancyGrid::new(w, h, res, nalgebra::Point2::origin(), &cells).unwrap()
+}
+
+/// A crowded start (the 8room_000 diamond route of /work/extra_maps, issue 9 item 3): a
+/// constriction right after the start, too close for the gentle narrowing. The side robots
+/// start at their nominal offsets and narrow on a steeper transition that fits (the speed caps
+/// slow the reference for it), instead of starting in column with the followers dropped back
+/// further than the free track behind the start.
+#[test]
+fn a_constriction_right_after_the_start_narrows_steeply() {
+    let f = &formations()[1];
+    let grid = corridor_after_start();
+    let map = ObstacleMap::new(&grid);
+    let opts = paper_scenario(PaperScenario::A).options;
+    let plan = plan_formation(
+        &map,
+        f,
+        Pose::new(3.0, 4.0, 0.0),
+        Pose::new(27.5, 4.0, 0.0),
+        &opts,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let report = replay_plan(&grid, f, &plan);
+    assert!(report.contacts.is_empty() && report.limit_violations == 0);
+    check_samples(&grid, f, &plan).unwrap();
+    assert_eq!(plan.shape_names()[..2], ["diamond", "column"]);
+    for i in [1, 2] {
+        let q = &plan.q_profiles[i];
+        assert_eq!(
+            q.base,
+            f.robots()[i].q_m,
+            "R{} starts at its nominal offset",
+            i + 1
+        );
+        let t = q.transitions[0];
+        assert_eq!(t.to, 0.0);
+        // Steeper than the gentle transition (3 m for |dq| = 1), from the robot's start.
+        assert!(t.end - t.start < 3.0 - 1e-9, "R{}: {t:?}", i + 1);
+        assert!(t.start >= f.robots()[i].p_m - 1e-9, "R{}: {t:?}", i + 1);
+    }
+}
+
+/// The goal's side of [`a_constriction_right_after_the_start_narrows_steeply`]: the same
+/// corridor driven the other way, the goal 2.9 m past its end, too close for the gentle widening;
+/// the side robot widens on a steeper transition and ends at its nominal offset.
+#[test]
+fn a_constriction_right_before_the_goal_widens_steeply() {
+    let f = &formations()[1];
+    let grid = corridor_after_start();
+    let map = ObstacleMap::new(&grid);
+    let opts = paper_scenario(PaperScenario::A).options;
+    let plan = plan_formation(
+        &map,
+        f,
+        Pose::new(27.5, 4.0, PI),
+        Pose::new(1.6, 4.0, PI),
+        &opts,
+    )
+    .unwrap_or_else(|e| panic!("{e}"));
+    let report = replay_plan(&grid, f, &plan);
+    assert!(report.contacts.is_empty() && report.limit_violations == 0);
+    check_samples(&grid, f, &plan).unwrap();
+    let q = &plan.q_profiles[1];
+    let t = q.transitions.last().unwrap();
+    assert_eq!(t.to, f.robots()[1].q_m);
+    assert!(t.end - t.start < 3.0 - 1e-9, "{t:?}");
+    let last = plan.samples[1].last().unwrap().state;
+    assert!(
+        (last.q_m - f.robots()[1].q_m).abs() < 1e-9,
+        "R2 ends at q = {}",
+        last.q_m
+    );
+}
+
+/// The route the synthetic crowded-start test stands for, on the 8x8-rooms map of
+/// /work/extra_maps (run only where that map exists; CI has the synthetic test above).
+#[test]
+fn the_crowded_start_of_8room_000_plans_where_the_map_exists() {
+    let path = std::path::Path::new("/work/extra_maps/maps/room/8room_000.map");
+    if !path.exists() {
+        eprintln!("skipped: {} is not here", path.display());
+        return;
+    }
+    let grid = formation_core::io::load_map(path).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let (start, goal) = (
+        Pose::new(436.5, 67.5, 2.6845),
+        Pose::new(68.5, 248.5, 2.6845),
+    );
+    check_route(&grid, &map, &formations()[1], start.into(), goal.into()).unwrap();
+}

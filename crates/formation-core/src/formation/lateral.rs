@@ -10,8 +10,15 @@
 //! - Merge rule (no flicker): two constrictions closer than a widening, a hold at the nominal
 //!   offset as long as the longer of the two transitions, and a narrowing are one, at the lower
 //!   level: a robot that widens holds its nominal offset at least that long, so the shape sequence
-//!   names each real constriction once. A width change that would begin before the start (end
-//!   after the goal) holds the narrower level there.
+//!   names each real constriction once.
+//! - Crowded start or goal: a narrowing that would have to begin before the start (a widening
+//!   that would end after the goal) is made steeper, down to `1.5 |dq|` (`|q'| <= 1`), where
+//!   that fits between the start (goal) and the constriction clear of the path's joints: the
+//!   robot starts (ends) at its nominal offset and the column forms ahead of the start; the
+//!   track's exact curvature (track.rs) and the speed caps (speed.rs) bound the robot's turn
+//!   rate and speed on it. Only where even that does not fit does the robot hold the narrower
+//!   level there (a column at the start then drops its followers back behind the start, which
+//!   the free track there may not allow).
 
 use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::{Formation, RobotSpec};
@@ -156,6 +163,11 @@ pub(super) fn plan_lateral(
             .max(2.0 * blend.max_first_derivative() * dq)
             .max(chunk)
     };
+    // A steeper width change, only where the gentle one does not fit between the start (goal)
+    // and a constriction: `|q'| <= 1` (the robot then drives at most 45 degrees off its track).
+    // Its curvature is the track's exact one (track.rs) and the speed caps (speed.rs) slow the
+    // reference for it, so it costs speed there, never a limit.
+    let steep_length = |dq: f64| (blend.max_first_derivative() * dq.abs()).max(chunk);
     // What two constrictions need between them to stay two: a widening, a hold at nominal as
     // long as the longer transition, a narrowing (the merge rule, module docs).
     let needed_between = |widen: f64, narrow: f64| widen + widen.max(narrow) + narrow;
@@ -208,8 +220,8 @@ pub(super) fn plan_lateral(
             let k = joints.partition_point(|&(_, b)| b <= x0);
             joints.get(k).is_none_or(|&(a, b)| !(a < x1 && b > x0))
         };
-        // (in start, in end, out start, q_f, from the start, to the goal)
-        let mut narrow: Vec<(f64, f64, f64, f64, bool, bool)> = Vec::new();
+        // (in start, in end, out start, out end, q_f, from the start, to the goal)
+        let mut narrow: Vec<(f64, f64, f64, f64, f64, bool, bool)> = Vec::new();
         for &(a, b, qf) in &merged {
             let len = transition_length(r.q_m - qf);
             let mut end_in = a;
@@ -220,29 +232,49 @@ pub(super) fn plan_lateral(
             while !clear_of_joints(start_out, start_out + len) && start_out + len < s1 {
                 start_out += chunk;
             }
-            // No room to narrow after the start (widen before the goal): hold the level there.
-            let from_start = end_in - len < s0 + 1e-9;
-            let to_goal = start_out + len > s1 - 1e-9;
+            // No room for the gentle transition after the start (before the goal): a steeper
+            // one from the start (to the goal) where it fits, else hold the level there.
+            let steep = steep_length(r.q_m - qf);
+            let gentle_in = end_in - len >= s0 + 1e-9;
+            let mut start_in = end_in - len;
+            let mut steep_in = false;
+            if !gentle_in {
+                if let Some((x0, x1)) = steep_fit(a, s0, len, steep, -chunk, &clear_of_joints) {
+                    (start_in, end_in, steep_in) = (x0, x1, true);
+                }
+            }
+            let gentle_out = start_out + len <= s1 - 1e-9;
+            let mut end_out = start_out + len;
+            let mut steep_out = false;
+            if !gentle_out {
+                if let Some((x0, x1)) = steep_fit(b, s1, len, steep, chunk, &clear_of_joints) {
+                    (start_out, end_out, steep_out) = (x1, x0, true);
+                }
+            }
+            let from_start = !gentle_in && !steep_in;
+            let to_goal = !gentle_out && !steep_out;
             match narrow.last_mut() {
                 // The widening of the previous constriction would overlap this narrowing: stay
                 // narrow (the merge rule: two constrictions closer than a widening and a
                 // narrowing are one).
                 Some(prev)
                     if from_start
-                        || prev.2 + needed_between(transition_length(r.q_m - prev.3), len)
+                        || prev.2 + needed_between(transition_length(r.q_m - prev.4), len)
                             > end_in =>
                 {
                     prev.2 = start_out;
-                    prev.5 = to_goal;
-                    if qf.abs() < prev.3.abs() {
-                        prev.3 = qf;
+                    prev.3 = end_out;
+                    prev.6 = to_goal;
+                    if qf.abs() < prev.4.abs() {
+                        prev.4 = qf;
                     }
                 }
-                _ => narrow.push((end_in - len, end_in, start_out, qf, from_start, to_goal)),
+                _ => narrow.push((
+                    start_in, end_in, start_out, end_out, qf, from_start, to_goal,
+                )),
             }
         }
-        for &(in_start, in_end, out_start, qf, from_start, to_goal) in &narrow {
-            let len = transition_length(r.q_m - qf);
+        for &(in_start, in_end, out_start, out_end, qf, from_start, to_goal) in &narrow {
             if from_start {
                 profile.base = qf;
             } else {
@@ -255,7 +287,7 @@ pub(super) fn plan_lateral(
             if !to_goal {
                 profile.push(Transition {
                     start: out_start,
-                    end: out_start + len,
+                    end: out_end,
                     to: r.q_m,
                 });
             }
@@ -369,4 +401,38 @@ pub(super) fn retest_respaced(
         }
     }
     Ok(())
+}
+
+/// A width change steeper than the gentle one of length `len`, at least `steep` long, between
+/// `from` (a constriction's edge) and `limit` (the start or the goal), clear of the path's
+/// joints: tried from the constriction outwards in steps of `step` (negative towards the start).
+/// Returns (the end at the limit's side, the end at the constriction's side), each inside
+/// `[limit, from]` (or `[from, limit]`).
+fn steep_fit(
+    from: f64,
+    limit: f64,
+    len: f64,
+    steep: f64,
+    step: f64,
+    clear_of_joints: &impl Fn(f64, f64) -> bool,
+) -> Option<(f64, f64)> {
+    let room = |x: f64| (x - limit).abs();
+    let mut edge = from;
+    while room(edge) >= steep {
+        // The longest clear transition ending at `edge`, up to `len`.
+        let mut far = if step < 0.0 {
+            (edge - len).max(limit)
+        } else {
+            (edge + len).min(limit)
+        };
+        while (far - edge).abs() >= steep {
+            let (x0, x1) = if step < 0.0 { (far, edge) } else { (edge, far) };
+            if clear_of_joints(x0, x1) {
+                return Some((far, edge));
+            }
+            far -= step;
+        }
+        edge += step;
+    }
+    None
 }
