@@ -18,7 +18,9 @@
 //!   track's exact curvature (track.rs) and the speed caps (speed.rs) bound the robot's turn
 //!   rate and speed on it. Only where even that does not fit does the robot hold the narrower
 //!   level there (a column at the start then drops its followers back behind the start, which
-//!   the free track there may not allow).
+//!   the free track there may not allow). A robot at its nominal offset at the start can itself
+//!   be what does not fit once the robots ahead make it start dropped back: the orchestrator
+//!   (planner.rs) then plans the offsets again without steep ends, and keeps that plan's result.
 
 use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::{Formation, RobotSpec};
@@ -89,7 +91,9 @@ pub(super) fn check_column(
 }
 
 /// The lateral profile of one robot: the largest level of its nominal offset that each chunk of
-/// its track allows, grouped into constrictions with transitions before and after.
+/// its track allows, grouped into constrictions with transitions before and after; with
+/// `steep_ends`, steeper transitions at a crowded start or goal (module docs).
+#[allow(clippy::too_many_arguments)]
 pub(super) fn plan_lateral(
     map: &ObstacleMap,
     track: &Track,
@@ -98,6 +102,7 @@ pub(super) fn plan_lateral(
     margin: f64,
     blend: Blend,
     total: f64,
+    steep_ends: bool,
 ) -> Result<OffsetProfile, PlanError> {
     let (s0, s1) = (r.p_m, total + r.p_m);
     let clearance = r.radius_m + margin;
@@ -238,7 +243,7 @@ pub(super) fn plan_lateral(
             let gentle_in = end_in - len >= s0 + 1e-9;
             let mut start_in = end_in - len;
             let mut steep_in = false;
-            if !gentle_in {
+            if !gentle_in && steep_ends {
                 if let Some((x0, x1)) = steep_fit(a, s0, len, steep, -chunk, &clear_of_joints) {
                     (start_in, end_in, steep_in) = (x0, x1, true);
                 }
@@ -246,7 +251,7 @@ pub(super) fn plan_lateral(
             let gentle_out = start_out + len <= s1 - 1e-9;
             let mut end_out = start_out + len;
             let mut steep_out = false;
-            if !gentle_out {
+            if !gentle_out && steep_ends {
                 if let Some((x0, x1)) = steep_fit(b, s1, len, steep, chunk, &clear_of_joints) {
                     (start_out, end_out, steep_out) = (x1, x0, true);
                 }

@@ -249,58 +249,23 @@ fn plan_once(
     let track = Track::new(&path);
     let total = track.length();
 
-    // Lateral offsets, robot by robot in priority order.
+    // Lateral offsets and along-path spacing, with steep width changes at a crowded start or
+    // goal first (lateral.rs); where that plan does not fit, once more without them.
     let order = formation.priority_order();
-    let mut q_profiles: Vec<OffsetProfile> = robots
-        .iter()
-        .map(|r| OffsetProfile::constant(r.q_m, opts.blend))
-        .collect();
-    for &i in &order {
-        let r = &robots[i];
-        if r.q_m == 0.0 {
-            check_column(map, &track, r, chunk, margin, r.p_m, total + r.p_m)?;
-            continue;
-        }
-        q_profiles[i] = plan_lateral(map, &track, r, chunk, margin, opts.blend, total)?;
-    }
-
-    // Along-path re-spacing where robots would come too close.
-    let mut p_profiles: Vec<OffsetProfile> = robots
-        .iter()
-        .map(|r| OffsetProfile::constant(r.p_m, opts.blend))
-        .collect();
-    if let Some(c) = respace(
-        formation,
-        &track,
-        &q_profiles,
-        &mut p_profiles,
-        chunk,
-        margin,
-        total,
-        &order,
-    ) {
-        return Err(PlanError::RobotsTooClose {
-            first: robots[c.higher].name.clone(),
-            second: robots[c.lower].name.clone(),
-            d_m: mm(c.d_m),
-            x_m: mm(c.at.x),
-            y_m: mm(c.at.y),
-            dropped_back_m: mm(c.dropped_back_m),
-        });
-    }
-
-    // Re-spacing moves robots along their tracks, past the stretches tested above (behind the
-    // start, past the goal): test each robot's whole track again with its final profiles.
-    retest_respaced(
-        map,
-        &track,
-        formation,
-        &q_profiles,
-        &p_profiles,
-        chunk,
-        margin,
-        total,
-    )?;
+    let offsets = |steep_ends: bool| {
+        plan_offsets(
+            map, formation, &track, &order, chunk, margin, opts, total, steep_ends,
+        )
+    };
+    let (q_profiles, p_profiles) = match offsets(true) {
+        Ok(x) => x,
+        Err(
+            PlanError::RobotsTooClose { .. }
+            | PlanError::FormationBlocked { .. }
+            | PlanError::FormationDoesNotFit { .. },
+        ) => offsets(false)?,
+        Err(e) => return Err(e),
+    };
 
     // Reference speed law capped for every robot, on sub-pieces.
     let fine = subdivide(&path, opts.cap_step_m);
@@ -397,6 +362,75 @@ fn plan_once(
         adjusted,
         reference_stats,
     })
+}
+
+/// The offsets of every robot: lateral `q_i(s)` robot by robot in priority order, then
+/// along-path re-spacing `p_i(d)` where robots would come too close, then each re-spaced robot's
+/// whole track tested again.
+#[allow(clippy::too_many_arguments)]
+fn plan_offsets(
+    map: &ObstacleMap,
+    formation: &Formation,
+    track: &Track,
+    order: &[usize],
+    chunk: f64,
+    margin: f64,
+    opts: &FormationOptions,
+    total: f64,
+    steep_ends: bool,
+) -> Result<(Vec<OffsetProfile>, Vec<OffsetProfile>), PlanError> {
+    let robots = formation.robots();
+    let mut q_profiles: Vec<OffsetProfile> = robots
+        .iter()
+        .map(|r| OffsetProfile::constant(r.q_m, opts.blend))
+        .collect();
+    for &i in order {
+        let r = &robots[i];
+        if r.q_m == 0.0 {
+            check_column(map, track, r, chunk, margin, r.p_m, total + r.p_m)?;
+            continue;
+        }
+        q_profiles[i] = plan_lateral(map, track, r, chunk, margin, opts.blend, total, steep_ends)?;
+    }
+
+    // Along-path re-spacing where robots would come too close.
+    let mut p_profiles: Vec<OffsetProfile> = robots
+        .iter()
+        .map(|r| OffsetProfile::constant(r.p_m, opts.blend))
+        .collect();
+    if let Some(c) = respace(
+        formation,
+        track,
+        &q_profiles,
+        &mut p_profiles,
+        chunk,
+        margin,
+        total,
+        order,
+    ) {
+        return Err(PlanError::RobotsTooClose {
+            first: robots[c.higher].name.clone(),
+            second: robots[c.lower].name.clone(),
+            d_m: mm(c.d_m),
+            x_m: mm(c.at.x),
+            y_m: mm(c.at.y),
+            dropped_back_m: mm(c.dropped_back_m),
+        });
+    }
+
+    // Re-spacing moves robots along their tracks, past the stretches tested above (behind the
+    // start, past the goal): test each robot's whole track again with its final profiles.
+    retest_respaced(
+        map,
+        track,
+        formation,
+        &q_profiles,
+        &p_profiles,
+        chunk,
+        margin,
+        total,
+    )?;
+    Ok((q_profiles, p_profiles))
 }
 
 /// The state of a robot at time `t`.
