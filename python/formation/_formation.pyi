@@ -128,7 +128,7 @@ class Planner:
         turning_radius_m: float = 1.0,
         min_turning_radius_m: float = 0.1,
         k: int = 4,
-        children: _Children = "auto",
+        children: _Children = "jps",
         max_expansions: int = 10_000_000,
     ) -> "FormationPlan":
         """``plan_formation`` on this planner's map."""
@@ -207,7 +207,7 @@ def plan_formation(
     turning_radius_m: float = 1.0,
     min_turning_radius_m: float = 0.1,
     k: int = 4,
-    children: _Children = "auto",
+    children: _Children = "jps",
     max_expansions: int = 10_000_000,
 ) -> FormationPlan:
     """Plans ``formation`` between reference poses ``(x_m, y_m, theta_rad)``."""
@@ -225,7 +225,7 @@ def _plan_batch(
     turning_radius_m: float = 1.0,
     min_turning_radius_m: float = 0.1,
     k: int = 4,
-    children: _Children = "auto",
+    children: _Children = "jps",
     max_expansions: int = 10_000_000,
 ) -> List[Union[FormationPlan, Exception]]:
     """The native half of ``formation.plan_batch`` (``(N, 3)`` float64 arrays)."""

@@ -32,7 +32,7 @@ fn poses(
 /// float64 arrays): one entry per route, a `FormationPlan` or the `FormationError` instance.
 #[pyfunction]
 #[pyo3(signature = (map, formation, starts, goals, *, threads = None, margin_m = 0.05, dt_s = 0.05,
-    blend = "cubic", turning_radius_m = 1.0, min_turning_radius_m = 0.1, k = 4, children = "auto",
+    blend = "cubic", turning_radius_m = 1.0, min_turning_radius_m = 0.1, k = 4, children = "jps",
     max_expansions = 10_000_000))]
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn _plan_batch<'py>(

@@ -326,7 +326,7 @@ impl Planner {
 
     /// `plan_formation` on this planner's map (same options and result).
     #[pyo3(signature = (formation, start, goal, *, margin_m = 0.05, dt_s = 0.05, blend = "cubic",
-        turning_radius_m = 1.0, min_turning_radius_m = 0.1, k = 4, children = "auto", max_expansions = 10_000_000))]
+        turning_radius_m = 1.0, min_turning_radius_m = 0.1, k = 4, children = "jps", max_expansions = 10_000_000))]
     #[allow(clippy::too_many_arguments)]
     fn plan_formation(
         &self,

@@ -28,8 +28,11 @@ use crate::trajectory::{ReferencePath, ReferenceTrajectory, SpeedLaw, SpeedLimit
 pub struct FormationOptions {
     /// The reference plan (search, smoothing). Its clearance and radius floor are set from the
     /// formation; its speed law is replaced by the capped fastest law. Default
-    /// `PlanOptions::default()`: the library's default (fast) search, with the ring policy
-    /// (`k = 4`) as a retry where its path cannot be smoothed or followed
+    /// `PlanOptions::default()` with the jump search ([`Children::Jps`]) rather than the library's
+    /// `Children::Auto`: a formation searches at up to four clearances (wide and narrow, each
+    /// with and without the extra margin), and the subgoal graph `Auto` prepares per clearance
+    /// costs more than it saves in one plan (Berlin_0_512: 77 ms against 183 ms for a first
+    /// plan). The ring policy (`k = 4`) is a retry where the path cannot be smoothed or followed
     /// ([`plan_formation_in`]).
     pub reference: PlanOptions,
     /// Extra distance kept from obstacles and between robots, metres (`>= 0`). Default 0.05.
@@ -64,7 +67,13 @@ pub struct FormationOptions {
 impl Default for FormationOptions {
     fn default() -> Self {
         FormationOptions {
-            reference: PlanOptions::default(),
+            reference: PlanOptions {
+                search: crate::search::SearchOptions {
+                    children: Children::Jps,
+                    ..Default::default()
+                },
+                ..PlanOptions::default()
+            },
             margin_m: 0.05,
             blend: Blend::Cubic,
             dt_s: 0.05,
