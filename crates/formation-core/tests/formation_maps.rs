@@ -573,15 +573,17 @@ fn a_constriction_right_before_the_goal_widens_steeply() {
     );
 }
 
-/// The route the synthetic crowded-start test stands for, on the 8x8-rooms map of
-/// /work/extra_maps (run only where that map exists; CI has the synthetic test above).
+/// The route the synthetic crowded-start test stands for, on the 8x8-rooms map that
+/// `cargo run --release --example gen_maps -- --out DIR` writes (not in the repository, so
+/// ignored by default; CI runs the synthetic test above): run with
+/// `FORMATION_EXTRA_MAPS=DIR cargo test --release --test formation_maps -- --ignored crowded`.
 #[test]
+#[ignore = "needs FORMATION_EXTRA_MAPS (the maps of examples/gen_maps)"]
 fn the_crowded_start_of_8room_000_plans_where_the_map_exists() {
-    let path = std::path::Path::new("/work/extra_maps/maps/room/8room_000.map");
-    if !path.exists() {
-        eprintln!("skipped: {} is not here", path.display());
-        return;
-    }
+    let dir = std::env::var("FORMATION_EXTRA_MAPS")
+        .expect("set FORMATION_EXTRA_MAPS to the output folder of examples/gen_maps");
+    let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
+    let path = path.as_path();
     let grid = formation_core::io::load_map(path).unwrap();
     let map = ObstacleMap::new(&grid);
     let (start, goal) = (
