@@ -141,16 +141,7 @@ pub fn plan_reference(
         path.pieces_mut(),
     )?;
     path.recompute();
-    ws.trajectory.compute_profile(opts.speed)?;
-    Ok(PlanStats {
-        search: search_stats,
-        waypoints_searched,
-        waypoints_reduced: ws.search.path().len(),
-        smooth,
-        length_m: ws.trajectory.path().length_m(),
-        duration_s: ws.trajectory.duration_s(),
-        ring_retries: 0,
-    })
+    finish(ws, opts, search_stats, waypoints_searched, smooth)
 }
 
 /// One end of a route: a position and, optionally, a heading. `heading_rad: None` means "along
@@ -243,6 +234,26 @@ pub fn plan_reference_between(
 pub(crate) struct Searched {
     stats: SearchStats,
     waypoints_searched: usize,
+}
+
+/// The speed law on the smoothed path in `ws`, and the statistics of the plan.
+fn finish(
+    ws: &mut PlanWorkspace,
+    opts: &PlanOptions,
+    search: SearchStats,
+    waypoints_searched: usize,
+    smooth: SmoothStats,
+) -> Result<PlanStats, PlanError> {
+    ws.trajectory.compute_profile(opts.speed)?;
+    Ok(PlanStats {
+        search,
+        waypoints_searched,
+        waypoints_reduced: ws.search.path().len(),
+        smooth,
+        length_m: ws.trajectory.path().length_m(),
+        duration_s: ws.trajectory.duration_s(),
+        ring_retries: 0,
+    })
 }
 
 /// The first half of [`plan_reference_between`]: checks, the search (with the extra margin
@@ -355,14 +366,5 @@ pub(crate) fn smooth_between(
         }
     };
     path.recompute();
-    ws.trajectory.compute_profile(opts.speed)?;
-    Ok(PlanStats {
-        search: search_stats,
-        waypoints_searched,
-        waypoints_reduced: ws.search.path().len(),
-        smooth,
-        length_m: ws.trajectory.path().length_m(),
-        duration_s: ws.trajectory.duration_s(),
-        ring_retries: 0,
-    })
+    finish(ws, opts, search_stats, waypoints_searched, smooth)
 }

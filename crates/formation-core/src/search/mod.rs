@@ -684,29 +684,14 @@ fn search_subgoal(
     let graph = ws.subgoals.take().expect("ensured above");
     let mut stats = SearchStats::default();
     stats.begin_attempt(1);
-    ws.path.clear();
-    let tested = |stats: &mut SearchStats, a: Point2<f64>, b: Point2<f64>| {
-        stats.segment_tests += 1;
-        stats.current().segment_tests += 1;
-        map.segment_is_free(a, b, clearance)
-    };
     let (s, t) = (
         (start_cell % w, start_cell / w),
         (goal_cell % w, goal_cell / w),
     );
-    let (cs, ct) = (grid.cell_center(s.0, s.1), grid.cell_center(t.0, t.1));
     let mut answer = None;
-    if start == goal || tested(&mut stats, start, goal) {
-        ws.path.push(start);
-        if goal != start {
-            ws.path.push(goal);
-        }
+    if direct_path(&mut ws.path, map, start, goal, clearance, &mut stats) {
         answer = Some(Ok(()));
-    } else if index.cell_is_walkable(s.0, s.1)
-        && index.cell_is_walkable(t.0, t.1)
-        && (start == cs || tested(&mut stats, start, cs))
-        && (goal == ct || tested(&mut stats, ct, goal))
-    {
+    } else if joins_cells(index, map, start, s, goal, t, clearance, &mut stats) {
         ws.jps_cells.clear();
         let mut expansions = 0;
         let outcome = ws.subgoal.run(
@@ -728,20 +713,8 @@ fn search_subgoal(
                 }))
             }
             subgoal::SubgoalOutcome::Found => {
-                ws.path.push(start);
-                for &(x, y) in &ws.jps_cells {
-                    let p = grid.cell_center(x, y);
-                    if ws.path.last() != Some(&p) {
-                        ws.path.push(p);
-                    }
-                }
-                if ws.path.last() != Some(&goal) {
-                    ws.path.push(goal);
-                }
-                // Mask moves are exact with no clearance; with clearance every segment is tested.
-                let exact = clearance == 0.0
-                    || (1..ws.path.len()).all(|i| tested(&mut stats, ws.path[i - 1], ws.path[i]));
-                if exact {
+                let cells = ws.jps_cells.iter();
+                if cell_path(&mut ws.path, map, start, cells, goal, clearance, &mut stats) {
                     answer = Some(pull_taut(map, clearance, &mut ws.path));
                 }
             }
@@ -780,6 +753,86 @@ fn search_subgoal(
     }
 }
 
+/// One exact segment test, counted in `stats`.
+fn tested(
+    stats: &mut SearchStats,
+    map: &ObstacleMap,
+    a: Point2<f64>,
+    b: Point2<f64>,
+    clearance: f64,
+) -> bool {
+    stats.segment_tests += 1;
+    stats.current().segment_tests += 1;
+    map.segment_is_free(a, b, clearance)
+}
+
+/// Clears `path` and, when the segment from `start` to `goal` is free (or they coincide), makes
+/// it that segment: the first thing both grid policies try.
+fn direct_path(
+    path: &mut Vec<Point2<f64>>,
+    map: &ObstacleMap,
+    start: Point2<f64>,
+    goal: Point2<f64>,
+    clearance: f64,
+    stats: &mut SearchStats,
+) -> bool {
+    path.clear();
+    if start != goal && !tested(stats, map, start, goal, clearance) {
+        return false;
+    }
+    path.push(start);
+    if goal != start {
+        path.push(goal);
+    }
+    true
+}
+
+/// Whether the start and goal cells `s`, `t` are on the clearance mask and `start` and `goal`
+/// reach their centres: then a path of mask cells joins them.
+#[allow(clippy::too_many_arguments)]
+fn joins_cells(
+    index: &SearchIndex,
+    map: &ObstacleMap,
+    start: Point2<f64>,
+    s: (usize, usize),
+    goal: Point2<f64>,
+    t: (usize, usize),
+    clearance: f64,
+    stats: &mut SearchStats,
+) -> bool {
+    let grid = map.grid();
+    let (cs, ct) = (grid.cell_center(s.0, s.1), grid.cell_center(t.0, t.1));
+    index.cell_is_walkable(s.0, s.1)
+        && index.cell_is_walkable(t.0, t.1)
+        && (start == cs || tested(stats, map, start, cs, clearance))
+        && (goal == ct || tested(stats, map, ct, goal, clearance))
+}
+
+/// `path` = `start`, the centres of `cells` in order (repeats dropped), `goal`. Mask moves are
+/// exact with no clearance; with clearance every segment is tested: `false` when one is not free.
+fn cell_path<'a>(
+    path: &mut Vec<Point2<f64>>,
+    map: &ObstacleMap,
+    start: Point2<f64>,
+    cells: impl Iterator<Item = &'a (usize, usize)>,
+    goal: Point2<f64>,
+    clearance: f64,
+    stats: &mut SearchStats,
+) -> bool {
+    let grid = map.grid();
+    path.push(start);
+    for &(x, y) in cells {
+        let p = grid.cell_center(x, y);
+        if path.last() != Some(&p) {
+            path.push(p);
+        }
+    }
+    if path.last() != Some(&goal) {
+        path.push(goal);
+    }
+    clearance == 0.0 || (1..path.len()).all(|i| tested(stats, map, path[i - 1], path[i], clearance))
+}
+
 /// String pulling, then the way-points onto the corners they round, then pulling again: what both
 /// grid policies do with their cell path (each step never lengthens and tests every new segment).
 fn pull_taut(
@@ -811,17 +864,7 @@ fn search_jps(
     ws.jps.ensure(w * grid.height());
     let mut stats = SearchStats::default();
     stats.begin_attempt(1);
-    ws.path.clear();
-    let tested = |stats: &mut SearchStats, a: Point2<f64>, b: Point2<f64>| {
-        stats.segment_tests += 1;
-        stats.current().segment_tests += 1;
-        map.segment_is_free(a, b, clearance)
-    };
-    if start == goal || tested(&mut stats, start, goal) {
-        ws.path.push(start);
-        if goal != start {
-            ws.path.push(goal);
-        }
+    if direct_path(&mut ws.path, map, start, goal, clearance, &mut stats) {
         stats.k_succeeded = Some(1);
         stats.length_m = crate::reduce::polyline_length(&ws.path);
         return Ok(stats);
@@ -830,12 +873,7 @@ fn search_jps(
         (start_cell % w, start_cell / w),
         (goal_cell % w, goal_cell / w),
     );
-    let (cs, ct) = (grid.cell_center(s.0, s.1), grid.cell_center(t.0, t.1));
-    let joins_free = index.cell_is_walkable(s.0, s.1)
-        && index.cell_is_walkable(t.0, t.1)
-        && (start == cs || tested(&mut stats, start, cs))
-        && (goal == ct || tested(&mut stats, ct, goal));
-    if joins_free {
+    if joins_cells(index, map, start, s, goal, t, clearance, &mut stats) {
         ws.jps_cells.clear();
         let mut expansions = 0;
         let outcome = ws.jps.run(
@@ -856,20 +894,9 @@ fn search_jps(
                 })
             }
             jps::JpsOutcome::Found => {
-                ws.path.push(start);
-                for &(x, y) in ws.jps_cells.iter().rev() {
-                    let p = grid.cell_center(x, y);
-                    if ws.path.last() != Some(&p) {
-                        ws.path.push(p);
-                    }
-                }
-                if ws.path.last() != Some(&goal) {
-                    ws.path.push(goal);
-                }
-                // Mask moves are exact with no clearance; with clearance every segment is tested.
-                let exact = clearance == 0.0
-                    || (1..ws.path.len()).all(|i| tested(&mut stats, ws.path[i - 1], ws.path[i]));
-                if exact {
+                // The jump search writes its cells from the goal back.
+                let cells = ws.jps_cells.iter().rev();
+                if cell_path(&mut ws.path, map, start, cells, goal, clearance, &mut stats) {
                     // String pulling that may leave a run of the jump path anywhere along it,
                     // not only at the jump points.
                     let centre = |&(x, y): &(usize, usize)| grid.cell_center(x, y);
