@@ -172,6 +172,142 @@ impl SearchIndex {
     }
 }
 
+/// A [`JumpTable`] entry of a cell outside the mask (all four bytes `0x80`: a jump point at
+/// distance 0, which no cell in the mask has).
+pub(crate) const OFF_MASK: u32 = 0x8080_8080;
+/// Bit of a [`JumpTable`] byte: the stop is a jump point (not a blocked cell).
+pub(crate) const JUMP_BIT: u8 = 0x80;
+/// The largest distance a [`JumpTable`] byte holds; farther stops read `0` (scan the bits).
+const NEAR_MAX: u8 = 0x7f;
+
+/// The straight jumps of a [`SearchIndex`] precomputed for its goal-free part (JPS+, Harabor and
+/// Grastien 2012): per cell one `u32`, byte `dir / 2` for the straight direction `dir` (0 east,
+/// 2 north, 4 west, 6 south). Byte `0x80 | k`: the first stop is a jump point `k` cells on;
+/// `k` (`1..=127`): the first stop is a blocked cell `k` cells on (no jump point); `0`: no stop
+/// within 127 cells (the caller scans the bit sets). A cell outside the mask holds [`OFF_MASK`],
+/// so one load tells a diagonal step whether the cell is walkable and where both straight jumps
+/// from it end. 4 bytes per cell; built once per index by [`JumpTable::fill`], allocation-free
+/// afterwards.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct JumpTable {
+    /// The index it was built for: map id, clearance bits, width, height.
+    key: Option<(u64, u64, usize, usize)>,
+    /// Per cell, `y * width + x`.
+    pub entries: Vec<u32>,
+}
+
+impl JumpTable {
+    /// Heap bytes held.
+    pub fn bytes(&self) -> usize {
+        self.entries.capacity() * 4
+    }
+
+    /// Builds the table for `index` unless it holds that index's already (one sweep per
+    /// direction against the direction of travel, so each cell extends its neighbour's answer).
+    pub fn fill(&mut self, index: &SearchIndex) {
+        let key = (
+            index.map_id,
+            index.clearance_m.to_bits(),
+            index.width,
+            index.height,
+        );
+        if self.key == Some(key) {
+            return;
+        }
+        let (w, h) = (index.width, index.height);
+        self.entries.clear();
+        self.entries.resize(w * h, 0);
+        for y in 0..h {
+            for x in 0..w {
+                if !index.free(x as i64, y as i64) {
+                    self.entries[y * w + x] = OFF_MASK;
+                }
+            }
+        }
+        for dir in [0usize, 2, 4, 6] {
+            let (dx, dy) = [(1i64, 0i64), (0, 1), (-1, 0), (0, -1)][dir / 2];
+            let shift = 8 * (dir / 2);
+            // Cells in the order opposite to travel: the next cell's byte is known first.
+            for i in 0..w * h {
+                let (mut x, mut y) = ((i % w) as i64, (i / w) as i64);
+                if dx > 0 {
+                    x = w as i64 - 1 - x;
+                }
+                if dy > 0 {
+                    y = h as i64 - 1 - y;
+                }
+                let n = y as usize * w + x as usize;
+                if self.entries[n] == OFF_MASK {
+                    continue;
+                }
+                let (nx, ny) = (x + dx, y + dy);
+                let byte = if !index.free(nx, ny) {
+                    1
+                } else if [(-dy, dx), (dy, -dx)]
+                    .iter()
+                    .any(|&(sx, sy)| index.free(nx + sx, ny + sy) && !index.free(x + sx, y + sy))
+                {
+                    JUMP_BIT | 1
+                } else {
+                    let next = (self.entries[ny as usize * w + nx as usize] >> shift) as u8;
+                    let k = next & NEAR_MAX;
+                    if next == 0 || k == NEAR_MAX {
+                        0
+                    } else {
+                        (next & JUMP_BIT) | (k + 1)
+                    }
+                };
+                self.entries[n] |= (byte as u32) << shift;
+            }
+        }
+        self.key = Some(key);
+    }
+}
+
+/// The straight jump from `(x, y)` in direction `dir` (0, 2, 4 or 6) whose table byte is
+/// `byte`: the next jump point (or `goal`, where it comes first), `None` when the line is
+/// blocked first. The same answer as [`SearchIndex::scan_row`] / [`SearchIndex::scan_col`].
+#[inline]
+pub(crate) fn straight_jump(
+    index: &SearchIndex,
+    byte: u8,
+    x: usize,
+    y: usize,
+    dir: usize,
+    goal: (usize, usize),
+) -> Option<(usize, usize)> {
+    if byte == 0 {
+        return match dir {
+            0 | 4 => index
+                .scan_row(x, y, dir == 0, (goal.1 == y).then_some(goal.0))
+                .map(|c| (c, y)),
+            _ => index
+                .scan_col(x, y, dir == 2, (goal.0 == x).then_some(goal.1))
+                .map(|c| (x, c)),
+        };
+    }
+    let k = (byte & NEAR_MAX) as usize;
+    // The goal's distance along the line ahead, if it is on it.
+    let to_goal = match dir {
+        0 => (goal.1 == y && goal.0 > x).then(|| goal.0 - x),
+        4 => (goal.1 == y && goal.0 < x).then(|| x - goal.0),
+        2 => (goal.0 == x && goal.1 > y).then(|| goal.1 - y),
+        _ => (goal.0 == x && goal.1 < y).then(|| y - goal.1),
+    };
+    // Past the stop the goal is not reached; at a blocked stop it is not in the mask.
+    let steps = match to_goal {
+        Some(g) if g < k || (g == k && byte & JUMP_BIT != 0) => g,
+        _ if byte & JUMP_BIT != 0 => k,
+        _ => return None,
+    };
+    Some(match dir {
+        0 => (x + steps, y),
+        4 => (x - steps, y),
+        2 => (x, y + steps),
+        _ => (x, y - steps),
+    })
+}
+
 /// The straight jump of jump point search without corner cutting, 64 cells per step.
 ///
 /// Along `line` (a row or a column of `len` cells) from `pos`, the first cell `c` past `pos` that
@@ -239,5 +375,91 @@ fn scan(
             }
         }
         None
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::OccupancyGrid;
+    use nalgebra::Point2;
+
+    /// The table's jumps are the bit scans' (an independent computation of the same stops), for
+    /// every cell, direction and goal on the cell's lines, on random maps wide enough to hold
+    /// stops farther than a table byte reaches.
+    #[test]
+    fn table_jumps_equal_the_bit_scans() {
+        let mut seed = 0x7ab1e_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let (mut far, mut jumps, mut blocked) = (0, 0, 0);
+        for round in 0..24 {
+            let (w, h) = (3 + (next() % 300) as usize, 3 + (next() % 200) as usize);
+            let density = [0.0, 0.01, 0.1, 0.4][round % 4];
+            let occupied: Vec<bool> = (0..w * h)
+                .map(|_| (next() % 1000) as f64 / 1000.0 < density)
+                .collect();
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &occupied).unwrap();
+            let map = ObstacleMap::new(&grid);
+            let (index, _) = SearchIndex::prepare(&map, [0.0, 0.7][round % 2]).unwrap();
+            let mut table = JumpTable::default();
+            table.fill(&index);
+            for y in 0..h {
+                for x in 0..w {
+                    let e = table.entries[y * w + x];
+                    if !index.free(x as i64, y as i64) {
+                        assert_eq!(e, OFF_MASK);
+                        continue;
+                    }
+                    assert_ne!(e, OFF_MASK);
+                    // Goals: none, random cells, and every cell of the cell's row and column.
+                    let mut goals: Vec<(usize, usize)> = vec![(usize::MAX, usize::MAX)];
+                    goals.push(((next() % w as u64) as usize, y));
+                    goals.push((x, (next() % h as u64) as usize));
+                    if next() % 50 == 0 {
+                        goals.extend((0..w).map(|gx| (gx, y)));
+                        goals.extend((0..h).map(|gy| (x, gy)));
+                    }
+                    for dir in [0usize, 2, 4, 6] {
+                        let byte = (e >> (4 * dir)) as u8;
+                        match byte {
+                            0 => far += 1,
+                            b if b & JUMP_BIT != 0 => jumps += 1,
+                            _ => blocked += 1,
+                        }
+                        for &g in &goals {
+                            let free_goal =
+                                g.0 < w && g.1 < h && index.free(g.0 as i64, g.1 as i64);
+                            let goal = if free_goal {
+                                g
+                            } else {
+                                (usize::MAX, usize::MAX)
+                            };
+                            let scan = match dir {
+                                0 | 4 => index
+                                    .scan_row(x, y, dir == 0, (goal.1 == y).then_some(goal.0))
+                                    .map(|c| (c, y)),
+                                _ => index
+                                    .scan_col(x, y, dir == 2, (goal.0 == x).then_some(goal.1))
+                                    .map(|c| (x, c)),
+                            };
+                            assert_eq!(
+                                straight_jump(&index, byte, x, y, dir, goal),
+                                scan,
+                                "round {round} ({x}, {y}) dir {dir} goal {goal:?} byte {byte:#x}"
+                            );
+                        }
+                    }
+                }
+            }
+        }
+        assert!(
+            far > 1000 && jumps > 1000 && blocked > 1000,
+            "{far} {jumps} {blocked}"
+        );
     }
 }

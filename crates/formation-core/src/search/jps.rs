@@ -1,4 +1,4 @@
-//! The default child policy, [`super::Children::Jps`]: jump point search (Harabor and Grastien
+//! (DESIGN.md section 3, the search policies.) The default child policy, [`super::Children::Jps`]: jump point search (Harabor and Grastien
 //! 2011) without corner cutting on the clearance mask of a [`SearchIndex`], with octile costs.
 //!
 //! Why it is correct:
@@ -34,10 +34,16 @@
 //! cell and two flags, so a visit touches one cache line) and a bit per cell saying which words
 //! this search wrote (it stays in cache, and clearing it per query is cheap), an open list of
 //! 16-byte entries with room for a sixteenth of the cells, a stack for a 256th and a path copy
-//! for a 64th (at most 1024 points; all grow only past that, once), and the index's 2 bits per
-//! cell: about 9.5 bytes per cell in all.
+//! for a 64th (at most 1024 points; all grow only past that, once), the straight-jump table of
+//! the index (`index::JumpTable`, 4 bytes per cell, built once per index) and the index's 2 bits
+//! per cell: about 13.6 bytes per cell in all.
+//! - *Jumps from the table.* A straight jump reads one byte (where the line's first stop is and
+//!   whether it is a jump point; the bit scan only past 127 cells, and the goal checked apart),
+//!   and a diagonal step reads one word of the next cell (walkable, and both straight jumps from
+//!   it), so most diagonal steps cost a load and two compares. The unit test
+//!   `table_jumps_equal_the_bit_scans` holds the table against the bit scans.
 
-use super::index::SearchIndex;
+use super::index::{straight_jump, JumpTable, SearchIndex, JUMP_BIT, OFF_MASK};
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 use std::f64::consts::SQRT_2;
@@ -129,6 +135,8 @@ pub(crate) struct JpsState {
     now: Vec<u32>,
     /// A cost passed [`STEP_MAX`]: the search gives up (the caller falls back).
     overflow: bool,
+    /// The straight jumps of the index last searched, precomputed.
+    jumps: JumpTable,
     /// Room for a copy of the path during the string pulling (the caller's).
     pub scratch: Vec<nalgebra::Point2<f64>>,
 }
@@ -161,6 +169,13 @@ impl JpsState {
             + self.open.capacity() * std::mem::size_of::<Reverse<u128>>()
             + self.now.capacity() * 4
             + self.scratch.capacity() * std::mem::size_of::<nalgebra::Point2<f64>>()
+            + self.jumps.bytes()
+    }
+
+    /// Builds the straight-jump table of `index` unless it is the one held (a sweep per
+    /// direction: what the first query on a new index would otherwise do).
+    pub fn prepare_jumps(&mut self, index: &SearchIndex) {
+        self.jumps.fill(index);
     }
 
     fn clear(&mut self) {
@@ -222,6 +237,25 @@ impl JpsState {
     pub fn run(
         &mut self,
         index: &SearchIndex,
+        s: (usize, usize),
+        t: (usize, usize),
+        max_expansions: u64,
+        expansions: &mut u64,
+        out: &mut Vec<(usize, usize)>,
+    ) -> JpsOutcome {
+        self.jumps.fill(index);
+        // Moved out for the search (no allocation) so the cell words can be written meanwhile.
+        let jumps = std::mem::take(&mut self.jumps);
+        let outcome = self.search(index, &jumps.entries, s, t, max_expansions, expansions, out);
+        self.jumps = jumps;
+        outcome
+    }
+
+    #[allow(clippy::too_many_arguments)]
+    fn search(
+        &mut self,
+        index: &SearchIndex,
+        jumps: &[u32],
         s: (usize, usize),
         t: (usize, usize),
         max_expansions: u64,
@@ -293,16 +327,17 @@ impl JpsState {
             };
             let gn = Cost(word & COST_MASK);
             let f_min = gn.cells() + octile(x, y);
+            let entry = jumps[n];
             for &dir in &dirs[..count] {
-                let (dx, dy) = DIRS[dir];
-                if dx == 0 || dy == 0 {
-                    let Some((jx, jy)) = straight_jump(index, x, y, dir, t) else {
+                if dir % 2 == 0 {
+                    let byte = (entry >> (4 * dir)) as u8;
+                    let Some((jx, jy)) = straight_jump(index, byte, x, y, dir, t) else {
                         continue;
                     };
                     let steps = jx.abs_diff(x).max(jy.abs_diff(y));
                     self.relax(id(jx, jy), gn, dir, steps, f_min, octile(jx, jy));
                 } else {
-                    self.diagonal_jump(index, (x, y), gn, dir, t, f_min, &octile);
+                    self.diagonal_jump(index, jumps, (x, y), gn, dir, t, f_min, &octile);
                 }
             }
         }
@@ -316,6 +351,7 @@ impl JpsState {
     fn diagonal_jump(
         &mut self,
         index: &SearchIndex,
+        jumps: &[u32],
         (x, y): (usize, usize),
         gn: Cost,
         dir: usize,
@@ -326,25 +362,38 @@ impl JpsState {
         let w = index.width;
         let (dx, dy) = DIRS[dir];
         let (hdir, vdir) = (if dx > 0 { 0 } else { 4 }, if dy > 0 { 2 } else { 6 });
-        let (mut cx, mut cy) = (x as i64, y as i64);
+        let (hshift, vshift) = (4 * hdir as u32, 4 * vdir as u32);
+        let step = dy as isize * w as isize + dx as isize;
+        let (mut ux, mut uy) = (x, y);
+        let mut c = y * w + x;
+        let mut entry = jumps[c];
         let mut steps = 0;
         loop {
-            // No corner cutting: both orthogonal neighbours must be walkable.
-            if !(index.free(cx + dx, cy) && index.free(cx, cy + dy) && index.free(cx + dx, cy + dy))
-            {
+            // No corner cutting: both orthogonal neighbours must be walkable (a byte of 1: the
+            // first cell that way is blocked). Then the diagonal cell is inside the map.
+            if (entry >> hshift) as u8 == 1 || (entry >> vshift) as u8 == 1 {
                 return;
             }
-            cx += dx;
-            cy += dy;
+            c = c.wrapping_add_signed(step);
+            entry = jumps[c];
+            if entry == OFF_MASK {
+                return;
+            }
+            ux = ux.wrapping_add_signed(dx as isize);
+            uy = uy.wrapping_add_signed(dy as isize);
             steps += 1;
-            let (ux, uy) = (cx as usize, cy as usize);
-            let c = uy * w + ux;
             if (ux, uy) == t {
                 self.relax(c, gn, dir, steps, f_min, 0.0);
                 return;
             }
-            let h = index.scan_row(ux, uy, dx > 0, (t.1 == uy).then_some(t.0));
-            let v = index.scan_col(ux, uy, dy > 0, (t.0 == ux).then_some(t.1));
+            let (hbyte, vbyte) = ((entry >> hshift) as u8, (entry >> vshift) as u8);
+            // Most steps: both lines end at a blocked cell before any jump point, goal on neither.
+            let blocked = |b: u8| b != 0 && b & JUMP_BIT == 0;
+            if blocked(hbyte) && blocked(vbyte) && ux != t.0 && uy != t.1 {
+                continue;
+            }
+            let h = straight_jump(index, hbyte, ux, uy, hdir, t);
+            let v = straight_jump(index, vbyte, ux, uy, vdir, t);
             if h.is_none() && v.is_none() {
                 continue;
             }
@@ -358,7 +407,7 @@ impl JpsState {
                 return;
             };
             self.set(c, VIA, dir, gc);
-            if let Some(hx) = h {
+            if let Some((hx, _)) = h {
                 self.relax(
                     uy * w + hx,
                     gc,
@@ -368,7 +417,7 @@ impl JpsState {
                     octile(hx, uy),
                 );
             }
-            if let Some(vy) = v {
+            if let Some((_, vy)) = v {
                 self.relax(
                     vy * w + ux,
                     gc,
@@ -421,27 +470,6 @@ impl JpsState {
             out.push((n % index.width, n / index.width));
         }
         true
-    }
-}
-
-/// The straight jump from `(x, y)` in direction `dir` (even): the next jump point, or `None`.
-#[inline]
-fn straight_jump(
-    index: &SearchIndex,
-    x: usize,
-    y: usize,
-    dir: usize,
-    t: (usize, usize),
-) -> Option<(usize, usize)> {
-    let (dx, dy) = DIRS[dir];
-    match (dx, dy) {
-        (_, 0) => index
-            .scan_row(x, y, dx > 0, (t.1 == y).then_some(t.0))
-            .map(|c| (c, y)),
-        (0, _) => index
-            .scan_col(x, y, dy > 0, (t.0 == x).then_some(t.1))
-            .map(|c| (x, c)),
-        _ => None,
     }
 }
 

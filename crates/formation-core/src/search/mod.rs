@@ -379,6 +379,9 @@ impl SearchWorkspace {
             Children::Jps | Children::Auto => {
                 let built = self.ensure_index(map, opts.clearance_m)?;
                 self.jps.ensure(self.width * self.height);
+                if let Some(index) = &self.index {
+                    self.jps.prepare_jumps(index);
+                }
                 let room = (self.width * self.height / 64).clamp(16, 1024);
                 self.jps_cells.reserve(room);
                 self.path.reserve(room);
