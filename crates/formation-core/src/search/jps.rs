@@ -1,5 +1,6 @@
-//! (DESIGN.md section 3, the search policies.) The default child policy, [`super::Children::Jps`]: jump point search (Harabor and Grastien
-//! 2011) without corner cutting on the clearance mask of a [`SearchIndex`], with octile costs.
+//! The default child policy, [`super::Children::Jps`] (DESIGN.md section 3): jump point search
+//! (Harabor and Grastien 2011) without corner cutting on the clearance mask of a
+//! [`SearchIndex`], with octile costs.
 //!
 //! Why it is correct:
 //! - *Exact clearance.* With no clearance a move between 8-adjacent free cells whose two
