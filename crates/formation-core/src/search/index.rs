@@ -115,6 +115,11 @@ impl SearchIndex {
         self.map_id == map.id()
     }
 
+    /// Cells in the mask (the cells whose centre keeps the clearance).
+    pub fn mask_cells(&self) -> usize {
+        self.rows.iter().map(|w| w.count_ones() as usize).sum()
+    }
+
     /// Whether cell `(ix, iy)` is in the mask; `false` outside the map.
     pub fn cell_is_walkable(&self, ix: usize, iy: usize) -> bool {
         self.free(ix as i64, iy as i64)

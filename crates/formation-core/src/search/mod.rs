@@ -76,9 +76,11 @@ pub enum Children {
     /// fallback) runs instead, counted in [`SearchStats::subgoal_fallback`].
     Subgoal,
     /// The default: [`Children::Subgoal`] on maps whose subgoal graph is sparse (at most
-    /// [`AUTO_MAX_DEGREE`] edges per subgoal on average), [`Children::Jps`] on the others (open
-    /// maps with many mutually visible corners, where relaxing the edges costs more than the
-    /// jump search's word scans; the graph is then dropped, so its memory is not held twice).
+    /// [`AUTO_MAX_DEGREE`] edges per subgoal on average and at most
+    /// [`AUTO_MAX_EDGES_PER_CELL`] edges per cell of the clearance mask), [`Children::Jps`] on
+    /// the others (open maps with many mutually visible corners, or small obstacles scattered
+    /// everywhere, where relaxing the edges costs more than the jump search's table jumps; the
+    /// graph is then dropped, so its memory is not held twice).
     /// Decided once per map and clearance, when the graph is prepared.
     #[default]
     Auto,
@@ -88,6 +90,12 @@ pub enum Children {
 /// average (measured: 2-8 on room, maze, random and game maps, 17-31 on the street maps, where
 /// the jump search was faster).
 pub const AUTO_MAX_DEGREE: f64 = 12.0;
+
+/// [`Children::Auto`] uses the subgoal graph only when it has at most this many edges per cell
+/// of the clearance mask. Measured (no clearance; `movingai` example, median over each
+/// scenario): random512-10-0 has 1.96 (the jump search 2.5x faster than the graph),
+/// random512-40-0 1.17 (the graph 2.8x faster), the street, room, maze and game maps 0.36-0.84.
+pub const AUTO_MAX_EDGES_PER_CELL: f64 = 1.5;
 
 /// Options of the loose A*. `SearchOptions::default()` is the planner the examples use.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -478,7 +486,8 @@ impl SearchWorkspace {
         }
         let built = self.ensure_subgoals(index);
         let graph = self.subgoals.as_ref().expect("ensured above");
-        if graph.average_degree() <= AUTO_MAX_DEGREE {
+        let per_cell = graph.edge_count() as f64 / index.mask_cells().max(1) as f64;
+        if graph.average_degree() <= AUTO_MAX_DEGREE && per_cell <= AUTO_MAX_EDGES_PER_CELL {
             return (Children::Subgoal, built);
         }
         self.subgoals = None;
