@@ -313,12 +313,15 @@ impl JpsState {
                 // Straight: on from here, and to each side where it is forced (the side cell
                 // is walkable, the one behind it is not; otherwise the cells that way are
                 // reached more cheaply, or as cheaply by a diagonal first, from behind).
+                // The cell behind is in the mask (the jump came over it), so both words are
+                // table words; a byte of 1 says the first cell that way is blocked.
                 let (bx, by) = (x as i64 - DIRS[d].0, y as i64 - DIRS[d].1);
+                let (here, behind) = (jumps[n], jumps[by as usize * w + bx as usize]);
+                let blocked = |word: u32, side: usize| (word >> (4 * side)) as u8 == 1;
                 let mut count = 1;
                 dirs[0] = d;
                 for (side, diagonal) in [((d + 2) % 8, (d + 1) % 8), ((d + 6) % 8, (d + 7) % 8)] {
-                    let (sx, sy) = DIRS[side];
-                    if index.free(x as i64 + sx, y as i64 + sy) && !index.free(bx + sx, by + sy) {
+                    if !blocked(here, side) && blocked(behind, side) {
                         dirs[count] = diagonal;
                         dirs[count + 1] = side;
                         count += 2;
