@@ -592,3 +592,29 @@ fn the_crowded_start_of_8room_000_plans_where_the_map_exists() {
     );
     check_route(&grid, &map, &formations()[1], start.into(), goal.into()).unwrap();
 }
+
+/// Two 8room_000 diamond routes where re-spacing used to drop R3 back behind the whole route's
+/// furthest-back robot, then further on every attempt, until it fell behind R4 in the column
+/// (one route `RobotsTooClose` after R4 dropped back 5.4 m, the other R4 dropped 5.9 m back
+/// behind the start into a wall). Run like the test above.
+#[test]
+#[ignore = "needs FORMATION_EXTRA_MAPS (the maps of examples/gen_maps)"]
+fn the_8room_000_diamond_column_keeps_its_order() {
+    let dir = std::env::var("FORMATION_EXTRA_MAPS")
+        .expect("set FORMATION_EXTRA_MAPS to the output folder of examples/gen_maps");
+    let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
+    let grid = formation_core::io::load_map(path.as_path()).unwrap();
+    let map = ObstacleMap::new(&grid);
+    for (start, goal) in [
+        (
+            Pose::new(45.5, 483.5, -0.2060),
+            Pose::new(356.5, 418.5, -0.2060),
+        ),
+        (
+            Pose::new(164.5, 172.5, 2.5255),
+            Pose::new(51.5, 252.5, 2.5255),
+        ),
+    ] {
+        check_route(&grid, &map, &formations()[1], start.into(), goal.into()).unwrap();
+    }
+}

@@ -51,9 +51,14 @@ fn max_slope(profile: &OffsetProfile) -> f64 {
 
 /// `L_i`: a bound on `|dx_i/dd|` over the whole route (module docs).
 fn speed_bound(p: &OffsetProfile, q: &OffsetProfile, k_max: f64) -> f64 {
+    speed_bound_with(max_slope(p), q, k_max)
+}
+
+/// `L_i` for a robot whose `|p'|` is at most `p_slope`.
+fn speed_bound_with(p_slope: f64, q: &OffsetProfile, k_max: f64) -> f64 {
     let (q_lo, q_hi) = q.range(f64::NEG_INFINITY, f64::INFINITY);
     let q_abs = q_lo.abs().max(q_hi.abs());
-    (1.0 + max_slope(p)) * (max_slope(q).powi(2) + (1.0 + q_abs * k_max).powi(2)).sqrt()
+    (1.0 + p_slope) * (max_slope(q).powi(2) + (1.0 + q_abs * k_max).powi(2)).sqrt()
 }
 
 /// A pair of robots that re-spacing could not separate.
@@ -113,9 +118,10 @@ pub(super) fn respace(
                      p: &[OffsetProfile],
                      others: &[usize],
                      cache: &mut [Vec<Point2<f64>>]|
-     -> (Vec<(f64, f64)>, Option<Conflict>) {
+     -> (Vec<(f64, f64)>, Option<Conflict>, f64) {
         let mut flagged = vec![false; n];
         let mut first: Option<Conflict> = None;
+        let mut shortfall: f64 = 0.0;
         let l_i = speed_bound(&p[i], &q[i], k_max);
         for &j in others {
             let l = l_i + speed_bound(&p[j], &q[j], k_max);
@@ -125,6 +131,7 @@ pub(super) fn respace(
                 let dist = (at(i, k, p, cache) - at(j, k, p, cache)).norm();
                 if dist < need {
                     flagged[k] = true;
+                    shortfall = shortfall.max(need - dist);
                     if first.is_none_or(|(_, _, d)| (k as f64 * h) < d) {
                         first = Some((i, j, k as f64 * h));
                     }
@@ -143,7 +150,7 @@ pub(super) fn respace(
                 _ => zones.push((d, d)),
             }
         }
-        (zones, first)
+        (zones, first, shortfall)
     };
     for (rank, &i) in order.iter().enumerate() {
         let others = &order[..rank];
@@ -155,14 +162,30 @@ pub(super) fn respace(
         // The union of the conflicts of every attempt: a later attempt drops back over all of
         // them, never returning to the nominal spacing inside one.
         let mut zones: Vec<(f64, f64)> = Vec::new();
+        // How much further back than `need` behind the robots ahead the drop-back goes: each
+        // attempt adds what the last one still lacked (the distance of two robots on a turn is
+        // shorter than their arc-length spacing), so a robot drops back no further than its
+        // conflicts ask and does not fall behind the robots after it.
+        let mut extra = 0.0;
         for attempt in 1..=ATTEMPTS {
-            let (found, _) = conflicts(i, p, others, &mut cache);
+            let (found, _, shortfall) = conflicts(i, p, others, &mut cache);
             if found.is_empty() {
                 break;
             }
+            if attempt > 1 {
+                extra += shortfall + margin;
+            }
             zones.extend(found);
             zones.sort_by(|a, b| a.0.total_cmp(&b.0));
-            let l_i = speed_bound(&p[i], &q[i], k_max);
+            // The allowance for the drop-back this attempt builds: its transitions are at least
+            // `2 delta` long (below), so `|p'| <= max_first_derivative / 2`. With the allowance of
+            // the profile before it (constant on the first attempt), the next check would ask
+            // for more than this target gives, and every attempt would drop back further.
+            let l_i = speed_bound_with(
+                max_slope(&p[i]).max(blend.max_first_derivative() / 2.0),
+                &q[i],
+                k_max,
+            );
             let need = others
                 .iter()
                 .map(|&j| {
@@ -170,28 +193,44 @@ pub(super) fn respace(
                     robots[i].radius_m + robots[j].radius_m + margin + l * h / 2.0
                 })
                 .fold(0.0, f64::max);
-            // Behind the furthest-back any higher-priority robot ever gets (they may have
-            // dropped back themselves).
-            let behind = others
-                .iter()
-                .map(|&j| p[j].range(f64::NEG_INFINITY, f64::INFINITY).0)
-                .fold(base, f64::min);
-            let target = behind - need * attempt as f64 - margin;
-            let delta = base - target;
-            let len = (3.0 * delta).max(chunk);
-            let steep = (2.0 * delta).max(chunk);
-            // Spans (drop-back start, return start, first conflict) per zone, merged where the
-            // transitions would overlap.
-            let mut spans: Vec<(f64, f64, f64)> = Vec::new();
+            // Each zone drops back behind the furthest-back any higher-priority robot gets near
+            // it (they may have dropped back themselves), not behind the furthest-back anywhere on
+            // the route: a robot dropped back more than its zone needs would fall behind the
+            // robots after it in the column and then have to pass through them.
+            let behind_on = |a: f64, b: f64| {
+                others
+                    .iter()
+                    .map(|&j| p[j].range(a, b).0)
+                    .fold(base, f64::min)
+            };
+            let target_of = |behind: f64| behind - need - margin - extra;
+            // The farthest any zone's drop-back and return can reach (from the route's deepest
+            // target): the window that decides a zone's own target.
+            let deepest = base - target_of(behind_on(f64::NEG_INFINITY, f64::INFINITY));
+            let reach = 3.0 * deepest.max(chunk / 3.0) + deepest + 2.0 * chunk;
+            // Spans (drop-back start, return start, first conflict, target) per zone, merged
+            // where the transitions would overlap.
+            let mut spans: Vec<(f64, f64, f64, f64)> = Vec::new();
             for &(a, b) in &zones {
+                let target = target_of(behind_on(a - reach, b + reach));
+                let delta = base - target;
+                let len = (3.0 * delta).max(chunk);
                 let (start, back) = (a - len - chunk, b + delta + chunk);
                 match spans.last_mut() {
-                    Some(s) if start <= s.1 + len => s.1 = s.1.max(back),
-                    _ => spans.push((start, back, a)),
+                    Some(s) if start <= s.1 + (3.0 * (base - s.3)).max(chunk).max(len) => {
+                        s.3 = s.3.min(target);
+                        let delta = base - s.3;
+                        s.0 = s.0.min(s.2 - (3.0 * delta).max(chunk) - chunk);
+                        s.1 = s.1.max(back).max(b + delta + chunk);
+                    }
+                    _ => spans.push((start, back, a, target)),
                 }
             }
             let mut profile = OffsetProfile::constant(base, blend);
-            for &(start, back, a) in &spans {
+            for &(start, back, a, target) in &spans {
+                let delta = base - target;
+                let len = (3.0 * delta).max(chunk);
+                let steep = (2.0 * delta).max(chunk);
                 if start >= 0.0 {
                     profile.push(Transition {
                         start,
