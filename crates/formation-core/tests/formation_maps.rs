@@ -614,6 +614,12 @@ fn the_8room_000_diamond_column_keeps_its_order() {
             Pose::new(164.5, 172.5, 2.5255),
             Pose::new(51.5, 252.5, 2.5255),
         ),
+        // Around a turn near the goal the spacing grew by a tenth of the drop-back: R3 ran out
+        // of attempts adding only the shortfall.
+        (
+            Pose::new(204.5, 18.5, 1.2527),
+            Pose::new(286.5, 267.5, 1.2527),
+        ),
     ] {
         check_route(&grid, &map, &formations()[1], start.into(), goal.into()).unwrap();
     }

@@ -164,8 +164,9 @@ pub(super) fn respace(
         let mut zones: Vec<(f64, f64)> = Vec::new();
         // How much further back than `need` behind the robots ahead the drop-back goes: each
         // attempt adds what the last one still lacked (the distance of two robots on a turn is
-        // shorter than their arc-length spacing), so a robot drops back no further than its
-        // conflicts ask and does not fall behind the robots after it.
+        // shorter than their arc-length spacing), doubled on each further attempt, so a robot
+        // drops back little further than its conflicts ask and does not fall behind the robots
+        // after it.
         let mut extra = 0.0;
         for attempt in 1..=ATTEMPTS {
             let (found, _, shortfall) = conflicts(i, p, others, &mut cache);
@@ -173,7 +174,9 @@ pub(super) fn respace(
                 break;
             }
             if attempt > 1 {
-                extra += shortfall + margin;
+                // Doubled on every further attempt: where the spacing barely grows with the
+                // drop-back (robots around a U-turn) the shortfall alone shrinks too slowly.
+                extra += (shortfall + margin) * f64::from(1u32 << (attempt - 2).min(16));
             }
             zones.extend(found);
             zones.sort_by(|a, b| a.0.total_cmp(&b.0));
