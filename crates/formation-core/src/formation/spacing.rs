@@ -260,8 +260,17 @@ pub(super) fn respace(
                     to: base,
                 });
             }
+            // A robot's position at `d` depends on `p(d)` only: keep the positions where the new
+            // profile has the old value (everywhere outside the spans that changed).
+            for (k, x) in cache[i].iter_mut().enumerate() {
+                if !x.x.is_nan() {
+                    let d = k as f64 * h;
+                    if profile.eval(d).0 != p[i].eval(d).0 {
+                        *x = unknown;
+                    }
+                }
+            }
             p[i] = profile;
-            cache[i].fill(unknown);
         }
     }
     let (i, j, d) = order.iter().enumerate().find_map(|(rank, &i)| {
