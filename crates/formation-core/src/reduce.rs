@@ -3,8 +3,9 @@
 //! One forward sweep: keep the start as the anchor; walk the way-points in order and, as long as
 //! the segment from the anchor to the next way-point is visible (exactly collision-free with the
 //! clearance), skip the current one; when it is not, keep the current way-point as the new anchor.
-//! Each way-point is tested once, so a path of `n` way-points costs at most `n - 2` segment tests
-//! (the old backward scan from the goal cost up to `n^2 / 2`). By the triangle inequality the
+//! Each way-point is tested once (a short stretch beside it first, a cheap rejection), so a path of
+//! `n` way-points costs at most `n - 2` segment tests (the old backward scan from the goal cost up
+//! to `n^2 / 2`). By the triangle inequality the
 //! result is never longer than the input, and every segment it adds was tested.
 
 use crate::error::{check_non_negative, PlanError};
@@ -46,7 +47,7 @@ pub fn reduce_waypoints(
     let mut anchor = path[0];
     for i in 1..n - 1 {
         // Way-point i can be skipped if the anchor sees way-point i + 1 directly.
-        if !map.segment_is_free(anchor, path[i + 1], clearance_m) {
+        if !chord_is_free(map, clearance_m, anchor, path[i], path[i + 1]) {
             anchor = path[i];
             path[write] = anchor;
             write += 1;
@@ -56,6 +57,38 @@ pub fn reduce_waypoints(
     write += 1;
     path.truncate(write);
     Ok(n - write)
+}
+
+/// Whether the segment `a b`, which cuts the path's turn at `q`, is exactly free. A short stretch
+/// of it beside `q` is tested first: an obstacle the path turns round at `q` usually crosses the
+/// segment there, and a blocked stretch blocks the whole segment, so most rejections look at a few
+/// cells instead of the whole length. Only then is the whole segment tested: the answer is that of
+/// [`ObstacleMap::segment_is_free`] on `a b`, only cheaper when it is `false`.
+fn chord_is_free(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    a: Point2<f64>,
+    q: Point2<f64>,
+    b: Point2<f64>,
+) -> bool {
+    let ab = b - a;
+    let len2 = ab.norm_squared();
+    if len2 > 0.0 {
+        let len = len2.sqrt();
+        let aq = q - a;
+        let t = (aq.dot(&ab) / len2).clamp(0.0, 1.0);
+        // Beside `q`: the stretch widens with `q`'s distance from the line, as an obstacle
+        // slanting away from `q` crosses the segment farther along it.
+        let off_line = aq.perp(&ab).abs() / len;
+        let half = (2.0 * map.grid().resolution_m() + 1.5 * off_line + clearance_m) / len;
+        if half < 0.4 {
+            let (t0, t1) = ((t - half).max(0.0), (t + half).min(1.0));
+            if !map.segment_is_free(a + ab * t0, a + ab * t1, clearance_m) {
+                return false;
+            }
+        }
+    }
+    map.segment_is_free(a, b, clearance_m)
 }
 
 /// Algorithm 1's sweep over a polyline given as runs `(from, to, steps)`: each run is a
@@ -188,7 +221,8 @@ pub fn tighten_to_corners(
             if !c.is_finite() {
                 break;
             }
-            if map.segment_is_free(a, p, clearance_m) && map.segment_is_free(p, b, clearance_m) {
+            // Both tests walk from `p`: a candidate fails mostly at the corner it hugs, found first.
+            if map.segment_is_free(p, a, clearance_m) && map.segment_is_free(p, b, clearance_m) {
                 path[i] = p;
                 moved += 1;
                 break;

@@ -19,6 +19,8 @@ impl ObstacleMap {
         }
         let (du, dv) = (u1 - u0, v1 - v0);
         let len = (du * du + dv * dv).sqrt();
+        // Multiplying by the inverse keeps a division off the walk's dependency chain.
+        let inv_len = 1.0 / len;
         // Sphere tracing on the distance transform: every point within `D - c` of a point whose
         // cell is `D` from all obstacles is free, so skip that stretch without looking at cells.
         // Where the free radius is small, test the next stretch exactly cell by cell.
@@ -34,7 +36,7 @@ impl ObstacleMap {
                 if t * len + free_radius >= len {
                     return true;
                 }
-                t += free_radius / len;
+                t += free_radius * inv_len;
             } else {
                 let t1 = if len > EXACT_STRETCH_CELLS {
                     (t + EXACT_STRETCH_CELLS / len).min(1.0)
