@@ -9,7 +9,7 @@
 //! [`ProfileSegment`], so time lookups are closed forms.
 
 use crate::error::{check_positive, PlanError};
-use crate::smooth::{Piece, Pose};
+use crate::smooth::{Piece, Pose, GL_NODES, GL_WEIGHTS};
 use nalgebra::Point2;
 use std::sync::atomic::{AtomicUsize, Ordering};
 
@@ -244,6 +244,95 @@ impl ReferencePath {
         }
     }
 
+    /// [`locate`](Self::locate) with the caller's own hint (the piece of its previous look-up,
+    /// start with 0) instead of the shared one: for several walkers along the path at once (the
+    /// robots of a formation, sampled in one pass over time), each walking forward. The same
+    /// piece as a binary search.
+    fn locate_from(&self, s_m: f64, hint: &mut usize) -> Option<(usize, f64)> {
+        let n = self.pieces.len();
+        if n == 0 {
+            return None;
+        }
+        let s = s_m.clamp(0.0, self.length_m());
+        let ends = &self.starts_m[1..];
+        let mut i = (*hint).min(n - 1);
+        if i > 0 && ends[i - 1] >= s {
+            // Behind the hint: search.
+            i = ends.partition_point(|&end| end < s).min(n - 1);
+        } else {
+            // The previous piece ends before s: walk on to the first piece that does not.
+            while i + 1 < n && ends[i] < s {
+                i += 1;
+            }
+        }
+        *hint = i;
+        Some((i, s - self.starts_m[i]))
+    }
+
+    /// [`pose_curvature_sin_cos_at`](Self::pose_curvature_sin_cos_at) for a walker with its own
+    /// piece hint ([`locate_from`](Self::locate_from)), computed with fewer libm calls: on arcs
+    /// the heading's `(sin, cos)` comes from the position angle's (`sin(a + t pi/2) = t cos a`),
+    /// on clothoids the pose from the anchor by the same quadrature with polynomial `sin` and
+    /// `cos` ([`small_clothoid_displacement`]). The pose and curvature of lines and arcs are
+    /// `pose_and_curvature_at`'s bit for bit; the rest agrees to rounding.
+    pub(crate) fn pose_curvature_sin_cos_from(
+        &self,
+        s_m: f64,
+        hint: &mut usize,
+    ) -> (Pose, f64, (f64, f64)) {
+        let Some((i, ds)) = self.locate_from(s_m, hint) else {
+            return (Pose::new(0.0, 0.0, 0.0), 0.0, (0.0, 1.0));
+        };
+        match &self.pieces[i] {
+            Piece::Arc(a) => {
+                // `Piece::pose_at` of an arc, keeping the angle's sin and cos.
+                let turn = if a.sweep_rad >= 0.0 { 1.0 } else { -1.0 };
+                let s = ds.clamp(0.0, a.radius_m * a.sweep_rad.abs());
+                let angle = a.start_angle_rad + turn * s / a.radius_m;
+                let (sa, ca) = (angle.sin(), angle.cos());
+                let pose = Pose {
+                    position: a.center + a.radius_m * nalgebra::Vector2::new(ca, sa),
+                    heading_rad: angle + turn * std::f64::consts::FRAC_PI_2,
+                };
+                (pose, turn / a.radius_m, (turn * ca, -turn * sa))
+            }
+            Piece::Clothoid(c) => {
+                let anchored = match self.clothoid_anchors.get(i) {
+                    Some(&(first, n, step)) if n > 0 => {
+                        let s = ds.clamp(0.0, c.length_m);
+                        let j = ((s / step) as usize).min(n - 1);
+                        let (at, (sn, cs)) = self.anchors[first + j];
+                        let s_anchor = j as f64 * step;
+                        small_clothoid_displacement(
+                            c.curvature_at(s_anchor),
+                            c.sharpness,
+                            s - s_anchor,
+                        )
+                        .map(|d| Pose {
+                            position: at
+                                + nalgebra::Vector2::new(cs * d.x - sn * d.y, sn * d.x + cs * d.y),
+                            heading_rad: c.start.heading_rad
+                                + c.curvature_start * s
+                                + 0.5 * c.sharpness * s * s,
+                        })
+                    }
+                    _ => None,
+                };
+                let pose = anchored.unwrap_or_else(|| self.pose_and_curvature_in(i, ds).0);
+                let sc = pose.heading_rad.sin_cos();
+                (pose, c.curvature_at(ds), sc)
+            }
+            Piece::Line(_) => {
+                let (pose, k) = self.pose_and_curvature_in(i, ds);
+                let sc = match self.line_sin_cos.get(i) {
+                    Some(&sc) => sc,
+                    None => pose.heading_rad.sin_cos(),
+                };
+                (pose, k, sc)
+            }
+        }
+    }
+
     /// Pose and curvature at arc length `ds` into piece `i`.
     fn pose_and_curvature_in(&self, i: usize, ds: f64) -> (Pose, f64) {
         let piece = &self.pieces[i];
@@ -297,6 +386,50 @@ impl ReferencePath {
             .map(|p| p.max_abs_curvature())
             .fold(0.0, f64::max)
     }
+}
+
+/// The displacement `clothoid_displacement(k0, sigma, s)` computes (the 8-point Gauss-Legendre
+/// rule on one interval) where the heading turns by at most [`ANCHOR_PHASE_RAD`] over it (which
+/// is when that function uses one interval, and always so from an anchor), with `sin` and `cos`
+/// of the node phases (`|phi| <= 0.25`) by their Taylor polynomials to `x^13` and `x^12`
+/// (truncation below `1e-19`): equal to rounding, without 16 libm calls. `None` beyond.
+fn small_clothoid_displacement(k0: f64, sigma: f64, s: f64) -> Option<nalgebra::Vector2<f64>> {
+    if s <= 0.0 {
+        return Some(nalgebra::Vector2::zeros());
+    }
+    if k0.abs() * s + 0.5 * sigma.abs() * s * s > ANCHOR_PHASE_RAD {
+        return None;
+    }
+    let (mut x, mut y) = (0.0, 0.0);
+    let mid = 0.5 * s;
+    for (node, w) in GL_NODES.iter().zip(GL_WEIGHTS) {
+        for u in [mid - 0.5 * s * node, mid + 0.5 * s * node] {
+            let phi = k0 * u + 0.5 * sigma * u * u;
+            let (sn, cs) = small_sin_cos(phi);
+            x += w * cs;
+            y += w * sn;
+        }
+    }
+    Some(nalgebra::Vector2::new(x * 0.5 * s, y * 0.5 * s))
+}
+
+/// `(sin x, cos x)` for `|x| <= 0.25` by Taylor polynomials (Horner in `x^2`).
+fn small_sin_cos(x: f64) -> (f64, f64) {
+    let z = x * x;
+    let c = 1.0
+        + z * (-1.0 / 2.0
+            + z * (1.0 / 24.0
+                + z * (-1.0 / 720.0
+                    + z * (1.0 / 40_320.0
+                        + z * (-1.0 / 3_628_800.0 + z * (1.0 / 479_001_600.0))))));
+    let s = x
+        * (1.0
+            + z * (-1.0 / 6.0
+                + z * (1.0 / 120.0
+                    + z * (-1.0 / 5_040.0
+                        + z * (1.0 / 362_880.0
+                            + z * (-1.0 / 39_916_800.0 + z * (1.0 / 6_227_020_800.0)))))));
+    (s, c)
 }
 
 /// Largest heading change between two anchors of a clothoid, radians: the quadrature's
@@ -669,6 +802,79 @@ impl ReferenceTrajectory {
 mod tests {
     use super::*;
     use crate::smooth::Clothoid;
+
+    /// The walker's look-up (own hint, fewer libm calls) gives the shared look-up's piece,
+    /// pose, curvature and heading `(sin, cos)`: bit for bit on lines and arc positions, to
+    /// rounding elsewhere; for walks forward, backward and jumping, over lines, arcs and
+    /// clothoids (long ones with several anchors).
+    #[test]
+    fn walker_lookups_agree_with_the_shared_lookup() {
+        let c = Clothoid {
+            start: Pose::new(4.0, 0.0, 0.0),
+            curvature_start: 0.0,
+            sharpness: 0.35,
+            length_m: 3.0,
+        };
+        let end = c.pose_at(3.0);
+        let k = c.curvature_end();
+        let (sn, cs) = end.heading_rad.sin_cos();
+        let centre = end.position + Point2::new(-sn, cs).coords / k;
+        let start_angle = (end.position - centre).y.atan2((end.position - centre).x);
+        let path = ReferencePath::from_pieces(&[
+            Piece::Line(crate::smooth::Line {
+                start: Point2::new(0.0, 0.0),
+                end: Point2::new(4.0, 0.0),
+            }),
+            Piece::Clothoid(c),
+            Piece::Arc(crate::smooth::Arc {
+                center: centre,
+                radius_m: 1.0 / k,
+                start_angle_rad: start_angle,
+                sweep_rad: 1.2,
+            }),
+        ]);
+        let total = path.length_m();
+        let mut hint = 0;
+        let mut check = |s: f64| {
+            let (pose, k, (sn, cs)) = path.pose_curvature_sin_cos_from(s, &mut hint);
+            let (want, want_k, (wsn, wcs)) = path.pose_curvature_sin_cos_at(s);
+            assert!((pose.position - want.position).norm() < 1e-13, "at s = {s}");
+            assert!(
+                (pose.heading_rad - want.heading_rad).abs() < 1e-13,
+                "at s = {s}"
+            );
+            assert_eq!(k, want_k, "at s = {s}");
+            assert!(
+                (sn - wsn).abs() < 1e-15 && (cs - wcs).abs() < 1e-15,
+                "at s = {s}"
+            );
+        };
+        for j in 0..=2000 {
+            check(-0.5 + (total + 1.0) * j as f64 / 2000.0);
+        }
+        for s in [total, 2.0, 7.5, 0.0, 4.0, 5.3, 1.0, total + 3.0, -2.0, 6.9] {
+            check(s);
+        }
+        // The polynomial quadrature against the library's over every phase it accepts.
+        for (k0, sigma, s) in [
+            (0.0, 0.35, 0.8),
+            (-0.9, 0.2, 0.26),
+            (1.5, -2.0, 0.1),
+            (0.3, 0.0, 0.8),
+        ] {
+            let d = small_clothoid_displacement(k0, sigma, s).unwrap();
+            let want = Clothoid {
+                start: Pose::new(0.0, 0.0, 0.0),
+                curvature_start: k0,
+                sharpness: sigma,
+                length_m: s,
+            }
+            .pose_at(s)
+            .position;
+            assert!((d - want.coords).norm() < 1e-15, "{k0} {sigma} {s}");
+        }
+        assert!(small_clothoid_displacement(2.0, 0.0, 0.2).is_none());
+    }
 
     /// Poses integrated from a clothoid's anchors are its poses (to rounding), the piece hint
     /// never changes a look-up, and a long clothoid has anchors at most 0.25 rad apart.

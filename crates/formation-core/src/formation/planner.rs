@@ -317,32 +317,25 @@ fn plan_once(
     }
     let steps = steps_f as usize;
     let track = Track::new(reference.path());
-    let samples: Vec<Vec<RobotSample>> = (0..robots.len())
-        .map(|i| {
-            // Time only increases: the profile segment is found by walking on from the last one.
-            let mut segment = 0;
-            (0..=steps)
-                .map(|k| {
-                    // A fixed step; past the end the robots stand at their goals.
-                    let t = k as f64 * opts.dt_s;
-                    let (d, v_r) = reference.s_and_speed_at_from(t.min(duration), &mut segment);
-                    RobotSample {
-                        t_s: t,
-                        state: state_on(&track, d, v_r, &p_profiles[i], &q_profiles[i]),
-                    }
-                })
-                .collect()
-        })
-        .collect();
+    let samples = sample_robots(
+        &track,
+        &reference,
+        &p_profiles,
+        &q_profiles,
+        steps,
+        opts.dt_s,
+    );
 
     for (r, samples) in robots.iter().zip(&samples) {
         // q K -> 1: the offset robot sits at the turn's centre (Q = 0), its speed formula divides
         // by zero. The band tests keep `margin_m` from the centre, so this is a guard, typed.
         if let Some(x) = samples.iter().find(|x| {
+            // `&`, not `&&`: one branch for the four tests.
             let st = &x.state;
-            ![st.v_mps, st.omega_radps, st.position.x, st.position.y]
-                .iter()
-                .all(|v| v.is_finite())
+            !(st.v_mps.is_finite()
+                & st.omega_radps.is_finite()
+                & st.position.x.is_finite()
+                & st.position.y.is_finite())
         }) {
             let (pose, k) = track.pose(x.state.s_m);
             return Err(PlanError::OffsetAtTurnCentre {
@@ -439,6 +432,39 @@ fn plan_offsets(
         total,
     )?;
     Ok((q_profiles, p_profiles))
+}
+
+/// Every robot sampled at `t = k dt` for `k = 0..=steps` (past the end the robots stand at
+/// their goals), in one pass over time: the reference's distance and speed are looked up once
+/// per step (walking on through the profile) and each robot walks on along the track with its
+/// own piece hint ([`Track::robot_state_from`]).
+fn sample_robots(
+    track: &Track,
+    reference: &ReferenceTrajectory,
+    p: &[OffsetProfile],
+    q: &[OffsetProfile],
+    steps: usize,
+    dt: f64,
+) -> Vec<Vec<RobotSample>> {
+    let n = p.len().min(q.len());
+    let mut samples: Vec<Vec<RobotSample>> =
+        (0..n).map(|_| Vec::with_capacity(steps + 1)).collect();
+    let mut hints = vec![0usize; n];
+    let duration = reference.duration_s();
+    let mut segment = 0;
+    for k in 0..=steps {
+        let t = k as f64 * dt;
+        let (d, v_r) = reference.s_and_speed_at_from(t.min(duration), &mut segment);
+        for (i, out) in samples.iter_mut().enumerate() {
+            let (pv, dp, _) = p[i].eval(d);
+            let (qv, dq, ddq) = q[i].eval(d + pv);
+            out.push(RobotSample {
+                t_s: t,
+                state: track.robot_state_from(&mut hints[i], d, v_r, pv, dp, qv, dq, ddq),
+            });
+        }
+    }
+    samples
 }
 
 /// The state of a robot at time `t`.

@@ -20,9 +20,13 @@ pub(super) fn check_limits(
     for w in samples.windows(2) {
         let (a, b) = (&w[0].state, &w[1].state);
         let speed = (b.position - a.position).norm() / dt;
-        let dtheta = (b.heading_rad - a.heading_rad + std::f64::consts::PI)
-            .rem_euclid(std::f64::consts::TAU)
-            - std::f64::consts::PI;
+        // Headings are continuous (no wrap between samples): the remainder only where needed.
+        let raw = b.heading_rad - a.heading_rad;
+        let dtheta = if raw.abs() <= std::f64::consts::PI {
+            raw
+        } else {
+            (raw + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+        };
         let accel = last_speed.map_or(0.0, |v| (speed - v) / dt);
         last_speed = Some(speed);
         for (what, value, limit) in [

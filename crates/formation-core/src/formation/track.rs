@@ -333,6 +333,55 @@ impl<'a> Track<'a> {
     }
 }
 
+impl Track<'_> {
+    /// [`Track::robot_state`] for a robot sampled in time order with its own piece hint
+    /// (`ReferencePath::pose_curvature_sin_cos_from`; start with 0), so that several robots can
+    /// be sampled in one pass over time without a binary search per sample and with fewer libm
+    /// calls. The same Barfoot-Clark formulas; the state agrees with `robot_state`'s to rounding
+    /// (bit for bit on lines and the extensions).
+    #[allow(clippy::too_many_arguments)]
+    pub fn robot_state_from(
+        &self,
+        hint: &mut usize,
+        d: f64,
+        v_r: f64,
+        p: f64,
+        dp: f64,
+        q: f64,
+        dq: f64,
+        ddq: f64,
+    ) -> RobotState {
+        let s = d + p;
+        let (pose, k, n) = if s < 0.0 || s > self.length {
+            self.pose_and_normal(s)
+        } else {
+            let (pose, k, (sn, cs)) = self.path.pose_curvature_sin_cos_from(s, hint);
+            (pose, k, Vector2::new(-sn, cs))
+        };
+        let w = 1.0 - q * k;
+        let sign = if w >= 0.0 { 1.0 } else { -1.0 };
+        let big_q = (dq * dq + w * w).sqrt();
+        let ds_dt = v_r * (1.0 + dp);
+        let v = sign * big_q * ds_dt;
+        let curvature = sign / big_q * (k + (w * ddq + k * dq * dq) / (big_q * big_q));
+        RobotState {
+            position: pose.position + q * n,
+            heading_rad: pose.heading_rad
+                + if dq == 0.0 && sign * w > 0.0 {
+                    sign * dq
+                } else {
+                    (sign * dq).atan2(sign * w)
+                },
+            v_mps: v,
+            omega_radps: v * curvature,
+            curvature,
+            s_m: s,
+            p_m: p,
+            q_m: q,
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
