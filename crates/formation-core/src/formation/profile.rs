@@ -44,7 +44,7 @@ impl Blend {
     }
 }
 
-/// Ranges of a profile over an interval ([`OffsetProfile::bounds_on`]): `(lo, hi)` each.
+/// Ranges of a profile over an interval ([`OffsetProfile::bounds_on_in`]): `(lo, hi)` each.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub(crate) struct ProfileBounds {
     /// The value.
@@ -134,6 +134,44 @@ impl OffsetProfile {
         (v, 0.0, 0.0)
     }
 
+    /// Whether the transitions are in order and do not overlap (`start < end <= next start`),
+    /// as [`OffsetProfile::push`] makes them: what [`OffsetProfile::eval_from`] needs.
+    pub(crate) fn is_ordered(&self) -> bool {
+        self.transitions.iter().all(|t| t.start < t.end)
+            && self.transitions.windows(2).all(|w| w[0].end <= w[1].start)
+    }
+
+    /// [`OffsetProfile::eval`] for arguments that mostly increase, on an ordered profile
+    /// ([`OffsetProfile::is_ordered`]): `hint` is the transition the previous call stopped at
+    /// (start with 0), so the walk goes on from there instead of from the first transition. The
+    /// same values bit for bit (the same value before the transition and the same formula).
+    pub(crate) fn eval_from(&self, x: f64, hint: &mut usize) -> (f64, f64, f64) {
+        let ts = &self.transitions;
+        let mut i = (*hint).min(ts.len());
+        // Every transition before i is passed iff x is at or after the end of the one before
+        // i (ordered): else start again from the first.
+        if i > 0 && (x < ts[i - 1].end || x.is_nan()) {
+            i = 0;
+        }
+        while let Some(t) = ts.get(i) {
+            let v = if i == 0 { self.base } else { ts[i - 1].to };
+            if x <= t.start {
+                *hint = i;
+                return (v, 0.0, 0.0);
+            }
+            if x < t.end {
+                *hint = i;
+                let len = t.end - t.start;
+                let (b0, b1, b2) = self.blend.eval((x - t.start) / len);
+                let dv = t.to - v;
+                return (v + dv * b0, dv * b1 / len, dv * b2 / (len * len));
+            }
+            i += 1;
+        }
+        *hint = i;
+        (ts.last().map_or(self.base, |t| t.to), 0.0, 0.0)
+    }
+
     /// The smallest and largest value over `[a, b]`: each transition is monotone, so the
     /// extremes are at `a`, `b` or a transition boundary between them.
     pub fn range(&self, a: f64, b: f64) -> (f64, f64) {
@@ -153,9 +191,21 @@ impl OffsetProfile {
 
     /// The value if it is constant over `[a, b]` (no transition overlaps the interval), else
     /// `None`.
-    pub(crate) fn constant_on(&self, a: f64, b: f64) -> Option<f64> {
-        let mut v = self.base;
-        for t in &self.transitions {
+    ///
+    /// With `ordered` ([`OffsetProfile::is_ordered`], which the caller has checked) the
+    /// transitions that end at or before `a` are skipped by a binary search (they only set the
+    /// value, which is the last one's `to`): the same result.
+    pub(crate) fn constant_on_in(&self, a: f64, b: f64, ordered: bool) -> Option<f64> {
+        let first = if ordered {
+            self.transitions.partition_point(|t| t.end <= a)
+        } else {
+            0
+        };
+        let mut v = match first {
+            0 => self.base,
+            k => self.transitions[k - 1].to,
+        };
+        for t in &self.transitions[first..] {
             if t.end <= a {
                 v = t.to;
             } else if t.start >= b {
@@ -171,7 +221,12 @@ impl OffsetProfile {
     /// each transition's value is monotone, its first derivative has its extreme in the middle
     /// and its second derivative is linear (cubic) or has its extremes at `(3 +- sqrt 3) / 6`
     /// (quintic); at a transition's ends both one-sided derivatives count.
-    pub(crate) fn bounds_on(&self, a: f64, b: f64) -> ProfileBounds {
+    ///
+    /// With `ordered` ([`OffsetProfile::is_ordered`], which the caller has checked) only the transitions that can meet `[a, b]` are visited: those that
+    /// end before `a` add nothing (their constant stretches and parts lie before it), and after
+    /// the first that starts beyond `b` nothing more does. The same ranges bit for bit (the same
+    /// values widened by min and max).
+    pub(crate) fn bounds_on_in(&self, a: f64, b: f64, ordered: bool) -> ProfileBounds {
         let mut out = ProfileBounds {
             value: (f64::INFINITY, f64::NEG_INFINITY),
             d1: (f64::INFINITY, f64::NEG_INFINITY),
@@ -181,9 +236,16 @@ impl OffsetProfile {
             r.0 = r.0.min(x);
             r.1 = r.1.max(x);
         };
-        let mut v = self.base;
+        let first = if ordered {
+            self.transitions.partition_point(|t| t.end < a)
+        } else {
+            0
+        };
+        let (mut v, mut flat_from) = match first {
+            0 => (self.base, f64::NEG_INFINITY),
+            k => (self.transitions[k - 1].to, self.transitions[k - 1].end),
+        };
         // The constant stretch before each transition (and after the last) is (v, 0, 0).
-        let mut flat_from = f64::NEG_INFINITY;
         let constant = |out: &mut ProfileBounds, v: f64, from: f64, to: f64| {
             if from <= b && to >= a {
                 widen(&mut out.value, v);
@@ -191,7 +253,7 @@ impl OffsetProfile {
                 widen(&mut out.d2, 0.0);
             }
         };
-        for t in &self.transitions {
+        for t in &self.transitions[first..] {
             constant(&mut out, v, flat_from, t.start);
             let len = t.end - t.start;
             let (u, w) = (a.max(t.start), b.min(t.end));
@@ -218,6 +280,9 @@ impl OffsetProfile {
             }
             v = t.to;
             flat_from = t.end;
+            if ordered && t.start > b {
+                break;
+            }
         }
         constant(&mut out, v, flat_from, f64::INFINITY);
         out
@@ -226,5 +291,109 @@ impl OffsetProfile {
     /// Whether the value ever differs from `base`.
     pub fn is_constant(&self) -> bool {
         self.transitions.iter().all(|t| t.to == self.base)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The hinted evaluation gives `eval`'s values bit for bit, walking forward (through every
+    /// transition, at its ends exactly), backward and jumping, for both blends.
+    #[test]
+    fn hinted_eval_is_eval() {
+        for blend in [Blend::Cubic, Blend::Quintic] {
+            let mut p = OffsetProfile::constant(0.4, blend);
+            for (a, b, to) in [
+                (1.0, 2.0, 0.1),
+                (2.0, 2.5, -0.3),
+                (4.0, 6.0, 0.4),
+                (7.0, 7.1, 0.0),
+            ] {
+                p.push(Transition {
+                    start: a,
+                    end: b,
+                    to,
+                });
+            }
+            assert!(p.is_ordered());
+            let mut hint = 0;
+            let mut xs: Vec<f64> = (0..=900).map(|k| -0.5 + k as f64 / 100.0).collect();
+            xs.extend([
+                1.0,
+                2.0,
+                2.5,
+                4.0,
+                6.0,
+                7.0,
+                7.1,
+                0.3,
+                9.0,
+                1.5,
+                f64::NAN,
+                5.0,
+                -3.0,
+            ]);
+            for x in xs {
+                let (a, b) = (p.eval_from(x, &mut hint), p.eval(x));
+                assert!(
+                    a.0.to_bits() == b.0.to_bits()
+                        && a.1.to_bits() == b.1.to_bits()
+                        && a.2.to_bits() == b.2.to_bits(),
+                    "at {x}: {a:?} != {b:?}"
+                );
+            }
+        }
+        bad_profiles_are_not_ordered();
+    }
+
+    /// The ordered variants of `bounds_on_in` and `constant_on_in` give the plain ones' results bit
+    /// for bit on intervals before, across, inside and after transitions.
+    #[test]
+    fn ordered_bounds_are_the_bounds() {
+        for blend in [Blend::Cubic, Blend::Quintic] {
+            let mut p = OffsetProfile::constant(0.4, blend);
+            for (a, b, to) in [
+                (1.0, 2.0, 0.1),
+                (2.0, 2.5, -0.3),
+                (4.0, 6.0, 0.4),
+                (7.0, 7.1, 0.0),
+            ] {
+                p.push(Transition {
+                    start: a,
+                    end: b,
+                    to,
+                });
+            }
+            for k in 0..400 {
+                let a = -1.0 + k as f64 * 0.0237;
+                for len in [0.0, 0.01, 0.3, 1.0, 4.0] {
+                    let b = a + len;
+                    let (x, y) = (p.bounds_on_in(a, b, false), p.bounds_on_in(a, b, true));
+                    assert_eq!(format!("{x:?}"), format!("{y:?}"), "[{a}, {b}]");
+                    assert_eq!(p.constant_on_in(a, b, false), p.constant_on_in(a, b, true));
+                }
+            }
+            for (a, b) in [(2.0, 2.0), (1.0, 2.5), (6.0, 7.0), (7.1, 9.0), (2.5, 4.0)] {
+                let (x, y) = (p.bounds_on_in(a, b, false), p.bounds_on_in(a, b, true));
+                assert_eq!(format!("{x:?}"), format!("{y:?}"), "[{a}, {b}]");
+                assert_eq!(p.constant_on_in(a, b, false), p.constant_on_in(a, b, true));
+            }
+        }
+    }
+
+    fn bad_profiles_are_not_ordered() {
+        let mut bad = OffsetProfile::constant(0.0, Blend::Cubic);
+        bad.transitions.push(Transition {
+            start: 2.0,
+            end: 3.0,
+            to: 1.0,
+        });
+        bad.transitions.push(Transition {
+            start: 1.0,
+            end: 2.5,
+            to: 0.5,
+        });
+        assert!(!bad.is_ordered());
     }
 }

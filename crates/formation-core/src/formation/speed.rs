@@ -54,6 +54,12 @@ pub(super) fn speed_caps(
         let (qv, dq, ddq) = q[i].eval(d + pv);
         track.robot_state(d, 1.0, pv, dp, qv, dq, ddq).v_mps.abs()
     };
+    // Profiles whose transitions are in order (all that `push` makes) are searched, not walked.
+    let ordered: Vec<(bool, bool)> = p
+        .iter()
+        .zip(q)
+        .map(|(p, q)| (p.is_ordered(), q.is_ordered()))
+        .collect();
     // Each piece's cap holds over the piece and `chunk / 4` beyond it on both sides.
     let ext = chunk / 4.0;
     let mut start = 0.0;
@@ -68,9 +74,11 @@ pub(super) fn speed_caps(
                 cap = cap.min(0.9 * lim.omega_max_radps / fw.max(1e-9));
                 cap = cap.min((0.5 * lim.a_max_mps2 / dfv.max(1e-9)).sqrt());
             };
-            let constant = p[i]
-                .constant_on(a, b)
-                .and_then(|pv| q[i].constant_on(a + pv, b + pv).map(|qv| (pv, qv)));
+            let (p_ordered, q_ordered) = ordered[i];
+            let constant = p[i].constant_on_in(a, b, p_ordered).and_then(|pv| {
+                q[i].constant_on_in(a + pv, b + pv, q_ordered)
+                    .map(|qv| (pv, qv))
+            });
             if let Some((pv, qv)) = constant {
                 // Constant offsets (most of the way): with p' = q' = q'' = 0 the speed factor is
                 // F = |1 - q K(s)| at s = d + p, the turn-rate factor |F K_i| = |K| and
@@ -94,7 +102,7 @@ pub(super) fn speed_caps(
                     a + (b - a) * k as f64 / parts as f64,
                     a + (b - a) * (k + 1) as f64 / parts as f64,
                 );
-                let f = factor_bounds(track, &p[i], &q[i], u, w);
+                let f = factor_bounds(track, &p[i], &q[i], u, w, ordered[i]);
                 max_factor = max_factor.max(f.speed);
                 limit(f.speed, f.turn_rate, f.speed_change);
             }
@@ -173,13 +181,15 @@ pub(super) struct FactorBounds {
 
 /// [`FactorBounds`] over `[a, b]` by interval arithmetic on the exact ranges of `p`, `q`, their
 /// derivatives and the curvature (conservative: each range is taken independently). Infinite
-/// where `Q` may vanish (the robot at the turn's centre).
+/// where `Q` may vanish (the robot at the turn's centre). `ordered`: whether `p` and `q` are
+/// [`OffsetProfile::is_ordered`] (their ranges are then found by a binary search).
 pub(super) fn factor_bounds(
     track: &Track,
     p: &OffsetProfile,
     q: &OffsetProfile,
     a: f64,
     b: f64,
+    (p_ordered, q_ordered): (bool, bool),
 ) -> FactorBounds {
     let abs_max = |r: (f64, f64)| r.0.abs().max(r.1.abs());
     // Smallest |x| over a range.
@@ -190,10 +200,10 @@ pub(super) fn factor_bounds(
             r.0.abs().min(r.1.abs())
         }
     };
-    let pb: ProfileBounds = p.bounds_on(a, b);
+    let pb: ProfileBounds = p.bounds_on_in(a, b, p_ordered);
     // s = d + p(d) is increasing, so it stays within these.
     let (s_a, s_b) = (a + pb.value.0, b + pb.value.1);
-    let qb = q.bounds_on(s_a, s_b);
+    let qb = q.bounds_on_in(s_a, s_b, q_ordered);
     let kb = track.curvature_bounds(s_a, s_b);
     let products = [
         qb.value.0 * kb.k_min,
@@ -274,7 +284,8 @@ mod tests {
             let mut a = -0.5;
             while a < 6.0 {
                 let b = a + 0.07;
-                let f = factor_bounds(&track, &p, &q, a, b);
+                let f = factor_bounds(&track, &p, &q, a, b, (true, true));
+                assert_eq!(f, factor_bounds(&track, &p, &q, a, b, (false, false)));
                 for k in 0..=50 {
                     let d = a + (b - a) * k as f64 / 50.0;
                     let (fv, fw) = factor(d);
