@@ -80,7 +80,7 @@ impl ShapeStage {
 
 /// The stages the formation takes along the reference distance, in order, scanned every
 /// `chunk` metres of `d`; a narrowing passed through on the way to a column is part of that
-/// transition. Allocates only the (short) result.
+/// transition. Allocates only the (short) result and a hint per robot.
 pub(super) fn shape_sequence(
     formation: &Formation,
     q: &[OffsetProfile],
@@ -90,11 +90,22 @@ pub(super) fn shape_sequence(
 ) -> Vec<ShapeStage> {
     let robots = formation.robots();
     let mut shapes: Vec<ShapeStage> = Vec::new();
+    // d and d + p(d) only increase: ordered profiles are evaluated from hints (the same values).
+    let ordered: Vec<bool> = p
+        .iter()
+        .zip(q)
+        .map(|(p, q)| p.is_ordered() && q.is_ordered())
+        .collect();
+    let mut hints = vec![(0usize, 0usize); robots.len().min(p.len()).min(q.len())];
     let mut d = 0.0;
     while d <= total + chunk {
         let (mut nominal, mut column, mut narrow) = (true, true, true);
-        for (i, r) in robots.iter().enumerate() {
-            let qv = q[i].eval(d + p[i].eval(d).0).0;
+        for ((i, r), (p_hint, q_hint)) in robots.iter().enumerate().zip(&mut hints) {
+            let qv = if ordered[i] {
+                q[i].eval_from(d + p[i].eval_from(d, p_hint).0, q_hint).0
+            } else {
+                q[i].eval(d + p[i].eval(d).0).0
+            };
             nominal &= (qv - r.q_m).abs() < 1e-9;
             column &= qv.abs() < 1e-9;
             narrow &= qv.abs() <= r.q_m.abs() + 1e-9;
