@@ -248,6 +248,7 @@ impl ReferencePath {
     /// start with 0) instead of the shared one: for several walkers along the path at once (the
     /// robots of a formation, sampled in one pass over time), each walking forward. The same
     /// piece as a binary search.
+    #[inline]
     fn locate_from(&self, s_m: f64, hint: &mut usize) -> Option<(usize, f64)> {
         let n = self.pieces.len();
         if n == 0 {
@@ -275,6 +276,7 @@ impl ReferencePath {
     /// on clothoids the pose from the anchor by the same quadrature with polynomial `sin` and
     /// `cos` ([`small_clothoid_displacement`]). The pose and curvature of lines and arcs are
     /// `pose_and_curvature_at`'s bit for bit; the rest agrees to rounding.
+    #[inline]
     pub(crate) fn pose_curvature_sin_cos_from(
         &self,
         s_m: f64,
@@ -393,6 +395,7 @@ impl ReferencePath {
 /// is when that function uses one interval, and always so from an anchor), with `sin` and `cos`
 /// of the node phases (`|phi| <= 0.25`) by their Taylor polynomials to `x^13` and `x^12`
 /// (truncation below `1e-19`): equal to rounding, without 16 libm calls. `None` beyond.
+#[inline]
 fn small_clothoid_displacement(k0: f64, sigma: f64, s: f64) -> Option<nalgebra::Vector2<f64>> {
     if s <= 0.0 {
         return Some(nalgebra::Vector2::zeros());
@@ -414,6 +417,7 @@ fn small_clothoid_displacement(k0: f64, sigma: f64, s: f64) -> Option<nalgebra::
 }
 
 /// `(sin x, cos x)` for `|x| <= 0.25` by Taylor polynomials (Horner in `x^2`).
+#[inline]
 fn small_sin_cos(x: f64) -> (f64, f64) {
     let z = x * x;
     let c = 1.0
@@ -747,6 +751,7 @@ impl ReferenceTrajectory {
     /// [`s_and_speed_at`](Self::s_and_speed_at) for times that mostly increase: `hint` is the
     /// segment of the previous call (start with 0), so the look-up walks forward instead of
     /// searching. The same values bit for bit.
+    #[inline]
     pub(crate) fn s_and_speed_at_from(&self, t_s: f64, hint: &mut usize) -> (f64, f64) {
         let segs = &self.segments;
         let start = (*hint).min(segs.len().saturating_sub(1));

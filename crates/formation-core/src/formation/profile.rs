@@ -145,6 +145,7 @@ impl OffsetProfile {
     /// ([`OffsetProfile::is_ordered`]): `hint` is the transition the previous call stopped at
     /// (start with 0), so the walk goes on from there instead of from the first transition. The
     /// same values bit for bit (the same value before the transition and the same formula).
+    #[inline]
     pub(crate) fn eval_from(&self, x: f64, hint: &mut usize) -> (f64, f64, f64) {
         let ts = &self.transitions;
         let mut i = (*hint).min(ts.len());

@@ -340,6 +340,7 @@ impl Track<'_> {
     /// calls. The same Barfoot-Clark formulas; the state agrees with `robot_state`'s to rounding
     /// (bit for bit on lines and the extensions).
     #[allow(clippy::too_many_arguments)]
+    #[inline]
     pub fn robot_state_from(
         &self,
         hint: &mut usize,
