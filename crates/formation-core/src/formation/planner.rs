@@ -449,30 +449,30 @@ fn sample_robots(
     let n = p.len().min(q.len());
     let mut samples: Vec<Vec<RobotSample>> =
         (0..n).map(|_| Vec::with_capacity(steps + 1)).collect();
-    // Per robot: the piece of its track, and the transitions of p and of q reached so far
-    // (hints only where a profile's transitions are in order).
-    let mut hints = vec![0usize; n];
-    let mut p_hints = vec![0usize; n];
-    let mut q_hints = vec![0usize; n];
-    let ordered: Vec<bool> = (0..n)
-        .map(|i| p[i].is_ordered() && q[i].is_ordered())
+    // Per robot: the piece of its track and the transitions of p and of q reached so far
+    // (hints only where both profiles' transitions are in order).
+    let mut walkers: Vec<(usize, usize, usize, bool)> = p
+        .iter()
+        .zip(q)
+        .map(|(p, q)| (0, 0, 0, p.is_ordered() && q.is_ordered()))
         .collect();
     let duration = reference.duration_s();
     let mut segment = 0;
     for k in 0..=steps {
         let t = k as f64 * dt;
         let (d, v_r) = reference.s_and_speed_at_from(t.min(duration), &mut segment);
-        for (i, out) in samples.iter_mut().enumerate() {
-            let ((pv, dp, _), (qv, dq, ddq)) = if ordered[i] {
-                let pe = p[i].eval_from(d, &mut p_hints[i]);
-                (pe, q[i].eval_from(d + pe.0, &mut q_hints[i]))
+        for (((out, walker), p), q) in samples.iter_mut().zip(&mut walkers).zip(p).zip(q) {
+            let (piece, p_hint, q_hint, ordered) = walker;
+            let ((pv, dp, _), (qv, dq, ddq)) = if *ordered {
+                let pe = p.eval_from(d, p_hint);
+                (pe, q.eval_from(d + pe.0, q_hint))
             } else {
-                let pe = p[i].eval(d);
-                (pe, q[i].eval(d + pe.0))
+                let pe = p.eval(d);
+                (pe, q.eval(d + pe.0))
             };
             out.push(RobotSample {
                 t_s: t,
-                state: track.robot_state_from(&mut hints[i], d, v_r, pv, dp, qv, dq, ddq),
+                state: track.robot_state_from(piece, d, v_r, pv, dp, qv, dq, ddq),
             });
         }
     }
