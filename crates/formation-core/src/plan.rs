@@ -52,6 +52,8 @@ pub struct PlanWorkspace {
     /// The search workspace (its path holds the way-points of the last plan).
     pub search: SearchWorkspace,
     trajectory: ReferenceTrajectory,
+    /// A trajectory kept aside while another is tried ([`PlanWorkspace::stash_trajectory`]).
+    spare: ReferenceTrajectory,
     reach: reach::Reach,
 }
 
@@ -68,11 +70,23 @@ impl PlanWorkspace {
         self.reach.may_connect(map, a, b, clearance_m)
     }
 
+    /// Keeps the current trajectory aside (no copy: the buffers are swapped) so that another plan
+    /// can be tried and [`PlanWorkspace::restore_trajectory`] bring it back.
+    pub(crate) fn stash_trajectory(&mut self) {
+        std::mem::swap(&mut self.trajectory, &mut self.spare);
+    }
+
+    /// Brings back the trajectory of the last [`PlanWorkspace::stash_trajectory`].
+    pub(crate) fn restore_trajectory(&mut self) {
+        std::mem::swap(&mut self.trajectory, &mut self.spare);
+    }
+
     /// A workspace for maps of `width x height` cells.
     pub fn new(width: usize, height: usize) -> Result<Self, PlanError> {
         Ok(PlanWorkspace {
             search: SearchWorkspace::new(width, height)?,
             trajectory: ReferenceTrajectory::with_capacity(PLAN_PIECE_CAPACITY),
+            spare: ReferenceTrajectory::with_capacity(PLAN_PIECE_CAPACITY),
             reach: reach::Reach::new(width, height),
         })
     }

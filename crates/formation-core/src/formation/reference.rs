@@ -9,14 +9,17 @@
 //! such path exists; when the wide search or its smoothing fails, the reference keeps only the
 //! reference robot's clearance and the robots narrow where the map asks (section 8). The wide
 //! path may be longer (it avoids doors the formation would have to squeeze through): it is kept
-//! only if its length is at most [`WIDE_DETOUR_FACTOR`] times the narrow path's, which is then
-//! searched too.
+//! only if its length is at most [`WIDE_DETOUR_FACTOR`] times the narrow path's; the narrow path
+//! is searched only where the straight line allows it to be that much shorter, and smoothed only
+//! where its polyline does (see [`plan_reference_for`]).
 
 use super::planner::FormationOptions;
 use super::shape::Formation;
 use crate::error::PlanError;
 use crate::obstacles::ObstacleMap;
-use crate::plan::{search_between, smooth_between, PlanOptions, PlanStats, PlanWorkspace};
+use crate::plan::{
+    search_between, smooth_between, PlanOptions, PlanStats, PlanWorkspace, Searched,
+};
 use crate::plan::{RouteEnd, RouteOptions};
 use crate::search::Children;
 use crate::smooth::formation_radius_floor;
@@ -31,6 +34,14 @@ pub const WIDE_DETOUR_FACTOR: f64 = 1.25;
 
 /// Plans the reference into `ws` (its trajectory holds the smoothed path): wide first, then
 /// narrow. `ref_clearance` is the reference robot's radius plus the margin.
+///
+/// The narrow reference is needed only where the wide one may be a detour: not when the wide
+/// length is at most [`WIDE_DETOUR_FACTOR`] times the straight line, and not when it is at most
+/// that factor times the narrow search's reduced polyline (Algorithm 2 and its CC variant pass
+/// through every way-point in order, so no smoothing of that polyline is shorter). Only then is
+/// the narrow polyline smoothed, with the wide trajectory kept aside in the workspace instead of
+/// planned again when the narrow one is not shorter enough (after a formation plan the
+/// workspace's way-points may then be the narrow search's).
 #[allow(clippy::too_many_arguments)]
 pub(super) fn plan_reference_for(
     ws: &mut PlanWorkspace,
@@ -49,72 +60,137 @@ pub(super) fn plan_reference_for(
         .map(|r| r.q_m.abs() + r.radius_m)
         .fold(0.0, f64::max)
         + margin;
+    let narrow = Attempt::new(formation, opts, ref_clearance);
     if opts.wide_reference
         && wide > ref_clearance + 1e-9
         && ws.may_connect(map, start.position(), goal.position(), wide)
     {
-        if let Ok(stats) = plan_at(ws, map, formation, start, goal, opts, route, wide) {
+        let wide_attempt = Attempt::new(formation, opts, wide);
+        if let Ok(stats) = wide_attempt.plan(ws, map, start, goal, route) {
             let wide_length = stats.length_m;
-            // Only keep it if the narrow reference is not much shorter; no narrow path is
-            // shorter than the straight line.
+            // No narrow path is shorter than the straight line.
             let straight = (goal.position() - start.position()).norm();
             if wide_length <= WIDE_DETOUR_FACTOR * straight {
                 return Ok(stats);
             }
-            match plan_at(ws, map, formation, start, goal, opts, route, ref_clearance) {
-                Ok(narrow) if wide_length > WIDE_DETOUR_FACTOR * narrow.length_m => {
-                    return Ok(narrow)
+            let Ok(searched) = narrow.search(ws, map, start, goal, route) else {
+                return Ok(stats);
+            };
+            if wide_length <= WIDE_DETOUR_FACTOR * polyline_m(ws.waypoints()) {
+                return Ok(stats);
+            }
+            ws.stash_trajectory();
+            match narrow.smooth_or_ring(ws, map, start, goal, route, searched) {
+                Ok(n) if wide_length > WIDE_DETOUR_FACTOR * n.length_m => return Ok(n),
+                // The wide one back (the narrow attempt overwrote the trajectory).
+                _ => {
+                    ws.restore_trajectory();
+                    return Ok(stats);
                 }
-                // Re-plan the wide one into the workspace (the narrow attempt overwrote it).
-                _ => return plan_at(ws, map, formation, start, goal, opts, route, wide),
             }
         }
     }
-    plan_at(ws, map, formation, start, goal, opts, route, ref_clearance)
+    narrow.plan(ws, map, start, goal, route)
 }
 
-/// Search and smoothing at `clearance` (plus the slack), with the formation's radius floor first
-/// and, where that cannot be smoothed, the robots' own (they narrow where the path turns
+/// Length of a polyline, metres.
+fn polyline_m(points: &[nalgebra::Point2<f64>]) -> f64 {
+    points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
+}
+
+/// Search and smoothing at one clearance (plus the slack), with the formation's radius floor
+/// first and, where that cannot be smoothed, the robots' own (they narrow where the path turns
 /// tighter, section 5).
-#[allow(clippy::too_many_arguments)]
-fn plan_at(
-    ws: &mut PlanWorkspace,
-    map: &ObstacleMap,
-    formation: &Formation,
-    start: RouteEnd,
-    goal: RouteEnd,
-    opts: &FormationOptions,
-    route: &RouteOptions,
-    clearance: f64,
-) -> Result<PlanStats, PlanError> {
-    let mut ref_opts: PlanOptions = opts.reference;
-    ref_opts.smooth.clearance_m = clearance + REFERENCE_SLACK_M;
-    let robot_floor = ref_opts.smooth.min_turning_radius_m;
-    let floor = formation_radius_floor(robot_floor, formation.max_abs_q_m(), opts.margin_m);
-    ref_opts.smooth.min_turning_radius_m = floor;
-    ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
-    // The search does not depend on the turning radius: the fallback re-smooths the same path.
-    let smooth = |ws: &mut PlanWorkspace, searched, ref_opts: &mut PlanOptions| {
+struct Attempt {
+    opts: PlanOptions,
+    floor: f64,
+    robot_floor: f64,
+}
+
+impl Attempt {
+    fn new(formation: &Formation, opts: &FormationOptions, clearance: f64) -> Self {
+        let mut ref_opts: PlanOptions = opts.reference;
+        ref_opts.smooth.clearance_m = clearance + REFERENCE_SLACK_M;
+        let robot_floor = ref_opts.smooth.min_turning_radius_m;
+        let floor = formation_radius_floor(robot_floor, formation.max_abs_q_m(), opts.margin_m);
         ref_opts.smooth.min_turning_radius_m = floor;
-        match smooth_between(ws, map, start, goal, ref_opts, route, searched) {
-            Err(PlanError::SmoothingFailed { .. }) if floor > robot_floor => {
-                ref_opts.smooth.min_turning_radius_m = robot_floor;
-                smooth_between(ws, map, start, goal, ref_opts, route, searched)
+        ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
+        Attempt {
+            opts: ref_opts,
+            floor,
+            robot_floor,
+        }
+    }
+
+    fn plan(
+        &self,
+        ws: &mut PlanWorkspace,
+        map: &ObstacleMap,
+        start: RouteEnd,
+        goal: RouteEnd,
+        route: &RouteOptions,
+    ) -> Result<PlanStats, PlanError> {
+        let searched = self.search(ws, map, start, goal, route)?;
+        self.smooth_or_ring(ws, map, start, goal, route, searched)
+    }
+
+    fn search(
+        &self,
+        ws: &mut PlanWorkspace,
+        map: &ObstacleMap,
+        start: RouteEnd,
+        goal: RouteEnd,
+        route: &RouteOptions,
+    ) -> Result<Searched, PlanError> {
+        search_between(ws, map, start, goal, &self.opts, route)
+    }
+
+    /// The smoothing at the formation's floor, then the robots' (the search does not depend on
+    /// the turning radius: the same path is smoothed again).
+    #[allow(clippy::too_many_arguments)]
+    fn smooth(
+        &self,
+        ws: &mut PlanWorkspace,
+        map: &ObstacleMap,
+        start: RouteEnd,
+        goal: RouteEnd,
+        route: &RouteOptions,
+        opts: &PlanOptions,
+        searched: Searched,
+    ) -> Result<PlanStats, PlanError> {
+        match smooth_between(ws, map, start, goal, opts, route, searched) {
+            Err(PlanError::SmoothingFailed { .. }) if self.floor > self.robot_floor => {
+                let mut robot = *opts;
+                robot.smooth.min_turning_radius_m = self.robot_floor;
+                smooth_between(ws, map, start, goal, &robot, route, searched)
             }
             other => other,
         }
-    };
-    let searched = search_between(ws, map, start, goal, &ref_opts, route)?;
-    match smooth(ws, searched, &mut ref_opts) {
-        // A fast search's way-points may sit where no turn fits; the ring's (`k = 4`) way-points
-        // lie on a coarser lattice off the corners: search once more with it (counted).
-        Err(PlanError::SmoothingFailed { .. }) if ref_opts.search.children != Children::Ring => {
-            ref_opts.search.children = Children::Ring;
-            let searched = search_between(ws, map, start, goal, &ref_opts, route)?;
-            let mut stats = smooth(ws, searched, &mut ref_opts)?;
-            stats.ring_retries += 1;
-            Ok(stats)
+    }
+
+    /// [`Attempt::smooth`] of the searched path; where it fails with a fast search, the ring's
+    /// (`k = 4`) way-points, which lie on a coarser lattice off the corners, once more (counted).
+    fn smooth_or_ring(
+        &self,
+        ws: &mut PlanWorkspace,
+        map: &ObstacleMap,
+        start: RouteEnd,
+        goal: RouteEnd,
+        route: &RouteOptions,
+        searched: Searched,
+    ) -> Result<PlanStats, PlanError> {
+        match self.smooth(ws, map, start, goal, route, &self.opts, searched) {
+            Err(PlanError::SmoothingFailed { .. })
+                if self.opts.search.children != Children::Ring =>
+            {
+                let mut ring = self.opts;
+                ring.search.children = Children::Ring;
+                let searched = search_between(ws, map, start, goal, &ring, route)?;
+                let mut stats = self.smooth(ws, map, start, goal, route, &ring, searched)?;
+                stats.ring_retries += 1;
+                Ok(stats)
+            }
+            other => other,
         }
-        other => other,
     }
 }

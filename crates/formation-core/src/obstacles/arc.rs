@@ -93,6 +93,34 @@ impl ObstacleMap {
         }
     }
 
+    /// The squared distance in cells from cell `(ix, iy)`'s square to the nearest occupied square
+    /// (what [`ObstacleMap::cell_clearance_m`] takes the root of); `(ix, iy)` inside the map.
+    pub(crate) fn cell_dist2(&self, ix: usize, iy: usize) -> u32 {
+        self.square_dist2[iy * self.grid.width() + ix]
+    }
+
+    /// Whether every point within `radius_m` of `center` is farther than `clearance_m` from
+    /// every occupied square: a quick accept for any curve known to stay within `radius_m` of
+    /// `center` (the distance transform bounds the distance from any point of `center`'s cell
+    /// from below). `false` says nothing.
+    pub(crate) fn disc_is_clear(
+        &self,
+        center: Point2<f64>,
+        radius_m: f64,
+        clearance_m: f64,
+    ) -> bool {
+        let res = self.grid.resolution_m();
+        let (cu, cv) = self.grid.to_cell_units(center);
+        if !(cu.is_finite() && cv.is_finite() && radius_m.is_finite() && clearance_m.is_finite()) {
+            return false;
+        }
+        match self.dist2_at(floor_i64(cu), floor_i64(cv)) {
+            // Strictly farther (touching blocks), with a rounding allowance on the safe side.
+            Some(d2) => (d2 as f64).sqrt() > (radius_m + clearance_m) / res + SKIP_MARGIN_CELLS,
+            None => false,
+        }
+    }
+
     /// Exact test of a short arc (cell units) against every occupied square near its bounding box.
     fn exact_arc_is_free(&self, arc: &CellArc, c: f64) -> bool {
         let (lo_u, lo_v, hi_u, hi_v) = arc.bounding_box();
@@ -100,11 +128,27 @@ impl ObstacleMap {
         let (x0, x1) = (floor_i64(lo_u - pad) - 1, floor_i64(hi_u + pad) + 1);
         let (y0, y1) = (floor_i64(lo_v - pad) - 1, floor_i64(hi_v + pad) + 1);
         let limit = c + SLACK_CELLS;
+        // A square whose distances from the centre all lie outside `[r - limit, r + limit]` is
+        // farther than `limit` from the whole circle, so from the arc: skipped without the exact
+        // distance (with a rounding allowance that only lets more squares through to it).
+        let (outer2, inner) = ((arc.r + limit + 1e-9).powi(2), arc.r - limit - 1e-9);
+        let inner2 = if inner > 0.0 { inner * inner } else { -1.0 };
         for jy in y0..=y1 {
             for jx in x0..=x1 {
-                if self.grid.is_occupied(jx, jy)
-                    && arc.square_distance(jx as f64, jy as f64) <= limit
+                if !self.grid.is_occupied(jx, jy) {
+                    continue;
+                }
+                let (x, y) = (jx as f64, jy as f64);
+                let near_u = arc.cu.clamp(x, x + 1.0) - arc.cu;
+                let near_v = arc.cv.clamp(y, y + 1.0) - arc.cv;
+                let far_u = (x - arc.cu).abs().max((x + 1.0 - arc.cu).abs());
+                let far_v = (y - arc.cv).abs().max((y + 1.0 - arc.cv).abs());
+                if near_u * near_u + near_v * near_v > outer2
+                    || far_u * far_u + far_v * far_v < inner2
                 {
+                    continue;
+                }
+                if arc.square_distance(x, y) <= limit {
                     return false;
                 }
             }
@@ -260,5 +304,53 @@ impl CellArc {
             }
         }
         false
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The quick accept against brute force: a disc it accepts keeps `radius + clearance` from
+    /// every occupied square (the border included); and it accepts where the map is open.
+    #[test]
+    fn disc_is_clear_never_accepts_a_disc_near_an_occupied_square() {
+        let (w, h) = (40usize, 30usize);
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let cells: Vec<bool> = (0..w * h).map(|_| next() < 0.03).collect();
+        let res = 0.25;
+        let grid = OccupancyGrid::new(w, h, res, Point2::new(-1.0, 2.0), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let mut accepted = 0;
+        for _ in 0..20_000 {
+            let p = Point2::new(
+                -1.0 + next() * w as f64 * res,
+                2.0 + next() * h as f64 * res,
+            );
+            let (radius, clearance) = (next() * 1.0, next() * 0.5);
+            if !map.disc_is_clear(p, radius, clearance) {
+                continue;
+            }
+            accepted += 1;
+            let (pu, pv) = grid.to_cell_units(p);
+            let limit = (radius + clearance) / res;
+            for jy in -1..=h as i64 {
+                for jx in -1..=w as i64 {
+                    if grid.is_occupied(jx, jy) {
+                        let (x, y) = (jx as f64, jy as f64);
+                        let d2 = point_box_dist2(pu, pv, x, y, x + 1.0, y + 1.0);
+                        assert!(d2.sqrt() > limit, "{p} r {radius} c {clearance}");
+                    }
+                }
+            }
+        }
+        assert!(accepted > 2000, "{accepted}");
+        assert!(!map.disc_is_clear(Point2::new(f64::NAN, 3.0), 0.1, 0.1));
     }
 }

@@ -20,6 +20,19 @@ pub(crate) struct Reach {
     height: usize,
     seen: Vec<u64>,
     stack: Vec<u32>,
+    /// The last answers that say something about other clearances, for one map and pair of
+    /// points: the largest clearance found connected and the smallest found apart (the passable
+    /// cells only grow as the clearance shrinks, so both answers carry over).
+    memo: Option<Memo>,
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Memo {
+    map_id: u64,
+    start: Point2<f64>,
+    goal: Point2<f64>,
+    connected_at: f64,
+    apart_at: f64,
 }
 
 impl Reach {
@@ -30,6 +43,7 @@ impl Reach {
             height,
             seen: vec![0; cells.div_ceil(64)],
             stack: Vec::with_capacity(cells),
+            memo: None,
         }
     }
 
@@ -51,11 +65,57 @@ impl Reach {
         let (Some(s), Some(g)) = (grid.cell_at(start), grid.cell_at(goal)) else {
             return true;
         };
+        let memo = self
+            .memo
+            .filter(|m| m.map_id == map.id() && m.start == start && m.goal == goal);
+        if let Some(m) = memo {
+            if clearance_m <= m.connected_at {
+                return true;
+            }
+            if clearance_m >= m.apart_at {
+                return false;
+            }
+        }
+        let connected = self.flood(map, s, g, clearance_m);
+        let mut m = memo.unwrap_or(Memo {
+            map_id: map.id(),
+            start,
+            goal,
+            connected_at: f64::NEG_INFINITY,
+            apart_at: f64::INFINITY,
+        });
+        if connected {
+            m.connected_at = m.connected_at.max(clearance_m);
+        } else {
+            m.apart_at = m.apart_at.min(clearance_m);
+        }
+        self.memo = Some(m);
+        connected
+    }
+
+    /// The flood fill of [`Reach::may_connect`] from cell `s` to cell `g`.
+    fn flood(
+        &mut self,
+        map: &ObstacleMap,
+        s: (usize, usize),
+        g: (usize, usize),
+        clearance_m: f64,
+    ) -> bool {
+        let grid = map.grid();
+        let (w, h) = (grid.width(), grid.height());
         // Strictly above the bound of the module docs, minus a rounding allowance (a lower
         // threshold lets more cells in, so it keeps the test conservative).
         let threshold = clearance_m - grid.resolution_m() * std::f64::consts::SQRT_2 - 1e-9;
+        // On the squared distance in cells, without a root per cell; the allowance only lets
+        // more cells in.
+        let t_cells = threshold / grid.resolution_m();
+        let min_d2 = if t_cells < 0.0 {
+            -1.0
+        } else {
+            t_cells * t_cells * (1.0 - 1e-12) - 1e-9
+        };
         let passable = |ix: usize, iy: usize| {
-            !grid.is_occupied(ix as i64, iy as i64) && map.cell_clearance_m(ix, iy) > threshold
+            !grid.is_occupied(ix as i64, iy as i64) && map.cell_dist2(ix, iy) as f64 > min_d2
         };
         if !passable(s.0, s.1) || !passable(g.0, g.1) {
             return false;
@@ -65,15 +125,15 @@ impl Reach {
         let (si, gi) = (s.1 * w + s.0, g.1 * w + g.0);
         self.seen[si / 64] |= 1 << (si % 64);
         self.stack.push(si as u32);
-        // Depth first, the neighbour nearest the goal pushed last so it is expanded first.
-        let mut next: [(i64, u32); 8] = [(0, 0); 8];
+        // Depth first, the neighbour nearest the goal pushed last so it is expanded first (the
+        // order only changes how soon the goal is found, not whether).
         while let Some(c) = self.stack.pop() {
             let c = c as usize;
             if c == gi {
                 return true;
             }
             let (cx, cy) = ((c % w) as i64, (c / w) as i64);
-            let mut n = 0;
+            let mut best: Option<(i64, u32)> = None;
             for dy in -1..=1_i64 {
                 for dx in -1..=1_i64 {
                     let (nx, ny) = (cx + dx, cy + dy);
@@ -88,12 +148,19 @@ impl Reach {
                     }
                     self.seen[ni / 64] |= 1 << (ni % 64);
                     let d = (nx - g.0 as i64).pow(2) + (ny - g.1 as i64).pow(2);
-                    next[n] = (d, ni as u32);
-                    n += 1;
+                    match best {
+                        Some((bd, _)) if bd <= d => self.stack.push(ni as u32),
+                        Some((_, bi)) => {
+                            self.stack.push(bi);
+                            best = Some((d, ni as u32));
+                        }
+                        None => best = Some((d, ni as u32)),
+                    }
                 }
             }
-            next[..n].sort_unstable_by_key(|e| std::cmp::Reverse(e.0));
-            self.stack.extend(next[..n].iter().map(|&(_, i)| i));
+            if let Some((_, bi)) = best {
+                self.stack.push(bi);
+            }
         }
         false
     }

@@ -17,6 +17,8 @@
 //! heading difference), and points at lateral offset `q` by at most
 //! `|sigma| l^3 / 12 + |q| |sigma| l^2 / 8`. Each arc is tested exactly with the clearance widened
 //! by that bound (plus `1e-9` m for rounding): conservative, and exact where the bound is zero.
+//! In front of it, a quick accept: a disc around the start or the middle that holds the whole
+//! offset curve, clear on the distance transform.
 
 use super::piece::Pose;
 use crate::obstacles::ObstacleMap;
@@ -195,6 +197,21 @@ impl Clothoid {
             if q_m * k > 0.0 && 1.0 / k.abs() - q_m.abs() < min_inner_m {
                 return false;
             }
+        }
+        // Quick accept: every point of the offset curve lies within `s + |q|` of the start and
+        // within `|s - L / 2| + |q|` of the middle (arc length bounds distance); a disc that
+        // wide clear of the cells by the clearance clears the whole sweep.
+        if !(self.length_m.is_finite() && q_m.is_finite()) {
+            return false;
+        }
+        if map.disc_is_clear(self.start.position, self.length_m + q_m.abs(), clearance_m)
+            || map.disc_is_clear(
+                self.pose_at(0.5 * self.length_m).position,
+                0.5 * self.length_m + q_m.abs(),
+                clearance_m,
+            )
+        {
+            return true;
         }
         // Sub-pieces short enough for the deviation bound.
         let mut n = 1usize;
