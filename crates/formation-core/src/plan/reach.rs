@@ -18,8 +18,14 @@ use nalgebra::Point2;
 pub(crate) struct Reach {
     width: usize,
     height: usize,
+    /// Words per row of the bit sets below.
+    words_per_row: usize,
+    /// Cells the flood may enter, one bit each, by rows (filled per flood).
+    passable: Vec<u64>,
+    /// Cells the flood has reached, by rows.
     seen: Vec<u64>,
-    stack: Vec<u32>,
+    /// Runs still to expand: `(row, first cell, last cell)`.
+    stack: Vec<(u32, u32, u32)>,
     /// The last answers that say something about other clearances, for one map and pair of
     /// points: the largest clearance found connected and the smallest found apart (the passable
     /// cells only grow as the clearance shrinks, so both answers carry over).
@@ -37,12 +43,15 @@ struct Memo {
 
 impl Reach {
     pub(crate) fn new(width: usize, height: usize) -> Self {
-        let cells = width * height;
+        let words_per_row = width.div_ceil(64);
         Reach {
             width,
             height,
-            seen: vec![0; cells.div_ceil(64)],
-            stack: Vec::with_capacity(cells),
+            words_per_row,
+            passable: vec![0; words_per_row * height],
+            seen: vec![0; words_per_row * height],
+            // At most one maximal run per two cells of a row.
+            stack: Vec::with_capacity(width.div_ceil(2) * height),
             memo: None,
         }
     }
@@ -114,55 +123,99 @@ impl Reach {
         } else {
             t_cells * t_cells * (1.0 - 1e-12) - 1e-9
         };
-        let passable = |ix: usize, iy: usize| {
-            !grid.is_occupied(ix as i64, iy as i64) && map.cell_dist2(ix, iy) as f64 > min_d2
-        };
-        if !passable(s.0, s.1) || !passable(g.0, g.1) {
-            return false;
-        }
-        self.seen.fill(0);
-        self.stack.clear();
-        let (si, gi) = (s.1 * w + s.0, g.1 * w + g.0);
-        self.seen[si / 64] |= 1 << (si % 64);
-        self.stack.push(si as u32);
-        // Depth first, the neighbour nearest the goal pushed last so it is expanded first (the
-        // order only changes how soon the goal is found, not whether).
-        while let Some(c) = self.stack.pop() {
-            let c = c as usize;
-            if c == gi {
-                return true;
-            }
-            let (cx, cy) = ((c % w) as i64, (c / w) as i64);
-            let mut best: Option<(i64, u32)> = None;
-            for dy in -1..=1_i64 {
-                for dx in -1..=1_i64 {
-                    let (nx, ny) = (cx + dx, cy + dy);
-                    if (dx, dy) == (0, 0) || nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
-                        continue;
-                    }
-                    let ni = ny as usize * w + nx as usize;
-                    if self.seen[ni / 64] & (1 << (ni % 64)) != 0
-                        || !passable(nx as usize, ny as usize)
-                    {
-                        continue;
-                    }
-                    self.seen[ni / 64] |= 1 << (ni % 64);
-                    let d = (nx - g.0 as i64).pow(2) + (ny - g.1 as i64).pow(2);
-                    match best {
-                        Some((bd, _)) if bd <= d => self.stack.push(ni as u32),
-                        Some((_, bi)) => {
-                            self.stack.push(bi);
-                            best = Some((d, ni as u32));
-                        }
-                        None => best = Some((d, ni as u32)),
-                    }
+        let wpr = self.words_per_row;
+        for iy in 0..h {
+            let row = &mut self.passable[iy * wpr..(iy + 1) * wpr];
+            row.fill(0);
+            for ix in 0..w {
+                if !grid.is_occupied(ix as i64, iy as i64) && map.cell_dist2(ix, iy) as f64 > min_d2
+                {
+                    row[ix / 64] |= 1 << (ix % 64);
                 }
             }
-            if let Some((_, bi)) = best {
-                self.stack.push(bi);
+        }
+        let bit = |bits: &[u64], x: usize, y: usize| bits[y * wpr + x / 64] >> (x % 64) & 1 == 1;
+        if !bit(&self.passable, s.0, s.1) || !bit(&self.passable, g.0, g.1) {
+            return false;
+        }
+        // Scanline flood over maximal horizontal runs of passable cells: a run joins, 8-connected,
+        // the runs of the rows above and below that meet its cells or their diagonal neighbours.
+        self.seen.fill(0);
+        self.stack.clear();
+        let (x0, x1) = self.claim_run(s.0, s.1);
+        if s.1 == g.1 && (x0..=x1).contains(&g.0) {
+            return true;
+        }
+        self.stack.push((s.1 as u32, x0 as u32, x1 as u32));
+        while let Some((y, x0, x1)) = self.stack.pop() {
+            let (y, x0, x1) = (y as usize, x0 as usize, x1 as usize);
+            for ny in [y.wrapping_sub(1), y + 1] {
+                if ny >= h {
+                    continue;
+                }
+                let (lo, hi) = (x0.saturating_sub(1), (x1 + 1).min(w - 1));
+                let mut x = lo;
+                while let Some(found) = self.next_unseen(ny, x, hi) {
+                    let (a, b) = self.claim_run(found, ny);
+                    if ny == g.1 && (a..=b).contains(&g.0) {
+                        return true;
+                    }
+                    self.stack.push((ny as u32, a as u32, b as u32));
+                    x = b + 1;
+                }
             }
         }
         false
+    }
+
+    /// The first passable, unseen cell of row `y` in `[from, to]`.
+    fn next_unseen(&self, y: usize, from: usize, to: usize) -> Option<usize> {
+        let row = y * self.words_per_row;
+        let mut x = from;
+        while x <= to {
+            let i = x / 64;
+            let word = (self.passable[row + i] & !self.seen[row + i]) >> (x % 64);
+            if word != 0 {
+                let found = x + word.trailing_zeros() as usize;
+                return (found <= to).then_some(found);
+            }
+            x = (i + 1) * 64;
+        }
+        None
+    }
+
+    /// Marks the maximal run of passable cells of row `y` through cell `x` seen; its first and
+    /// last cells.
+    fn claim_run(&mut self, x: usize, y: usize) -> (usize, usize) {
+        let row = y * self.words_per_row;
+        let passable = &self.passable[row..row + self.words_per_row];
+        // Right: up to the first non-passable bit after x.
+        let mut b = x;
+        loop {
+            let i = b / 64;
+            let ones = (passable[i] >> (b % 64)).trailing_ones() as usize;
+            b += ones;
+            if b % 64 != 0 || ones == 0 || b / 64 >= passable.len() {
+                break;
+            }
+        }
+        let b = (b - 1).min(self.width - 1);
+        // Left: down to the first non-passable bit before x.
+        let mut a = x + 1; // one past the lowest cell found so far
+        loop {
+            let i = (a - 1) / 64;
+            let shift = 63 - (a - 1) % 64;
+            let ones = (passable[i] << shift).leading_ones() as usize;
+            a -= ones;
+            if a % 64 != 0 || ones == 0 || a == 0 {
+                break;
+            }
+        }
+        let seen = &mut self.seen[row..row + self.words_per_row];
+        for c in a..=b {
+            seen[c / 64] |= 1 << (c % 64);
+        }
+        (a, b)
     }
 }
 
@@ -208,5 +261,77 @@ mod tests {
         assert!(rejected > 60, "{rejected}");
         assert!(!reach.may_connect(&wall_map(0), a, b, 0.0));
         assert!(reach.may_connect(&wall_map(3), a, b, 0.0));
+    }
+
+    /// The scanline flood answers as a plain 8-connected breadth-first search over the same
+    /// passable cells: random maps of widths across word boundaries, every density, random
+    /// start and goal cells and clearances.
+    #[test]
+    fn scanline_flood_is_an_8_connected_search() {
+        let mut state = 99u64;
+        let mut next = move || {
+            state = state
+                .wrapping_mul(6_364_136_223_846_793_005)
+                .wrapping_add(1_442_695_040_888_963_407);
+            state >> 33
+        };
+        let (mut connected, mut apart) = (0, 0);
+        for case in 0..300 {
+            let w = 1 + (next() % 150) as usize;
+            let h = 1 + (next() % 40) as usize;
+            let density = [5, 20, 35, 45, 55][case % 5];
+            let cells: Vec<bool> = (0..w * h).map(|_| next() % 100 < density).collect();
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+            let map = ObstacleMap::new(&grid);
+            let mut reach = Reach::new(w, h);
+            let s = ((next() as usize) % w, (next() as usize) % h);
+            let g = ((next() as usize) % w, (next() as usize) % h);
+            let c = [0.0, 0.5, 1.0, 1.6, 2.2][(next() % 5) as usize];
+            let got = reach.flood(&map, s, g, c);
+            // The oracle: breadth first over the passable bits the flood filled.
+            let passable = |x: usize, y: usize| {
+                reach.passable[y * reach.words_per_row + x / 64] >> (x % 64) & 1 == 1
+            };
+            let mut seen = vec![false; w * h];
+            let mut queue = std::collections::VecDeque::new();
+            if passable(s.0, s.1) && passable(g.0, g.1) {
+                seen[s.1 * w + s.0] = true;
+                queue.push_back(s);
+            }
+            let mut expected = false;
+            while let Some((x, y)) = queue.pop_front() {
+                if (x, y) == g {
+                    expected = true;
+                    break;
+                }
+                for dy in -1..=1_i64 {
+                    for dx in -1..=1_i64 {
+                        let (nx, ny) = (x as i64 + dx, y as i64 + dy);
+                        if nx < 0 || ny < 0 || nx >= w as i64 || ny >= h as i64 {
+                            continue;
+                        }
+                        let (nx, ny) = (nx as usize, ny as usize);
+                        if !seen[ny * w + nx] && passable(nx, ny) {
+                            seen[ny * w + nx] = true;
+                            queue.push_back((nx, ny));
+                        }
+                    }
+                }
+            }
+            assert_eq!(
+                got, expected,
+                "case {case}: {w}x{h}, {s:?} -> {g:?}, clearance {c}"
+            );
+            if expected {
+                connected += 1;
+            } else {
+                apart += 1;
+            }
+        }
+        // Both answers are exercised.
+        assert!(
+            connected > 40 && apart > 40,
+            "{connected} connected, {apart} apart"
+        );
     }
 }
