@@ -345,49 +345,95 @@ impl JumpTable {
             return;
         }
         let (w, h) = (index.width, index.height);
+        let wpr = index.words_per_row;
+        let row = |y: usize| &index.rows[y * wpr..(y + 1) * wpr];
+        // Bit x of a mask row; cells outside the map (x < 0, x >= w, or no row) are not in it.
+        let bit = |r: Option<&[u64]>, x: i64| {
+            r.is_some_and(|r| x >= 0 && (x as usize) < w && r[x as usize / 64] >> (x % 64) & 1 == 1)
+        };
+        // The byte of a stop `dist` cells on (blocked or a jump point), 0 past NEAR_MAX.
+        let byte = |dist: i64, blocked: bool| -> u32 {
+            if dist > NEAR_MAX as i64 {
+                0
+            } else if blocked {
+                dist as u32
+            } else {
+                JUMP_BIT as u32 | dist as u32
+            }
+        };
         self.entries.clear();
         self.entries.resize(w * h, 0);
+        // A stop of a straight jump is the first cell on that is blocked, or that has a forced
+        // neighbour: a side cell in the mask beside it whose predecessor (beside the cell it was
+        // entered from) is not. Each sweep runs against the direction of travel and hands the
+        // nearest stop so far to the next cell.
+        let (mut next, mut next_blocked) = (vec![0i64; w], vec![true; w]);
         for y in 0..h {
-            for x in 0..w {
-                if !index.free(x as i64, y as i64) {
-                    self.entries[y * w + x] = OFF_MASK;
+            let cur = Some(row(y));
+            let (above, below) = ((y + 1 < h).then(|| row(y + 1)), (y > 0).then(|| row(y - 1)));
+            let out = &mut self.entries[y * w..(y + 1) * w];
+            for (x, e) in out.iter_mut().enumerate() {
+                if !bit(cur, x as i64) {
+                    *e = OFF_MASK;
+                }
+            }
+            let forced = |c: i64, from: i64| {
+                (bit(above, c) && !bit(above, from)) || (bit(below, c) && !bit(below, from))
+            };
+            // East (byte 0): stops entered from the west.
+            let (mut stop, mut blocked) = (w as i64, true);
+            for x in (0..w as i64).rev() {
+                let free = bit(cur, x);
+                if free {
+                    out[x as usize] |= byte(stop - x, blocked);
+                }
+                if !free || forced(x, x - 1) {
+                    (stop, blocked) = (x, !free);
+                }
+            }
+            // West (byte 2): stops entered from the east.
+            let (mut stop, mut blocked) = (-1i64, true);
+            for x in 0..w as i64 {
+                let free = bit(cur, x);
+                if free {
+                    out[x as usize] |= byte(x - stop, blocked) << 16;
+                }
+                if !free || forced(x, x + 1) {
+                    (stop, blocked) = (x, !free);
                 }
             }
         }
-        for dir in [0usize, 2, 4, 6] {
-            let (dx, dy) = [(1i64, 0i64), (0, 1), (-1, 0), (0, -1)][dir / 2];
-            let shift = 8 * (dir / 2);
-            // Cells in the order opposite to travel: the next cell's byte is known first.
-            for i in 0..w * h {
-                let (mut x, mut y) = ((i % w) as i64, (i / w) as i64);
-                if dx > 0 {
-                    x = w as i64 - 1 - x;
-                }
-                if dy > 0 {
-                    y = h as i64 - 1 - y;
-                }
-                let n = y as usize * w + x as usize;
-                if self.entries[n] == OFF_MASK {
-                    continue;
-                }
-                let (nx, ny) = (x + dx, y + dy);
-                let byte = if !index.free(nx, ny) {
-                    1
-                } else if [(-dy, dx), (dy, -dx)]
-                    .iter()
-                    .any(|&(sx, sy)| index.free(nx + sx, ny + sy) && !index.free(x + sx, y + sy))
-                {
-                    JUMP_BIT | 1
+        // North (byte 1) from the top row down, south (byte 3) from the bottom row up, one
+        // nearest stop per column; a cell of row `c` entered from row `from` is forced where a
+        // side cell of row `c` is in the mask and the one of row `from` is not.
+        for north in [true, false] {
+            next.fill(if north { h as i64 } else { -1 });
+            next_blocked.fill(true);
+            for step in 0..h {
+                let y = if north { h - 1 - step } else { step };
+                let cur = Some(row(y));
+                let from = if north {
+                    (y > 0).then(|| row(y - 1))
                 } else {
-                    let next = (self.entries[ny as usize * w + nx as usize] >> shift) as u8;
-                    let k = next & NEAR_MAX;
-                    if next == 0 || k == NEAR_MAX {
-                        0
-                    } else {
-                        (next & JUMP_BIT) | (k + 1)
-                    }
+                    (y + 1 < h).then(|| row(y + 1))
                 };
-                self.entries[n] |= (byte as u32) << shift;
+                let out = &mut self.entries[y * w..(y + 1) * w];
+                for x in 0..w {
+                    let xi = x as i64;
+                    let free = bit(cur, xi);
+                    if free {
+                        let (dist, shift) = if north {
+                            (next[x] - y as i64, 8)
+                        } else {
+                            (y as i64 - next[x], 24)
+                        };
+                        out[x] |= byte(dist, next_blocked[x]) << shift;
+                    }
+                    let side = |sx: i64| bit(cur, sx) && !bit(from, sx);
+                    if !free || side(xi - 1) || side(xi + 1) {
+                        (next[x], next_blocked[x]) = (y as i64, !free);
+                    }
+                }
             }
         }
         self.key = Some(key);
