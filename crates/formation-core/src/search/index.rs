@@ -347,10 +347,7 @@ impl JumpTable {
         let (w, h) = (index.width, index.height);
         let wpr = index.words_per_row;
         let row = |y: usize| &index.rows[y * wpr..(y + 1) * wpr];
-        // Bit x of a mask row; cells outside the map (x < 0, x >= w, or no row) are not in it.
-        let bit = |r: Option<&[u64]>, x: i64| {
-            r.is_some_and(|r| x >= 0 && (x as usize) < w && r[x as usize / 64] >> (x % 64) & 1 == 1)
-        };
+        let bit = |words: &[u64], x: usize| words[x / 64] >> (x % 64) & 1 == 1;
         // The byte of a stop `dist` cells on (blocked or a jump point), 0 past NEAR_MAX.
         let byte = |dist: i64, blocked: bool| -> u32 {
             if dist > NEAR_MAX as i64 {
@@ -365,72 +362,80 @@ impl JumpTable {
         self.entries.resize(w * h, 0);
         // A stop of a straight jump is the first cell on that is blocked, or that has a forced
         // neighbour: a side cell in the mask beside it whose predecessor (beside the cell it was
-        // entered from) is not. Each sweep runs against the direction of travel and hands the
-        // nearest stop so far to the next cell.
-        let (mut next, mut next_blocked) = (vec![0i64; w], vec![true; w]);
+        // entered from) is not; the stops of a row or column are computed 64 cells per word
+        // operation (as `scan` does), then each sweep runs against the direction of travel and
+        // hands the nearest stop so far to the next cell.
+        let zeros = vec![0u64; wpr];
+        let (mut east, mut west) = (vec![0u64; wpr], vec![0u64; wpr]);
         for y in 0..h {
-            let cur = Some(row(y));
-            let (above, below) = ((y + 1 < h).then(|| row(y + 1)), (y > 0).then(|| row(y - 1)));
+            let cur = row(y);
+            let above = if y + 1 < h { row(y + 1) } else { &zeros };
+            let below = if y > 0 { row(y - 1) } else { &zeros };
+            for i in 0..wpr {
+                let (a, b) = (above[i], below[i]);
+                // The side cells before a cell, entered from the west (east) neighbour.
+                let from_west = |s: &[u64]| (s[i] << 1) | if i > 0 { s[i - 1] >> 63 } else { 0 };
+                let from_east =
+                    |s: &[u64]| (s[i] >> 1) | if i + 1 < wpr { s[i + 1] << 63 } else { 0 };
+                east[i] = !cur[i] | (a & !from_west(above)) | (b & !from_west(below));
+                west[i] = !cur[i] | (a & !from_east(above)) | (b & !from_east(below));
+            }
             let out = &mut self.entries[y * w..(y + 1) * w];
-            for (x, e) in out.iter_mut().enumerate() {
-                if !bit(cur, x as i64) {
-                    *e = OFF_MASK;
-                }
-            }
-            let forced = |c: i64, from: i64| {
-                (bit(above, c) && !bit(above, from)) || (bit(below, c) && !bit(below, from))
-            };
-            // East (byte 0): stops entered from the west.
+            // East (byte 0): sweep westwards.
             let (mut stop, mut blocked) = (w as i64, true);
-            for x in (0..w as i64).rev() {
+            for x in (0..w).rev() {
                 let free = bit(cur, x);
-                if free {
-                    out[x as usize] |= byte(stop - x, blocked);
-                }
-                if !free || forced(x, x - 1) {
-                    (stop, blocked) = (x, !free);
+                out[x] = if free {
+                    byte(stop - x as i64, blocked)
+                } else {
+                    OFF_MASK
+                };
+                if bit(&east, x) {
+                    (stop, blocked) = (x as i64, !free);
                 }
             }
-            // West (byte 2): stops entered from the east.
+            // West (byte 2): sweep eastwards.
             let (mut stop, mut blocked) = (-1i64, true);
-            for x in 0..w as i64 {
+            for (x, e) in out.iter_mut().enumerate() {
                 let free = bit(cur, x);
                 if free {
-                    out[x as usize] |= byte(x - stop, blocked) << 16;
+                    *e |= byte(x as i64 - stop, blocked) << 16;
                 }
-                if !free || forced(x, x + 1) {
-                    (stop, blocked) = (x, !free);
+                if bit(&west, x) {
+                    (stop, blocked) = (x as i64, !free);
                 }
             }
         }
         // North (byte 1) from the top row down, south (byte 3) from the bottom row up, one
         // nearest stop per column; a cell of row `c` entered from row `from` is forced where a
         // side cell of row `c` is in the mask and the one of row `from` is not.
+        let (mut next, mut next_blocked) = (vec![0i64; w], vec![true; w]);
+        let mut stops = vec![0u64; wpr];
         for north in [true, false] {
             next.fill(if north { h as i64 } else { -1 });
             next_blocked.fill(true);
             for step in 0..h {
                 let y = if north { h - 1 - step } else { step };
-                let cur = Some(row(y));
-                let from = if north {
-                    (y > 0).then(|| row(y - 1))
-                } else {
-                    (y + 1 < h).then(|| row(y + 1))
+                let cur = row(y);
+                let from = match north {
+                    true if y > 0 => row(y - 1),
+                    false if y + 1 < h => row(y + 1),
+                    _ => &zeros,
                 };
+                for i in 0..wpr {
+                    let side = |j: usize| cur[j] & !from[j];
+                    let left = (side(i) << 1) | if i > 0 { side(i - 1) >> 63 } else { 0 };
+                    let right = (side(i) >> 1) | if i + 1 < wpr { side(i + 1) << 63 } else { 0 };
+                    stops[i] = !cur[i] | left | right;
+                }
+                let (shift, sign) = if north { (8, 1) } else { (24, -1) };
                 let out = &mut self.entries[y * w..(y + 1) * w];
                 for x in 0..w {
-                    let xi = x as i64;
-                    let free = bit(cur, xi);
+                    let free = bit(cur, x);
                     if free {
-                        let (dist, shift) = if north {
-                            (next[x] - y as i64, 8)
-                        } else {
-                            (y as i64 - next[x], 24)
-                        };
-                        out[x] |= byte(dist, next_blocked[x]) << shift;
+                        out[x] |= byte(sign * (next[x] - y as i64), next_blocked[x]) << shift;
                     }
-                    let side = |sx: i64| bit(cur, sx) && !bit(from, sx);
-                    if !free || side(xi - 1) || side(xi + 1) {
+                    if bit(&stops, x) {
                         (next[x], next_blocked[x]) = (y as i64, !free);
                     }
                 }
