@@ -89,7 +89,7 @@ def main():
         name = os.path.basename(mp)
         free = [(ix, iy) for iy in range(h) for ix in range(w) if not occ[iy][ix]]
         got = 0
-        for attempt in range(400):
+        for attempt in range(5000):
             if got >= per_map:
                 break
             a = rng.choice(free); b = rng.choice(free)
