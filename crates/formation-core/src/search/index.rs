@@ -322,6 +322,11 @@ const NEAR_MAX: u8 = 0x7f;
 pub(crate) struct JumpTable {
     /// The index it was built for: map id, clearance bits, width, height.
     key: Option<(u64, u64, usize, usize)>,
+    /// Whether the entries are the whole table ([`JumpTable::fill`]) or the light one
+    /// ([`JumpTable::fill_light`]).
+    full: bool,
+    /// Queries run on these entries since they were built for `key`.
+    uses: u32,
     /// Per cell, `y * width + x`.
     pub entries: Vec<u32>,
 }
@@ -332,32 +337,84 @@ impl JumpTable {
         self.entries.capacity() * 4
     }
 
-    /// Builds the table for `index` unless it holds that index's already (one sweep per
-    /// direction against the direction of travel, so each cell extends its neighbour's answer).
-    pub fn fill(&mut self, index: &SearchIndex) {
-        let key = (
+    /// The table a query on `index` reads: the light table for the first query on a new index,
+    /// the whole one from the second on. The whole table costs about as much to build as a few
+    /// hundred jumps save, so an index searched once (a formation's references, one per
+    /// clearance) keeps the light one; both give the same jumps (tested).
+    pub fn ensure_for_query(&mut self, index: &SearchIndex) {
+        if self.key != Some(Self::key_of(index)) {
+            self.fill_light(index);
+        } else if !self.full && self.uses >= 1 {
+            self.fill(index);
+        }
+        self.uses = self.uses.saturating_add(1);
+    }
+
+    fn key_of(index: &SearchIndex) -> (u64, u64, usize, usize) {
+        (
             index.map_id,
             index.clearance_m.to_bits(),
             index.width,
             index.height,
-        );
-        if self.key == Some(key) {
-            return;
-        }
+        )
+    }
+
+    /// The light table: every byte of a cell in the mask is 1 where the next cell that way is
+    /// not in the mask (a blocked stop one cell on, exact) and 0 elsewhere (no stop known:
+    /// the caller scans the bit sets); cells outside the mask hold [`OFF_MASK`]. One pass.
+    pub fn fill_light(&mut self, index: &SearchIndex) {
         let (w, h) = (index.width, index.height);
         let wpr = index.words_per_row;
         let row = |y: usize| &index.rows[y * wpr..(y + 1) * wpr];
-        let bit = |words: &[u64], x: usize| words[x / 64] >> (x % 64) & 1 == 1;
-        // The byte of a stop `dist` cells on (blocked or a jump point), 0 past NEAR_MAX.
-        let byte = |dist: i64, blocked: bool| -> u32 {
-            if dist > NEAR_MAX as i64 {
-                0
-            } else if blocked {
-                dist as u32
-            } else {
-                JUMP_BIT as u32 | dist as u32
+        let bit01 = |words: &[u64], x: usize| (words[x / 64] >> (x % 64) & 1) as u32;
+        self.entries.clear();
+        self.entries.resize(w * h, 0);
+        for y in 0..h {
+            let cur = row(y);
+            let out = &mut self.entries[y * w..(y + 1) * w];
+            for (x, e) in out.iter_mut().enumerate() {
+                if bit01(cur, x) == 0 {
+                    *e = OFF_MASK;
+                    continue;
+                }
+                let east = if x + 1 < w { bit01(cur, x + 1) } else { 0 };
+                let west = if x > 0 { bit01(cur, x - 1) } else { 0 };
+                let north = if y + 1 < h { bit01(row(y + 1), x) } else { 0 };
+                let south = if y > 0 { bit01(row(y - 1), x) } else { 0 };
+                *e = (east ^ 1) | (north ^ 1) << 8 | (west ^ 1) << 16 | (south ^ 1) << 24;
             }
+        }
+        self.key = Some(Self::key_of(index));
+        self.full = false;
+        self.uses = 0;
+    }
+
+    /// Builds the whole table for `index` unless it holds that index's already (one sweep per
+    /// direction against the direction of travel, so each cell extends its neighbour's answer).
+    pub fn fill(&mut self, index: &SearchIndex) {
+        let key = Self::key_of(index);
+        if self.key == Some(key) && self.full {
+            return;
+        }
+        if self.key != Some(key) {
+            self.uses = 0;
+        }
+        self.full = true;
+        let (w, h) = (index.width, index.height);
+        let wpr = index.words_per_row;
+        let row = |y: usize| &index.rows[y * wpr..(y + 1) * wpr];
+        // The byte of a stop `dist` cells on, `jump` its JUMP_BIT (0 for a blocked cell), 0 past
+        // NEAR_MAX; branch-free, as stops come at random on random maps.
+        let byte = |dist: i64, jump: u32| -> u32 {
+            let near = ((dist <= NEAR_MAX as i64) as u32).wrapping_neg();
+            (dist as u32 | jump) & near
         };
+        // `new` where `take` (0 or 1), else `old`, branch-free.
+        let pick = |take: u64, new: i64, old: i64| -> i64 {
+            let m = (take as i64).wrapping_neg();
+            (new & m) | (old & !m)
+        };
+        let bit01 = |words: &[u64], x: usize| words[x / 64] >> (x % 64) & 1;
         self.entries.clear();
         self.entries.resize(w * h, 0);
         // A stop of a straight jump is the first cell on that is blocked, or that has a forced
@@ -381,39 +438,35 @@ impl JumpTable {
                 west[i] = !cur[i] | (a & !from_east(above)) | (b & !from_east(below));
             }
             let out = &mut self.entries[y * w..(y + 1) * w];
-            // East (byte 0): sweep westwards.
-            let (mut stop, mut blocked) = (w as i64, true);
+            // East (byte 0): sweep westwards; `jump` is the stop's JUMP_BIT.
+            let (mut stop, mut jump) = (w as i64, 0i64);
             for x in (0..w).rev() {
-                let free = bit(cur, x);
-                out[x] = if free {
-                    byte(stop - x as i64, blocked)
-                } else {
-                    OFF_MASK
-                };
-                if bit(&east, x) {
-                    (stop, blocked) = (x as i64, !free);
-                }
+                let free = bit01(cur, x);
+                let keep = (free as u32).wrapping_neg();
+                out[x] = (byte(stop - x as i64, jump as u32) & keep) | (OFF_MASK & !keep);
+                let s = bit01(&east, x);
+                stop = pick(s, x as i64, stop);
+                jump = pick(s, (free as i64) << 7, jump);
             }
             // West (byte 2): sweep eastwards.
-            let (mut stop, mut blocked) = (-1i64, true);
+            let (mut stop, mut jump) = (-1i64, 0i64);
             for (x, e) in out.iter_mut().enumerate() {
-                let free = bit(cur, x);
-                if free {
-                    *e |= byte(x as i64 - stop, blocked) << 16;
-                }
-                if bit(&west, x) {
-                    (stop, blocked) = (x as i64, !free);
-                }
+                let free = bit01(cur, x);
+                let keep = (free as u32).wrapping_neg();
+                *e |= (byte(x as i64 - stop, jump as u32) << 16) & keep;
+                let s = bit01(&west, x);
+                stop = pick(s, x as i64, stop);
+                jump = pick(s, (free as i64) << 7, jump);
             }
         }
         // North (byte 1) from the top row down, south (byte 3) from the bottom row up, one
         // nearest stop per column; a cell of row `c` entered from row `from` is forced where a
         // side cell of row `c` is in the mask and the one of row `from` is not.
-        let (mut next, mut next_blocked) = (vec![0i64; w], vec![true; w]);
+        let (mut next, mut next_jump) = (vec![0i64; w], vec![0i64; w]);
         let mut stops = vec![0u64; wpr];
         for north in [true, false] {
             next.fill(if north { h as i64 } else { -1 });
-            next_blocked.fill(true);
+            next_jump.fill(0);
             for step in 0..h {
                 let y = if north { h - 1 - step } else { step };
                 let cur = row(y);
@@ -431,13 +484,13 @@ impl JumpTable {
                 let (shift, sign) = if north { (8, 1) } else { (24, -1) };
                 let out = &mut self.entries[y * w..(y + 1) * w];
                 for x in 0..w {
-                    let free = bit(cur, x);
-                    if free {
-                        out[x] |= byte(sign * (next[x] - y as i64), next_blocked[x]) << shift;
-                    }
-                    if bit(&stops, x) {
-                        (next[x], next_blocked[x]) = (y as i64, !free);
-                    }
+                    let free = bit01(cur, x);
+                    let keep = (free as u32).wrapping_neg();
+                    out[x] |=
+                        (byte(sign * (next[x] - y as i64), next_jump[x] as u32) << shift) & keep;
+                    let s = bit01(&stops, x);
+                    next[x] = pick(s, y as i64, next[x]);
+                    next_jump[x] = pick(s, (free as i64) << 7, next_jump[x]);
                 }
             }
         }
@@ -645,6 +698,7 @@ mod tests {
     /// stops farther than a table byte reaches.
     #[test]
     fn table_jumps_equal_the_bit_scans() {
+        const DIRS4: [(i64, i64); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
         let mut seed = 0x7ab1e_u64;
         let mut next = move || {
             seed ^= seed << 13;
@@ -662,11 +716,18 @@ mod tests {
             let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &occupied).unwrap();
             let map = ObstacleMap::new(&grid);
             let (index, _) = SearchIndex::prepare(&map, [0.0, 0.7][round % 2]).unwrap();
+            // The whole table, then the light one (what a first query reads).
             let mut table = JumpTable::default();
             table.fill(&index);
-            for y in 0..h {
-                for x in 0..w {
-                    let e = table.entries[y * w + x];
+            let mut light = JumpTable::default();
+            light.fill_light(&index);
+            for (y, x, e) in (0..h)
+                .flat_map(|y| (0..w).map(move |x| (y, x)))
+                .flat_map(|(y, x)| {
+                    [table.entries[y * w + x], light.entries[y * w + x]].map(|e| (y, x, e))
+                })
+            {
+                {
                     if !index.free(x as i64, y as i64) {
                         assert_eq!(e, OFF_MASK);
                         continue;
@@ -682,6 +743,10 @@ mod tests {
                     }
                     for dir in [0usize, 2, 4, 6] {
                         let byte = (e >> (4 * dir)) as u8;
+                        // The forced-neighbour test reads a byte of 1 as "the next cell is
+                        // blocked": exact in both tables.
+                        let (nx, ny) = (x as i64 + DIRS4[dir / 2].0, y as i64 + DIRS4[dir / 2].1);
+                        assert_eq!(byte == 1, !index.free(nx, ny), "({x}, {y}) dir {dir}");
                         match byte {
                             0 => far += 1,
                             b if b & JUMP_BIT != 0 => jumps += 1,

@@ -244,7 +244,7 @@ impl JpsState {
         expansions: &mut u64,
         out: &mut Vec<(usize, usize)>,
     ) -> JpsOutcome {
-        self.jumps.fill(index);
+        self.jumps.ensure_for_query(index);
         // Moved out for the search (no allocation) so the cell words can be written meanwhile.
         let jumps = std::mem::take(&mut self.jumps);
         let outcome = self.search(index, &jumps.entries, s, t, max_expansions, expansions, out);
