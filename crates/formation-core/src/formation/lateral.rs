@@ -307,9 +307,10 @@ pub(super) fn plan_lateral(
         }
         // Check every chunk against the real profile's range there.
         let mut bad = None;
+        let ordered = profile.is_ordered();
         for c in 0..n {
             let (a, b) = bounds(c);
-            let (lo, hi) = profile.range(a, b);
+            let (lo, hi) = profile.range_in(a, b, ordered);
             if !track.band_is_free(map, a, b, lo, hi, clearance, margin) {
                 bad = Some(c);
                 break;
@@ -390,9 +391,10 @@ pub(super) fn retest_respaced(
             total + p_profiles[i].eval(total).0,
         );
         let mut a = s0;
+        let q_ordered = q_profiles[i].is_ordered();
         while a < s1 {
             let b = (a + chunk).min(s1);
-            let (lo, hi) = q_profiles[i].range(a, b);
+            let (lo, hi) = q_profiles[i].range_in(a, b, q_ordered);
             if !track.band_is_free(map, a, b, lo, hi, r.radius_m + margin, margin) {
                 return Err(if a <= s0 + chunk {
                     does_not_fit(track, r, Endpoint::Start, a)

@@ -176,16 +176,54 @@ impl OffsetProfile {
     /// The smallest and largest value over `[a, b]`: each transition is monotone, so the
     /// extremes are at `a`, `b` or a transition boundary between them.
     pub fn range(&self, a: f64, b: f64) -> (f64, f64) {
-        let (va, vb) = (self.eval(a).0, self.eval(b).0);
-        let (mut lo, mut hi) = (va.min(vb), va.max(vb));
-        for t in &self.transitions {
-            for x in [t.start, t.end] {
-                if x > a && x < b {
-                    let v = self.eval(x).0;
-                    lo = lo.min(v);
-                    hi = hi.max(v);
+        self.range_in(a, b, self.is_ordered())
+    }
+
+    /// [`OffsetProfile::range`]; with `ordered` ([`OffsetProfile::is_ordered`], which the
+    /// caller has checked) the transitions that end at or before `a` (no boundary inside
+    /// `[a, b]`) are skipped by a binary search, the walk stops at the first that starts at or
+    /// after `b`, and the value at a boundary is known without an `eval` (before a transition's
+    /// start the one before it, at its end its `to`): the same values in the same order, so the
+    /// same range bit for bit.
+    pub(crate) fn range_in(&self, a: f64, b: f64, ordered: bool) -> (f64, f64) {
+        if !ordered {
+            let (va, vb) = (self.eval(a).0, self.eval(b).0);
+            let (mut lo, mut hi) = (va.min(vb), va.max(vb));
+            for t in &self.transitions {
+                for x in [t.start, t.end] {
+                    if x > a && x < b {
+                        let v = self.eval(x).0;
+                        lo = lo.min(v);
+                        hi = hi.max(v);
+                    }
                 }
             }
+            return (lo, hi);
+        }
+        let ts = &self.transitions;
+        let first = ts.partition_point(|t| t.end <= a);
+        let (mut hint_a, mut hint_b) = (first, first);
+        let (va, vb) = (
+            self.eval_from(a, &mut hint_a).0,
+            self.eval_from(b, &mut hint_b).0,
+        );
+        let (mut lo, mut hi) = (va.min(vb), va.max(vb));
+        let mut v = match first {
+            0 => self.base,
+            k => ts[k - 1].to,
+        };
+        for t in &ts[first..] {
+            if t.start >= b {
+                // This one's and every later boundary are at or after b.
+                break;
+            }
+            for (x, vx) in [(t.start, v), (t.end, t.to)] {
+                if x > a && x < b {
+                    lo = lo.min(vx);
+                    hi = hi.max(vx);
+                }
+            }
+            v = t.to;
         }
         (lo, hi)
     }
@@ -379,6 +417,57 @@ mod tests {
                 let (x, y) = (p.bounds_on_in(a, b, false), p.bounds_on_in(a, b, true));
                 assert_eq!(format!("{x:?}"), format!("{y:?}"), "[{a}, {b}]");
                 assert_eq!(p.constant_on_in(a, b, false), p.constant_on_in(a, b, true));
+            }
+        }
+    }
+
+    /// `range` on an ordered profile (one pass) gives the `eval`-per-boundary ranges bit for bit,
+    /// on intervals before, across, inside and after transitions, at their ends exactly.
+    #[test]
+    fn ordered_range_is_eval_range() {
+        let by_eval = |p: &OffsetProfile, a: f64, b: f64| {
+            let (va, vb) = (p.eval(a).0, p.eval(b).0);
+            let (mut lo, mut hi) = (va.min(vb), va.max(vb));
+            for t in &p.transitions {
+                for x in [t.start, t.end] {
+                    if x > a && x < b {
+                        lo = lo.min(p.eval(x).0);
+                        hi = hi.max(p.eval(x).0);
+                    }
+                }
+            }
+            (lo, hi)
+        };
+        for blend in [Blend::Cubic, Blend::Quintic] {
+            let mut p = OffsetProfile::constant(0.4, blend);
+            for (a, b, to) in [
+                (1.0, 2.0, 0.1),
+                (2.0, 2.5, -0.3),
+                (4.0, 6.0, 0.4),
+                (7.0, 7.1, -0.7),
+            ] {
+                p.push(Transition {
+                    start: a,
+                    end: b,
+                    to,
+                });
+            }
+            assert!(p.is_ordered());
+            let mut cases = vec![(f64::NEG_INFINITY, f64::INFINITY), (2.0, 2.0), (1.0, 7.1)];
+            for k in 0..400 {
+                let a = -1.0 + k as f64 * 0.0237;
+                for len in [0.0, 0.01, 0.3, 1.0, 4.0, f64::INFINITY] {
+                    cases.push((a, a + len));
+                }
+            }
+            for (a, b) in cases {
+                let (x, y) = (p.range(a, b), p.range_in(a, b, false));
+                let z = by_eval(&p, a, b);
+                assert!(y.0.to_bits() == z.0.to_bits() && y.1.to_bits() == z.1.to_bits());
+                assert!(
+                    x.0.to_bits() == y.0.to_bits() && x.1.to_bits() == y.1.to_bits(),
+                    "[{a}, {b}]: {x:?} != {y:?}"
+                );
             }
         }
     }

@@ -27,7 +27,7 @@
 use super::profile::{OffsetProfile, Transition};
 use super::shape::Formation;
 use super::track::Track;
-use nalgebra::{Point2, Vector2};
+use nalgebra::Point2;
 
 /// A conflict: the lower robot, the higher one, the reference distance.
 type Conflict = (usize, usize, f64);
@@ -59,6 +59,20 @@ fn speed_bound_with(p_slope: f64, q: &OffsetProfile, k_max: f64) -> f64 {
     let (q_lo, q_hi) = q.range(f64::NEG_INFINITY, f64::INFINITY);
     let q_abs = q_lo.abs().max(q_hi.abs());
     (1.0 + p_slope) * (max_slope(q).powi(2) + (1.0 + q_abs * k_max).powi(2)).sqrt()
+}
+
+/// What [`respace`] keeps per robot between its conflict scans.
+struct Cache {
+    /// Positions at the samples for the current `p` (NaN: not yet computed).
+    at: Vec<Vec<Point2<f64>>>,
+    /// Hints into `p` and `q` of the last evaluation ([`OffsetProfile::eval_from`]).
+    hints: Vec<[usize; 2]>,
+    /// Whether the current `p` is ordered ([`OffsetProfile::is_ordered`]).
+    p_ordered: Vec<bool>,
+    /// `L_i` for the current `p`.
+    bound: Vec<f64>,
+    /// The conflicting samples of one scan (reused by every scan).
+    flagged: Vec<bool>,
 }
 
 /// A pair of robots that re-spacing could not separate.
@@ -93,44 +107,73 @@ pub(super) fn respace(
     let robots = formation.robots();
     let h = chunk / 4.0;
     let k_max = track.path.max_abs_curvature();
-    let position = |i: usize, p: &OffsetProfile, d: f64| {
-        let (pv, _, _) = p.eval(d);
+    // Whether each robot's `q` is ordered (then evaluated from a hint, the same values).
+    let q_ordered: Vec<bool> = q.iter().map(OffsetProfile::is_ordered).collect();
+    // `p` (walked from `hint[0]` if `p_ordered`) and `q` (from `hint[1]`) at `d`.
+    let position = |i: usize, p: &OffsetProfile, d: f64, p_ordered: bool, hint: &mut [usize; 2]| {
+        let pv = if p_ordered {
+            p.eval_from(d, &mut hint[0]).0
+        } else {
+            p.eval(d).0
+        };
         let s = d + pv;
-        let (pose, _) = track.pose(s);
-        let n = Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
-        pose.position + q[i].eval(s).0 * n
+        // The normal `(-sin, cos)` of the heading, cached on lines (the same values).
+        let (pose, _, n) = track.pose_and_normal(s);
+        let qv = if q_ordered[i] {
+            q[i].eval_from(s, &mut hint[1]).0
+        } else {
+            q[i].eval(s).0
+        };
+        pose.position + qv * n
     };
     // Samples d_k = k h for k = 0..n, the last at or past `total`.
     let n = (total / h).ceil() as usize + 1;
     // Each robot's positions at the samples for its current `p`, filled lazily (NaN: not yet).
     let unknown = Point2::new(f64::NAN, f64::NAN);
-    let mut cache: Vec<Vec<Point2<f64>>> = vec![vec![unknown; n]; robots.len()];
-    let at = |r: usize, k: usize, p: &[OffsetProfile], cache: &mut [Vec<Point2<f64>>]| {
-        let x = &mut cache[r][k];
-        if x.x.is_nan() {
-            *x = position(r, &p[r], k as f64 * h);
+    let mut cache = Cache {
+        at: vec![vec![unknown; n]; robots.len()],
+        hints: vec![[0, 0]; robots.len()],
+        p_ordered: p.iter().map(OffsetProfile::is_ordered).collect(),
+        // `L_i` per robot for its current `p` (q does not change here).
+        bound: (0..robots.len())
+            .map(|r| speed_bound(&p[r], &q[r], k_max))
+            .collect(),
+        flagged: vec![false; n],
+    };
+    let at = |r: usize, k: usize, p: &[OffsetProfile], cache: &mut Cache| {
+        let x = cache.at[r][k];
+        if !x.x.is_nan() {
+            return x;
         }
-        *x
+        let x = position(
+            r,
+            &p[r],
+            k as f64 * h,
+            cache.p_ordered[r],
+            &mut cache.hints[r],
+        );
+        cache.at[r][k] = x;
+        x
     };
     // The conflict zones (d ranges) of robot i with the robots before it in `others`, and the
     // first conflicting pair.
     let conflicts = |i: usize,
                      p: &[OffsetProfile],
                      others: &[usize],
-                     cache: &mut [Vec<Point2<f64>>]|
+                     cache: &mut Cache|
      -> (Vec<(f64, f64)>, Option<Conflict>, f64) {
-        let mut flagged = vec![false; n];
+        cache.flagged.fill(false);
         let mut first: Option<Conflict> = None;
         let mut shortfall: f64 = 0.0;
-        let l_i = speed_bound(&p[i], &q[i], k_max);
+        let l_i = cache.bound[i];
         for &j in others {
-            let l = l_i + speed_bound(&p[j], &q[j], k_max);
+            let l = l_i + cache.bound[j];
             let need = robots[i].radius_m + robots[j].radius_m + margin + l * h / 2.0;
             let mut k = 0;
             while k < n {
                 let dist = (at(i, k, p, cache) - at(j, k, p, cache)).norm();
                 if dist < need {
-                    flagged[k] = true;
+                    cache.flagged[k] = true;
                     shortfall = shortfall.max(need - dist);
                     if first.is_none_or(|(_, _, d)| (k as f64 * h) < d) {
                         first = Some((i, j, k as f64 * h));
@@ -143,7 +186,7 @@ pub(super) fn respace(
             }
         }
         let mut zones: Vec<(f64, f64)> = Vec::new();
-        for (k, _) in flagged.iter().enumerate().filter(|(_, &f)| f) {
+        for (k, _) in cache.flagged.iter().enumerate().filter(|(_, &f)| f) {
             let d = k as f64 * h;
             match zones.last_mut() {
                 Some(z) if d - z.1 <= h * 1.5 => z.1 = d,
@@ -192,7 +235,7 @@ pub(super) fn respace(
             let need = others
                 .iter()
                 .map(|&j| {
-                    let l = l_i + speed_bound(&p[j], &q[j], k_max);
+                    let l = l_i + cache.bound[j];
                     robots[i].radius_m + robots[j].radius_m + margin + l * h / 2.0
                 })
                 .fold(0.0, f64::max);
@@ -203,7 +246,7 @@ pub(super) fn respace(
             let behind_on = |a: f64, b: f64| {
                 others
                     .iter()
-                    .map(|&j| p[j].range(a, b).0)
+                    .map(|&j| p[j].range_in(a, b, cache.p_ordered[j]).0)
                     .fold(base, f64::min)
             };
             let target_of = |behind: f64| behind - need - margin - extra;
@@ -262,15 +305,31 @@ pub(super) fn respace(
             }
             // A robot's position at `d` depends on `p(d)` only: keep the positions where the new
             // profile has the old value (everywhere outside the spans that changed).
-            for (k, x) in cache[i].iter_mut().enumerate() {
+            // Both walked from hints when ordered (increasing d: the same values as `eval`).
+            let (new_ordered, old_ordered) = (profile.is_ordered(), cache.p_ordered[i]);
+            let (mut hint_new, mut hint_old) = (0, 0);
+            for (k, x) in cache.at[i].iter_mut().enumerate() {
                 if !x.x.is_nan() {
                     let d = k as f64 * h;
-                    if profile.eval(d).0 != p[i].eval(d).0 {
+                    let new = if new_ordered {
+                        profile.eval_from(d, &mut hint_new).0
+                    } else {
+                        profile.eval(d).0
+                    };
+                    let old = if old_ordered {
+                        p[i].eval_from(d, &mut hint_old).0
+                    } else {
+                        p[i].eval(d).0
+                    };
+                    if new != old {
                         *x = unknown;
                     }
                 }
             }
             p[i] = profile;
+            cache.p_ordered[i] = new_ordered;
+            cache.bound[i] = speed_bound(&p[i], &q[i], k_max);
+            cache.hints[i] = [0, 0];
         }
     }
     let (i, j, d) = order.iter().enumerate().find_map(|(rank, &i)| {
@@ -284,7 +343,7 @@ pub(super) fn respace(
         lower: i,
         higher: j,
         d_m: d,
-        at: position(i, &p[i], d),
+        at: position(i, &p[i], d, cache.p_ordered[i], &mut [0, 0]),
         dropped_back_m: (nominal - p[i].range(f64::NEG_INFINITY, f64::INFINITY).0).max(0.0),
     })
 }
