@@ -337,24 +337,30 @@ impl OffsetProfile {
 mod tests {
     use super::*;
 
+    /// A profile at 0.4 with four ordered transitions, two of them back to back.
+    fn four_transitions(blend: Blend) -> OffsetProfile {
+        let mut p = OffsetProfile::constant(0.4, blend);
+        for (a, b, to) in [
+            (1.0, 2.0, 0.1),
+            (2.0, 2.5, -0.3),
+            (4.0, 6.0, 0.4),
+            (7.0, 7.1, 0.0),
+        ] {
+            p.push(Transition {
+                start: a,
+                end: b,
+                to,
+            });
+        }
+        p
+    }
+
     /// The hinted evaluation gives `eval`'s values bit for bit, walking forward (through every
     /// transition, at its ends exactly), backward and jumping, for both blends.
     #[test]
     fn hinted_eval_is_eval() {
         for blend in [Blend::Cubic, Blend::Quintic] {
-            let mut p = OffsetProfile::constant(0.4, blend);
-            for (a, b, to) in [
-                (1.0, 2.0, 0.1),
-                (2.0, 2.5, -0.3),
-                (4.0, 6.0, 0.4),
-                (7.0, 7.1, 0.0),
-            ] {
-                p.push(Transition {
-                    start: a,
-                    end: b,
-                    to,
-                });
-            }
+            let p = four_transitions(blend);
             assert!(p.is_ordered());
             let mut hint = 0;
             let mut xs: Vec<f64> = (0..=900).map(|k| -0.5 + k as f64 / 100.0).collect();
@@ -391,19 +397,7 @@ mod tests {
     #[test]
     fn ordered_bounds_are_the_bounds() {
         for blend in [Blend::Cubic, Blend::Quintic] {
-            let mut p = OffsetProfile::constant(0.4, blend);
-            for (a, b, to) in [
-                (1.0, 2.0, 0.1),
-                (2.0, 2.5, -0.3),
-                (4.0, 6.0, 0.4),
-                (7.0, 7.1, 0.0),
-            ] {
-                p.push(Transition {
-                    start: a,
-                    end: b,
-                    to,
-                });
-            }
+            let p = four_transitions(blend);
             for k in 0..400 {
                 let a = -1.0 + k as f64 * 0.0237;
                 for len in [0.0, 0.01, 0.3, 1.0, 4.0] {

@@ -167,28 +167,7 @@ impl<'a> Track<'a> {
     ) -> RobotState {
         let s = d + p;
         let (pose, k, n) = self.pose_and_normal(s);
-        let w = 1.0 - q * k;
-        let sign = if w >= 0.0 { 1.0 } else { -1.0 };
-        let big_q = (dq * dq + w * w).sqrt();
-        let ds_dt = v_r * (1.0 + dp);
-        let v = sign * big_q * ds_dt;
-        let curvature = sign / big_q * (k + (w * ddq + k * dq * dq) / (big_q * big_q));
-        RobotState {
-            position: pose.position + q * n,
-            // atan2(+-0, x > 0) is +-0 exactly: skip the libm call where q is constant.
-            heading_rad: pose.heading_rad
-                + if dq == 0.0 && sign * w > 0.0 {
-                    sign * dq
-                } else {
-                    (sign * dq).atan2(sign * w)
-                },
-            v_mps: v,
-            omega_radps: v * curvature,
-            curvature,
-            s_m: s,
-            p_m: p,
-            q_m: q,
-        }
+        barfoot_clark(pose, k, n, s, v_r, p, dp, q, dq, ddq)
     }
 
     /// Whether a robot of clearance `clearance_m` whose lateral offset stays within `[q_lo, q_hi]`
@@ -359,27 +338,47 @@ impl Track<'_> {
             let (pose, k, (sn, cs)) = self.path.pose_curvature_sin_cos_from(s, hint);
             (pose, k, Vector2::new(-sn, cs))
         };
-        let w = 1.0 - q * k;
-        let sign = if w >= 0.0 { 1.0 } else { -1.0 };
-        let big_q = (dq * dq + w * w).sqrt();
-        let ds_dt = v_r * (1.0 + dp);
-        let v = sign * big_q * ds_dt;
-        let curvature = sign / big_q * (k + (w * ddq + k * dq * dq) / (big_q * big_q));
-        RobotState {
-            position: pose.position + q * n,
-            heading_rad: pose.heading_rad
-                + if dq == 0.0 && sign * w > 0.0 {
-                    sign * dq
-                } else {
-                    (sign * dq).atan2(sign * w)
-                },
-            v_mps: v,
-            omega_radps: v * curvature,
-            curvature,
-            s_m: s,
-            p_m: p,
-            q_m: q,
-        }
+        barfoot_clark(pose, k, n, s, v_r, p, dp, q, dq, ddq)
+    }
+}
+
+/// The Barfoot-Clark state of [`Track::robot_state`] from the reference pose, curvature `k` and
+/// left normal `n` at track arc length `s` (shared by the look-up and the walking variant).
+#[allow(clippy::too_many_arguments)]
+#[inline]
+fn barfoot_clark(
+    pose: Pose,
+    k: f64,
+    n: Vector2<f64>,
+    s: f64,
+    v_r: f64,
+    p: f64,
+    dp: f64,
+    q: f64,
+    dq: f64,
+    ddq: f64,
+) -> RobotState {
+    let w = 1.0 - q * k;
+    let sign = if w >= 0.0 { 1.0 } else { -1.0 };
+    let big_q = (dq * dq + w * w).sqrt();
+    let ds_dt = v_r * (1.0 + dp);
+    let v = sign * big_q * ds_dt;
+    let curvature = sign / big_q * (k + (w * ddq + k * dq * dq) / (big_q * big_q));
+    RobotState {
+        position: pose.position + q * n,
+        // atan2(+-0, x > 0) is +-0 exactly: skip the libm call where q is constant.
+        heading_rad: pose.heading_rad
+            + if dq == 0.0 && sign * w > 0.0 {
+                sign * dq
+            } else {
+                (sign * dq).atan2(sign * w)
+            },
+        v_mps: v,
+        omega_radps: v * curvature,
+        curvature,
+        s_m: s,
+        p_m: p,
+        q_m: q,
     }
 }
 
