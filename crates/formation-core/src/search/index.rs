@@ -366,22 +366,28 @@ impl JumpTable {
         let (w, h) = (index.width, index.height);
         let wpr = index.words_per_row;
         let row = |y: usize| &index.rows[y * wpr..(y + 1) * wpr];
-        let bit01 = |words: &[u64], x: usize| (words[x / 64] >> (x % 64) & 1) as u32;
+        let zeros = vec![0u64; wpr];
         self.entries.clear();
         self.entries.resize(w * h, 0);
         for y in 0..h {
             let cur = row(y);
+            let above = if y + 1 < h { row(y + 1) } else { &zeros };
+            let below = if y > 0 { row(y - 1) } else { &zeros };
             let out = &mut self.entries[y * w..(y + 1) * w];
-            for (x, e) in out.iter_mut().enumerate() {
-                if bit01(cur, x) == 0 {
-                    *e = OFF_MASK;
-                    continue;
+            for i in 0..wpr {
+                // Bits of the cells whose neighbour that way is not in the mask (bits past the
+                // map's edge are 0 in the rows: blocked).
+                let east = !((cur[i] >> 1) | if i + 1 < wpr { cur[i + 1] << 63 } else { 0 });
+                let west = !((cur[i] << 1) | if i > 0 { cur[i - 1] >> 63 } else { 0 });
+                let (north, south) = (!above[i], !below[i]);
+                for (j, e) in out[i * 64..w.min((i + 1) * 64)].iter_mut().enumerate() {
+                    let b = |word: u64| (word >> j & 1) as u32;
+                    *e = if b(cur[i]) == 0 {
+                        OFF_MASK
+                    } else {
+                        b(east) | b(north) << 8 | b(west) << 16 | b(south) << 24
+                    };
                 }
-                let east = if x + 1 < w { bit01(cur, x + 1) } else { 0 };
-                let west = if x > 0 { bit01(cur, x - 1) } else { 0 };
-                let north = if y + 1 < h { bit01(row(y + 1), x) } else { 0 };
-                let south = if y > 0 { bit01(row(y - 1), x) } else { 0 };
-                *e = (east ^ 1) | (north ^ 1) << 8 | (west ^ 1) << 16 | (south ^ 1) << 24;
             }
         }
         self.key = Some(Self::key_of(index));
