@@ -124,14 +124,20 @@ impl OffsetProfile {
                 return (v, 0.0, 0.0);
             }
             if x < t.end {
-                let len = t.end - t.start;
-                let (b0, b1, b2) = self.blend.eval((x - t.start) / len);
-                let dv = t.to - v;
-                return (v + dv * b0, dv * b1 / len, dv * b2 / (len * len));
+                return self.inside(t, v, x);
             }
             v = t.to;
         }
         (v, 0.0, 0.0)
+    }
+
+    /// Value and first two derivatives at `x` inside transition `t`, which starts from `v`.
+    #[inline]
+    fn inside(&self, t: &Transition, v: f64, x: f64) -> (f64, f64, f64) {
+        let len = t.end - t.start;
+        let (b0, b1, b2) = self.blend.eval((x - t.start) / len);
+        let dv = t.to - v;
+        (v + dv * b0, dv * b1 / len, dv * b2 / (len * len))
     }
 
     /// Whether the transitions are in order and do not overlap (`start < end <= next start`),
@@ -162,10 +168,7 @@ impl OffsetProfile {
             }
             if x < t.end {
                 *hint = i;
-                let len = t.end - t.start;
-                let (b0, b1, b2) = self.blend.eval((x - t.start) / len);
-                let dv = t.to - v;
-                return (v + dv * b0, dv * b1 / len, dv * b2 / (len * len));
+                return self.inside(t, v, x);
             }
             i += 1;
         }
