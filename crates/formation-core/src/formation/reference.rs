@@ -64,11 +64,12 @@ pub(super) fn plan_reference_for(
     let (a, b) = (start.position(), goal.position());
     // The wide search's own flood fill (with the extra margin) first: where it connects, the
     // workspace remembers it and every smaller clearance below needs no flood of its own.
+    let try_wide = opts.wide_reference && wide > ref_clearance + 1e-9;
     let with_extra = wide + REFERENCE_SLACK_M + route.extra_search_margin_m;
-    if opts.wide_reference && wide > ref_clearance + 1e-9 && route.extra_search_margin_m > 0.0 {
+    if try_wide && route.extra_search_margin_m > 0.0 {
         ws.may_connect(map, a, b, with_extra);
     }
-    if opts.wide_reference && wide > ref_clearance + 1e-9 && ws.may_connect(map, a, b, wide) {
+    if try_wide && ws.may_connect(map, a, b, wide) {
         let wide_attempt = Attempt::new(formation, opts, wide);
         if let Ok(stats) = wide_attempt.plan(ws, map, start, goal, route) {
             let wide_length = stats.length_m;
