@@ -1,8 +1,11 @@
-//! An indexed binary min-heap with decrease-key, sized once for a map so it never allocates while
-//! searching.
+//! The open lists of the searches (DESIGN.md section 3).
 //!
-//! Order: smaller `f`, then smaller `h`, then smaller `seq` (the order of insertion or last
-//! improvement), so ties break the same way every run (DESIGN.md section 3).
+//! - [`IndexedHeap`]: an indexed binary min-heap with decrease-key for the lattice search, sized
+//!   once for a map so it never allocates while searching. Order: smaller `f`, then smaller `h`,
+//!   then smaller `seq` (the order of insertion or last improvement), so ties break the same way
+//!   every run.
+//! - [`QuadHeap`]: a 4-ary min-heap of `u128` keys for the jump search (keys are unique there,
+//!   so the order is total and the same every run).
 
 const NOT_IN_HEAP: u32 = u32::MAX;
 
@@ -130,9 +133,143 @@ impl IndexedHeap {
     }
 }
 
+/// A 4-ary min-heap of `u128` keys (Johnson 1975).
+///
+/// Why not `BinaryHeap`: a pop walks from the root to a leaf, and each level's loads wait for the
+/// previous level's comparison. With 4 children per node the walk has half the levels, the four
+/// children are 64 contiguous bytes (loaded together), and the least of them is chosen without
+/// branches (a tournament of two comparisons), so a pop from a heap larger than the first-level
+/// cache costs about half the dependent misses and no mispredicted branches. It grows only past
+/// its capacity.
+#[derive(Debug, Clone, Default)]
+pub(crate) struct QuadHeap {
+    keys: Vec<u128>,
+}
+
+impl QuadHeap {
+    /// An empty heap with room for `n` keys.
+    pub fn with_capacity(n: usize) -> Self {
+        QuadHeap {
+            keys: Vec::with_capacity(n),
+        }
+    }
+
+    /// Keys it has room for.
+    pub fn capacity(&self) -> usize {
+        self.keys.capacity()
+    }
+
+    /// Empties the heap (capacity kept).
+    pub fn clear(&mut self) {
+        self.keys.clear();
+    }
+
+    /// Adds `key`.
+    #[inline]
+    pub fn push(&mut self, key: u128) {
+        let i = self.keys.len();
+        self.keys.push(key);
+        self.sift_up(i, key);
+    }
+
+    #[inline]
+    fn sift_up(&mut self, mut i: usize, key: u128) {
+        while i > 0 {
+            let parent = (i - 1) / 4;
+            let p = self.keys[parent];
+            if p <= key {
+                break;
+            }
+            self.keys[i] = p;
+            i = parent;
+        }
+        self.keys[i] = key;
+    }
+
+    /// Takes the smallest key.
+    #[inline]
+    pub fn pop(&mut self) -> Option<u128> {
+        let last = self.keys.pop()?;
+        let n = self.keys.len();
+        if n == 0 {
+            return Some(last);
+        }
+        let top = self.keys[0];
+        // The hole goes from the root down along the least children to a leaf (no comparison
+        // with `last` on the way: it came from the bottom, so it usually belongs near there),
+        // then `last` fills it and moves up as far as it must.
+        let mut i = 0;
+        loop {
+            let first = 4 * i + 1;
+            if first + 4 <= n {
+                let k = &self.keys[first..first + 4];
+                let a = (k[1] < k[0]) as usize;
+                let b = 2 + (k[3] < k[2]) as usize;
+                let c = if k[b] < k[a] { b } else { a };
+                self.keys[i] = k[c];
+                i = first + c;
+            } else {
+                if first < n {
+                    let mut c = first;
+                    for j in first + 1..n {
+                        if self.keys[j] < self.keys[c] {
+                            c = j;
+                        }
+                    }
+                    self.keys[i] = self.keys[c];
+                    i = c;
+                }
+                break;
+            }
+        }
+        self.sift_up(i, last);
+        Some(top)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Against a sorted oracle: random pushes and pops, keys spread over all 128 bits or
+    /// clustered (many equal), over several reuses of one heap.
+    #[test]
+    fn quad_heap_pops_in_key_order() {
+        let mut seed = 0x4a7_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut heap = QuadHeap::with_capacity(16);
+        for round in 0..30 {
+            heap.clear();
+            let mut oracle: Vec<u128> = Vec::new();
+            let mut popped = 0;
+            for _ in 0..3000 {
+                if next() % 5 < 3 {
+                    let key = if round % 2 == 0 {
+                        (next() as u128) << 64 | next() as u128
+                    } else {
+                        (next() % 40) as u128
+                    };
+                    heap.push(key);
+                    oracle.push(key);
+                } else {
+                    oracle.sort_unstable_by(|a, b| b.cmp(a));
+                    assert_eq!(heap.pop(), oracle.pop(), "round {round}");
+                    popped += 1;
+                }
+            }
+            oracle.sort_unstable_by(|a, b| b.cmp(a));
+            while let Some(want) = oracle.pop() {
+                assert_eq!(heap.pop(), Some(want));
+            }
+            assert_eq!(heap.pop(), None);
+            assert!(popped > 1000);
+        }
+    }
 
     #[test]
     fn pops_in_key_order_with_updates() {

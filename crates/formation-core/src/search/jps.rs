@@ -44,9 +44,8 @@
 //!   it), so most diagonal steps cost a load and two compares. The unit test
 //!   `table_jumps_equal_the_bit_scans` holds the table against the bit scans.
 
+use super::heap::QuadHeap;
 use super::index::{straight_jump, JumpTable, SearchIndex, JUMP_BIT, OFF_MASK};
-use std::cmp::Reverse;
-use std::collections::BinaryHeap;
 use std::f64::consts::SQRT_2;
 
 /// Bits of each step count in a cell word.
@@ -94,7 +93,8 @@ impl Cost {
 
     #[inline]
     fn cells(self) -> f64 {
-        self.straight() as f64 + self.diagonal() as f64 * SQRT_2
+        // Through `i64`: both counts are below 2^28, and the signed conversion is one instruction.
+        self.straight() as i64 as f64 + self.diagonal() as i64 as f64 * SQRT_2
     }
 
     /// This cost plus `steps` moves in direction `dir`; `None` past [`STEP_MAX`].
@@ -109,14 +109,14 @@ impl Cost {
     }
 }
 
-/// An open-list entry, 16 bytes, ordered as one integer: `f`, then `g` (larger first: deeper
-/// first), then the node. `f` and `g` are non-negative, so their IEEE bit patterns order as
+/// An open-list entry, 16 bytes, ordered as one integer (smallest first): `f`, then `g` (larger
+/// first: deeper first), then the node. `f` and `g` are non-negative, so their IEEE bit patterns order as
 /// integers. No stale check is needed beyond "closed": with a consistent heuristic an improved
 /// entry always pops before the old one.
 #[inline]
-fn open_key(f: f64, g: f64, node: u32) -> Reverse<u128> {
+fn open_key(f: f64, g: f64, node: u32) -> u128 {
     let deeper_first = !(g as f32).to_bits();
-    Reverse((f.to_bits() as u128) << 64 | (deeper_first as u128) << 32 | node as u128)
+    (f.to_bits() as u128) << 64 | (deeper_first as u128) << 32 | node as u128
 }
 
 /// The jump search's per-cell state, sized for one map.
@@ -129,7 +129,7 @@ pub(crate) struct JpsState {
     seen: Vec<u64>,
     /// The range of `seen` words set in this search (cleared by the next one).
     dirty: (usize, usize),
-    open: BinaryHeap<Reverse<u128>>,
+    open: QuadHeap,
     /// Cells reached with the same `f` as the cell being expanded: that is the minimum, so they
     /// are expanded next without going through the heap (with a consistent heuristic any order
     /// among the minimal cells keeps the search optimal).
@@ -158,7 +158,7 @@ impl JpsState {
             self.cell = vec![0; cells];
             self.seen = vec![0; cells.div_ceil(64)];
             self.dirty = (usize::MAX, 0);
-            self.open = BinaryHeap::with_capacity((cells / 16).max(64));
+            self.open = QuadHeap::with_capacity((cells / 16).max(64));
             self.now = Vec::with_capacity((cells / 256).max(64));
             self.scratch = Vec::with_capacity((cells / 64).clamp(16, 1024));
         }
@@ -167,7 +167,7 @@ impl JpsState {
     pub fn bytes(&self) -> usize {
         self.cell.capacity() * 8
             + self.seen.capacity() * 8
-            + self.open.capacity() * std::mem::size_of::<Reverse<u128>>()
+            + self.open.capacity() * std::mem::size_of::<u128>()
             + self.now.capacity() * 4
             + self.scratch.capacity() * std::mem::size_of::<nalgebra::Point2<f64>>()
             + self.jumps.bytes()
@@ -205,11 +205,19 @@ impl JpsState {
     }
 
     /// Records cost `g` for cell `j` reached by `steps` moves in direction `dir` from a cell of
-    /// cost `from`, if that improves it, and queues it (`h` its heuristic): into `now` when its
-    /// `f` equals the current minimum `f_min`.
+    /// cost `from`, if that improves it, and queues it (`h` its heuristic, evaluated only then):
+    /// into `now` when its `f` equals the current minimum `f_min`.
     #[inline]
     #[allow(clippy::too_many_arguments)]
-    fn relax(&mut self, j: usize, from: Cost, dir: usize, steps: usize, f_min: f64, h: f64) {
+    fn relax(
+        &mut self,
+        j: usize,
+        from: Cost,
+        dir: usize,
+        steps: usize,
+        f_min: f64,
+        h: impl FnOnce() -> f64,
+    ) {
         let Some(g) = from.plus(dir, steps) else {
             self.overflow = true;
             return;
@@ -225,7 +233,7 @@ impl JpsState {
             via = old & VIA;
         }
         self.set(j, via, dir, g);
-        let f = gl + h;
+        let f = gl + h();
         if f <= f_min {
             self.now.push(j as u32);
         } else {
@@ -267,8 +275,10 @@ impl JpsState {
         self.clear();
         let id = |x: usize, y: usize| y * w + x;
         let octile = |x: usize, y: usize| {
-            let (dx, dy) = (x.abs_diff(t.0) as f64, y.abs_diff(t.1) as f64);
-            dx.max(dy) + (SQRT_2 - 1.0) * dx.min(dy)
+            // Through `i64` (coordinates are below 2^32): one conversion instruction each.
+            let (dx, dy) = (x.abs_diff(t.0) as i64, y.abs_diff(t.1) as i64);
+            let (lo, hi) = (dx.min(dy) as f64, dx.max(dy) as f64);
+            hi + (SQRT_2 - 1.0) * lo
         };
         let start = id(s.0, s.1);
         self.set(start, 0, 0, Cost::ZERO);
@@ -279,7 +289,7 @@ impl JpsState {
             }
             let n = if let Some(n) = self.now.pop() {
                 n as usize
-            } else if let Some(Reverse(key)) = self.open.pop() {
+            } else if let Some(key) = self.open.pop() {
                 key as u32 as usize
             } else {
                 break;
@@ -339,7 +349,7 @@ impl JpsState {
                         continue;
                     };
                     let steps = jx.abs_diff(x).max(jy.abs_diff(y));
-                    self.relax(id(jx, jy), gn, dir, steps, f_min, octile(jx, jy));
+                    self.relax(id(jx, jy), gn, dir, steps, f_min, || octile(jx, jy));
                 } else {
                     self.diagonal_jump(index, jumps, (x, y), gn, dir, t, f_min, &octile);
                 }
@@ -387,7 +397,7 @@ impl JpsState {
             uy = uy.wrapping_add_signed(dy as isize);
             steps += 1;
             if (ux, uy) == t {
-                self.relax(c, gn, dir, steps, f_min, 0.0);
+                self.relax(c, gn, dir, steps, f_min, || 0.0);
                 return;
             }
             let (hbyte, vbyte) = ((entry >> hshift) as u8, (entry >> vshift) as u8);
@@ -403,7 +413,7 @@ impl JpsState {
             }
             if self.word(c).is_some() {
                 // Reached before: plain JPS (queue it if this is better, stop here).
-                self.relax(c, gn, dir, steps, f_min, octile(ux, uy));
+                self.relax(c, gn, dir, steps, f_min, || octile(ux, uy));
                 return;
             }
             let Some(gc) = gn.plus(dir, steps) else {
@@ -412,24 +422,14 @@ impl JpsState {
             };
             self.set(c, VIA, dir, gc);
             if let Some((hx, _)) = h {
-                self.relax(
-                    uy * w + hx,
-                    gc,
-                    hdir,
-                    hx.abs_diff(ux),
-                    f_min,
-                    octile(hx, uy),
-                );
+                self.relax(uy * w + hx, gc, hdir, hx.abs_diff(ux), f_min, || {
+                    octile(hx, uy)
+                });
             }
             if let Some((_, vy)) = v {
-                self.relax(
-                    vy * w + ux,
-                    gc,
-                    vdir,
-                    vy.abs_diff(uy),
-                    f_min,
-                    octile(ux, vy),
-                );
+                self.relax(vy * w + ux, gc, vdir, vy.abs_diff(uy), f_min, || {
+                    octile(ux, vy)
+                });
             }
         }
     }
@@ -483,6 +483,8 @@ mod tests {
     use crate::grid::OccupancyGrid;
     use crate::obstacles::ObstacleMap;
     use nalgebra::Point2;
+    use std::cmp::Reverse;
+    use std::collections::BinaryHeap;
 
     /// Dijkstra on the 8-connected grid of `free` cells without corner cutting: the exact octile
     /// optimum from `s` to every cell (an oracle sharing no code with the jump search).
