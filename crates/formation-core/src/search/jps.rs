@@ -16,10 +16,13 @@
 //! - *Intermediate diagonal cells* (Harabor and Grastien 2014): where a cell `c` of a diagonal
 //!   jump has a straight jump point, plain JPS would queue `c` and, on expanding it, scan the same
 //!   two lines again. Here `c`, if not reached before, is expanded at once (its cost and direction
-//!   recorded and marked `VIA`, not queued) and the diagonal goes on. A `VIA` cell reached better
-//!   later is queued as usual and its expansion then takes all 8 directions, so everything its
-//!   first expansion reached is reached better too; a cell reached before stops the diagonal as in
-//!   plain JPS. So the search still expands every cell with its least cost, in `f` order.
+//!   recorded and marked `VIA`, not queued) and the diagonal goes on; a cell reached before stops
+//!   the diagonal as in plain JPS. A `VIA` cell reached better later is queued as usual and its
+//!   expansion takes the successors of the direction it was reached better from, as any cell's
+//!   (the children of its eager expansion keep their costs, which are those of real paths; the
+//!   pruning rules' argument, that every pruned cell has a path at least as short that the
+//!   successors cover, does not depend on the cell having been expanded before). So the search
+//!   expands every cell it queues with its least cost, in `f` order, as plain JPS does.
 //! - *Successors.* A diagonally reached cell goes on diagonally and along the diagonal's two
 //!   straight parts (without corner cutting a diagonal move has no forced neighbours); a straight
 //!   one goes on straight and, on each side where the side cell is walkable and the one behind it
@@ -313,7 +316,7 @@ impl JpsState {
             }
             let d = (word >> DIR_SHIFT & 7) as usize;
             let mut dirs = [0, 1, 2, 3, 4, 5, 6, 7];
-            let count = if n == start || word & VIA != 0 {
+            let count = if n == start {
                 8
             } else if d % 2 == 1 {
                 // Diagonal: the natural successors only (no forced ones without corner cutting).
