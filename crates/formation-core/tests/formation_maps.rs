@@ -624,3 +624,24 @@ fn the_8room_000_diamond_column_keeps_its_order() {
         check_route(&grid, &map, &formations()[1], start.into(), goal.into()).unwrap();
     }
 }
+
+/// An 8room_000 diamond route of the second synthetic set (`gen_maps --seed 2`), issue 9: the
+/// column forms right after the start, and R4 re-spaced for a conflict 120 m on, where R3 is
+/// dropped back further; the doubled shortfall of that far conflict used to push R4's drop-back
+/// at the start too, 4.2 m behind the start into a wall ("R4 cannot pass ... s = -4.176 m").
+/// Run with `FORMATION_EXTRA_MAPS2=DIR` (the output folder of `gen_maps --seed 2`) and
+/// `-- --ignored seed_2`.
+#[test]
+#[ignore = "needs FORMATION_EXTRA_MAPS2 (the maps of examples/gen_maps --seed 2)"]
+fn the_8room_000_diamond_of_seed_2_drops_back_per_zone() {
+    let dir = std::env::var("FORMATION_EXTRA_MAPS2")
+        .expect("set FORMATION_EXTRA_MAPS2 to the output folder of examples/gen_maps --seed 2");
+    let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
+    let grid = formation_core::io::load_map(path.as_path()).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let (start, goal) = (
+        Pose::new(301.5, 498.5, -2.6942),
+        Pose::new(3.5, 355.5, -2.6942),
+    );
+    check_route(&grid, &map, &formations()[1], start.into(), goal.into()).unwrap();
+}

@@ -71,8 +71,8 @@ struct Cache {
     p_ordered: Vec<bool>,
     /// `L_i` for the current `p`.
     bound: Vec<f64>,
-    /// The conflicting samples of one scan (reused by every scan).
-    flagged: Vec<bool>,
+    /// The shortfall at each conflicting sample of one scan, 0 elsewhere (reused by every scan).
+    flagged: Vec<f64>,
 }
 
 /// A pair of robots that re-spacing could not separate.
@@ -138,7 +138,7 @@ pub(super) fn respace(
         bound: (0..robots.len())
             .map(|r| speed_bound(&p[r], &q[r], k_max))
             .collect(),
-        flagged: vec![false; n],
+        flagged: vec![0.0; n],
     };
     let at = |r: usize, k: usize, p: &[OffsetProfile], cache: &mut Cache| {
         let x = cache.at[r][k];
@@ -155,16 +155,15 @@ pub(super) fn respace(
         cache.at[r][k] = x;
         x
     };
-    // The conflict zones (d ranges) of robot i with the robots before it in `others`, and the
-    // first conflicting pair.
+    // The conflict zones (d ranges, and the largest shortfall in each) of robot i with the
+    // robots before it in `others`, and the first conflicting pair.
     let conflicts = |i: usize,
                      p: &[OffsetProfile],
                      others: &[usize],
                      cache: &mut Cache|
-     -> (Vec<(f64, f64)>, Option<Conflict>, f64) {
-        cache.flagged.fill(false);
+     -> (Vec<(f64, f64, f64)>, Option<Conflict>) {
+        cache.flagged.fill(0.0);
         let mut first: Option<Conflict> = None;
-        let mut shortfall: f64 = 0.0;
         let l_i = cache.bound[i];
         for &j in others {
             let l = l_i + cache.bound[j];
@@ -173,8 +172,7 @@ pub(super) fn respace(
             while k < n {
                 let dist = (at(i, k, p, cache) - at(j, k, p, cache)).norm();
                 if dist < need {
-                    cache.flagged[k] = true;
-                    shortfall = shortfall.max(need - dist);
+                    cache.flagged[k] = cache.flagged[k].max(need - dist);
                     if first.is_none_or(|(_, _, d)| (k as f64 * h) < d) {
                         first = Some((i, j, k as f64 * h));
                     }
@@ -185,15 +183,18 @@ pub(super) fn respace(
                 }
             }
         }
-        let mut zones: Vec<(f64, f64)> = Vec::new();
-        for (k, _) in cache.flagged.iter().enumerate().filter(|(_, &f)| f) {
+        let mut zones: Vec<(f64, f64, f64)> = Vec::new();
+        for (k, &short) in cache.flagged.iter().enumerate().filter(|(_, &f)| f > 0.0) {
             let d = k as f64 * h;
             match zones.last_mut() {
-                Some(z) if d - z.1 <= h * 1.5 => z.1 = d,
-                _ => zones.push((d, d)),
+                Some(z) if d - z.1 <= h * 1.5 => {
+                    z.1 = d;
+                    z.2 = z.2.max(short);
+                }
+                _ => zones.push((d, d, short)),
             }
         }
-        (zones, first, shortfall)
+        (zones, first)
     };
     for (rank, &i) in order.iter().enumerate() {
         let others = &order[..rank];
@@ -204,24 +205,36 @@ pub(super) fn respace(
         let blend = p[i].blend;
         // The union of the conflicts of every attempt: a later attempt drops back over all of
         // them, never returning to the nominal spacing inside one.
-        let mut zones: Vec<(f64, f64)> = Vec::new();
-        // How much further back than `need` behind the robots ahead the drop-back goes: each
-        // attempt adds what the last one still lacked (the distance of two robots on a turn is
-        // shorter than their arc-length spacing), doubled on each further attempt, so a robot
-        // drops back little further than its conflicts ask and does not fall behind the robots
-        // after it.
-        let mut extra = 0.0;
+        // Each with how much further back than `need` behind the robots ahead its drop-back
+        // goes: each attempt adds what the last one still lacked there (the distance of two
+        // robots on a turn is shorter than their arc-length spacing), doubled on each further
+        // attempt, so a robot drops back little further than its conflicts ask and does not fall
+        // behind the robots after it. Per zone: a conflict far along the route does not push a
+        // zone at the start back behind the start.
+        let mut zones: Vec<(f64, f64, f64)> = Vec::new();
         for attempt in 1..=ATTEMPTS {
-            let (found, _, shortfall) = conflicts(i, p, others, &mut cache);
+            let (found, _) = conflicts(i, p, others, &mut cache);
             if found.is_empty() {
                 break;
             }
-            if attempt > 1 {
+            for &(a, b, shortfall) in &found {
                 // Doubled on every further attempt: where the spacing barely grows with the
                 // drop-back (robots around a U-turn) the shortfall alone shrinks too slowly.
-                extra += (shortfall + margin) * f64::from(1u32 << (attempt - 2).min(16));
+                let add = if attempt > 1 {
+                    (shortfall + margin) * f64::from(1u32 << (attempt - 2).min(16))
+                } else {
+                    0.0
+                };
+                let mut extra = add;
+                for z in zones
+                    .iter_mut()
+                    .filter(|z| z.0 <= b + chunk && z.1 >= a - chunk)
+                {
+                    z.2 += add;
+                    extra = extra.max(z.2);
+                }
+                zones.push((a, b, extra));
             }
-            zones.extend(found);
             zones.sort_by(|a, b| a.0.total_cmp(&b.0));
             // The allowance for the drop-back this attempt builds: its transitions are at least
             // `2 delta` long (below), so `|p'| <= max_first_derivative / 2`. With the allowance of
@@ -249,16 +262,17 @@ pub(super) fn respace(
                     .map(|&j| p[j].range_in(a, b, cache.p_ordered[j]).0)
                     .fold(base, f64::min)
             };
-            let target_of = |behind: f64| behind - need - margin - extra;
+            let target_of = |behind: f64, extra: f64| behind - need - margin - extra;
             // The farthest any zone's drop-back and return can reach (from the route's deepest
             // target): the window that decides a zone's own target.
-            let deepest = base - target_of(behind_on(f64::NEG_INFINITY, f64::INFINITY));
+            let most = zones.iter().map(|z| z.2).fold(0.0, f64::max);
+            let deepest = base - target_of(behind_on(f64::NEG_INFINITY, f64::INFINITY), most);
             let reach = 3.0 * deepest.max(chunk / 3.0) + deepest + 2.0 * chunk;
             // Spans (drop-back start, return start, first conflict, target) per zone, merged
             // where the transitions would overlap.
             let mut spans: Vec<(f64, f64, f64, f64)> = Vec::new();
-            for &(a, b) in &zones {
-                let target = target_of(behind_on(a - reach, b + reach));
+            for &(a, b, extra) in &zones {
+                let target = target_of(behind_on(a - reach, b + reach), extra);
                 let delta = base - target;
                 let len = (3.0 * delta).max(chunk);
                 let (start, back) = (a - len - chunk, b + delta + chunk);
