@@ -645,3 +645,71 @@ fn the_8room_000_diamond_of_seed_2_drops_back_per_zone() {
     );
     check_route(&grid, &map, &formations()[1], start.into(), goal.into()).unwrap();
 }
+
+/// A route that leaves the start backwards (issue 9's slow tail), on 1 m cells: a room
+/// (`y` 14-29 m) with the start 8.5 m from its far wall, heading away from the only way out, a
+/// corridor 1 m wide with a 1 m jog down to a second room (`y` 1-4 m) with the goal. The jog
+/// cannot be smoothed at the formation's radius floor, so the reference is smoothed at the robots'
+/// floor; the jump search's first leg points straight back, and at that floor the smoothing turned
+/// round on the spot through the followers (the formation's checks failed and everything was
+/// planned again with the ring search, 1.3-2.8 s on long maze routes). The reference now turns
+/// ahead of the start: every robot drives forward first, no ring retry, every check passes.
+#[test]
+fn a_route_behind_the_start_turns_ahead_of_it_without_a_ring_retry() {
+    let (w, h) = (40usize, 30usize);
+    let cells: Vec<bool> = (0..w * h)
+        .map(|k| {
+            let (ix, iy) = (k % w, k / w);
+            let inside = ix > 0 && iy > 0 && ix + 1 < w && iy + 1 < h;
+            let room_a = iy >= 14;
+            let room_b = iy < 4;
+            let upper = ix == 30 && (8..14).contains(&iy);
+            let lower = ix == 31 && (4..=8).contains(&iy);
+            !(inside && (room_a || room_b || upper || lower))
+        })
+        .collect();
+    let grid = OccupancyGrid::new(w, h, 1.0, nalgebra::Point2::origin(), &cells).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let (start, goal) = (Pose::new(10.5, 20.5, PI / 2.0), Pose::new(36.5, 2.5, 0.0));
+    let opts = paper_scenario(PaperScenario::A).options;
+    for f in &formations() {
+        check_route(&grid, &map, f, start.into(), goal.into()).unwrap();
+        let plan = plan_formation(&map, f, start, goal, &opts).unwrap();
+        assert_eq!(plan.reference_stats.ring_retries, 0, "{}", f.shape_name());
+        for (i, samples) in plan.samples.iter().enumerate() {
+            let a = samples[0].state.position;
+            let moved = samples
+                .iter()
+                .find(|x| (x.state.position - a).norm() > 0.3)
+                .unwrap();
+            let along = (moved.state.position - a).dot(&nalgebra::Vector2::y());
+            assert!(along > 0.0, "{} robot {i} leaves backwards", f.shape_name());
+        }
+    }
+}
+
+/// The maze512-16-0 route of issue 9's slow tail (3.2 km): the start heads north, the route
+/// leaves south. The reference used to turn round on the spot at the robots' radius floor (a
+/// tighter place far on could not be smoothed at the formation's), back through the followers,
+/// and the whole plan ran again with the ring search (about 3 s, most of it the ring search);
+/// now it turns ahead of the start, in one attempt. Run with `FORMATION_EXTRA_MAPS=DIR` (the
+/// output folder of `gen_maps`) and `-- --ignored turns_ahead`.
+#[test]
+#[ignore = "needs FORMATION_EXTRA_MAPS (the maps of examples/gen_maps)"]
+fn the_maze512_16_0_route_behind_its_start_turns_ahead() {
+    let dir = std::env::var("FORMATION_EXTRA_MAPS")
+        .expect("set FORMATION_EXTRA_MAPS to the output folder of examples/gen_maps");
+    let path = std::path::Path::new(&dir).join("maps/maze/maze512-16-0.map");
+    let grid = formation_core::io::load_map(path.as_path()).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let (start, goal) = (
+        Pose::new(305.5, 127.5, 1.5835),
+        Pose::new(302.5, 363.5, 1.5835),
+    );
+    let opts = paper_scenario(PaperScenario::A).options;
+    for f in &formations() {
+        check_route(&grid, &map, f, start.into(), goal.into()).unwrap();
+        let plan = plan_formation(&map, f, start, goal, &opts).unwrap();
+        assert_eq!(plan.reference_stats.ring_retries, 0, "{}", f.shape_name());
+    }
+}

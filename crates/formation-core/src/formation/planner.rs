@@ -177,11 +177,13 @@ pub fn plan_formation(
 
 /// [`plan_formation`] in a caller's workspace (for a map of the workspace's size).
 ///
-/// With a fast reference search (any policy but [`Children::Ring`]) whose path the formation
-/// cannot follow (a robot blocked or too close to another, a limit exceeded: e.g. a path that
-/// leaves the start backwards through the followers, which the jump search allows because it
-/// ignores the start heading), the reference is searched once more with the ring policy, which
-/// honours the start heading; counted in [`PlanStats::ring_retries`] of `reference_stats`.
+/// A searched path that leaves the start backwards gets a turn ahead of the start before it is
+/// smoothed (`formation/reference.rs`), so the reference does not turn round through the
+/// followers. With a fast reference search (any policy but [`Children::Ring`]) whose path the
+/// formation still cannot follow (a robot blocked or too close to another, a limit exceeded;
+/// e.g. no room for that turn), the reference is searched once more with the ring policy, which
+/// honours the start heading, as a last resort (it costs seconds on long routes); counted in
+/// [`PlanStats::ring_retries`] of `reference_stats`.
 ///
 /// [`PlanStats::ring_retries`]: crate::plan::PlanStats::ring_retries
 pub fn plan_formation_in(

@@ -12,6 +12,16 @@
 //! only if its length is at most [`WIDE_DETOUR_FACTOR`] times the narrow path's; the narrow path
 //! is searched only where the straight line allows it to be that much shorter, and smoothed only
 //! where its polyline does (see [`plan_reference_for`]).
+//!
+//! Turn ahead of the start: the search ignores the start heading (the jump search and the subgoal
+//! graph have no headings; the ring's heading only orders its first children), so its first leg
+//! may leave the start backwards, and the smoothing then turns round on the spot at the robots'
+//! radius floor, back through the followers behind the start. Where the first leg points more
+//! than 90 degrees off the start heading, two way-points are put ahead of the start instead (see
+//! [`turn_ahead`]): the reference drives on along the heading, crosses over to the side the route
+//! goes and comes back on a line clear of the formation's own start, each turn less than a half
+//! circle at the formation's radius. The segments are tested exactly; the smoothing and the band
+//! tests test what is built from them as everywhere else.
 
 use super::planner::FormationOptions;
 use super::shape::Formation;
@@ -98,6 +108,53 @@ pub(super) fn plan_reference_for(
     narrow.plan(ws, map, start, goal, route)
 }
 
+/// Where the searched way-points in `ws` leave the start (`ws`'s first way-point) more than 90
+/// degrees off `heading`, puts two way-points ahead of it (module docs): `W1 = a + L h` straight
+/// ahead and `W2 = W1 + D n` across, on the side of the first leg, with `D` at least twice the
+/// formation's half width `width` (the way back passes the start's robots clear) and both at
+/// least two turning radii `radius`; the first of a few sizes (and of the two sides, the first
+/// leg's first) whose three segments `a W1`, `W1 W2`, `W2 P1` are free at `clearance` is kept.
+/// Without one the way-points stay as searched. Allocates nothing (the path has room for every
+/// cell of the map).
+fn turn_ahead(
+    ws: &mut PlanWorkspace,
+    map: &ObstacleMap,
+    heading: f64,
+    radius: f64,
+    width: f64,
+    clearance: f64,
+) {
+    let path = ws.search.path_mut();
+    if path.len() < 2 {
+        return;
+    }
+    let (a, p1) = (path[0], path[1]);
+    let h = nalgebra::Vector2::new(heading.cos(), heading.sin());
+    let leg = p1 - a;
+    if leg.dot(&h) >= 0.0 {
+        return;
+    }
+    // The left normal, turned to the side the first leg goes (left on a tie).
+    let left = nalgebra::Vector2::new(-h.y, h.x);
+    let side = if leg.dot(&left) >= 0.0 { 1.0 } else { -1.0 };
+    let across = (2.0 * width).max(2.0 * radius) + radius;
+    let ahead = 2.0 * radius;
+    for s in [side, -side] {
+        let n = left * s;
+        for scale in [1.0, 1.5, 0.75] {
+            let w1 = a + h * (ahead * scale);
+            let w2 = w1 + n * (across * scale);
+            if map.segment_is_free(a, w1, clearance)
+                && map.segment_is_free(w1, w2, clearance)
+                && map.segment_is_free(w2, p1, clearance)
+            {
+                path.splice(1..1, [w1, w2]);
+                return;
+            }
+        }
+    }
+}
+
 /// Length of a polyline, metres.
 fn polyline_m(points: &[nalgebra::Point2<f64>]) -> f64 {
     points.windows(2).map(|w| (w[1] - w[0]).norm()).sum()
@@ -110,6 +167,8 @@ struct Attempt {
     opts: PlanOptions,
     floor: f64,
     robot_floor: f64,
+    /// The formation's half width, `max (|q| + radius) + margin`, metres.
+    width: f64,
 }
 
 impl Attempt {
@@ -120,10 +179,17 @@ impl Attempt {
         let floor = formation_radius_floor(robot_floor, formation.max_abs_q_m(), opts.margin_m);
         ref_opts.smooth.min_turning_radius_m = floor;
         ref_opts.smooth.turning_radius_m = ref_opts.smooth.turning_radius_m.max(floor);
+        let width = formation
+            .robots()
+            .iter()
+            .map(|r| r.q_m.abs() + r.radius_m)
+            .fold(0.0, f64::max)
+            + opts.margin_m;
         Attempt {
             opts: ref_opts,
             floor,
             robot_floor,
+            width,
         }
     }
 
@@ -147,7 +213,18 @@ impl Attempt {
         goal: RouteEnd,
         route: &RouteOptions,
     ) -> Result<Searched, PlanError> {
-        search_between(ws, map, start, goal, &self.opts, route)
+        let searched = search_between(ws, map, start, goal, &self.opts, route)?;
+        if let Some(heading) = start.heading_rad {
+            turn_ahead(
+                ws,
+                map,
+                heading,
+                self.opts.smooth.turning_radius_m,
+                self.width,
+                self.opts.smooth.clearance_m,
+            );
+        }
+        Ok(searched)
     }
 
     /// The smoothing at the formation's floor, then the robots' (the search does not depend on

@@ -544,6 +544,12 @@ impl SearchWorkspace {
         &self.path
     }
 
+    /// The stored way-points, for a caller that adds some before smoothing (a formation's turn
+    /// ahead of its start, `formation/reference.rs`).
+    pub(crate) fn path_mut(&mut self) -> &mut Vec<Point2<f64>> {
+        &mut self.path
+    }
+
     /// Applies Algorithm 1 ([`crate::reduce::reduce_waypoints`]) to the stored path in place.
     pub fn reduce_path(&mut self, map: &ObstacleMap, clearance_m: f64) -> Result<usize, PlanError> {
         crate::reduce::reduce_waypoints(map, clearance_m, &mut self.path)
