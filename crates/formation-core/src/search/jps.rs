@@ -173,6 +173,12 @@ impl JpsState {
             + self.jumps.bytes()
     }
 
+    /// Exchanges the jump table held with `other` (the workspace keeps the tables of its spare
+    /// indices; each table knows the index it was built for).
+    pub fn swap_jumps(&mut self, other: &mut JumpTable) {
+        std::mem::swap(&mut self.jumps, other);
+    }
+
     /// Builds the straight-jump table of `index` unless it is the one held (a sweep per
     /// direction: what the first query on a new index would otherwise do).
     pub fn prepare_jumps(&mut self, index: &SearchIndex) {

@@ -264,6 +264,9 @@ impl fmt::Display for SearchStats {
     }
 }
 
+/// Most indices a [`SearchWorkspace`] keeps besides the current one (other clearances, same map).
+const SPARE_INDICES: usize = 3;
+
 /// Reusable memory of the loose A* for maps of one size.
 ///
 /// ```
@@ -291,6 +294,10 @@ pub struct SearchWorkspace {
     height: usize,
     /// The default policy's index, for the map and clearance of the last query.
     index: Option<SearchIndex>,
+    /// Indices of the same map at other clearances with their jump tables, oldest first (at most
+    /// [`SPARE_INDICES`]): a formation plan searches at up to four clearances, so a reused
+    /// workspace keeps each one's instead of preparing it again on every plan.
+    spare: Vec<(SearchIndex, index::JumpTable)>,
     jps: jps::JpsState,
     jps_cells: Vec<(usize, usize)>,
     /// The subgoal graph of `index`, built on the first [`Children::Subgoal`] or
@@ -334,6 +341,7 @@ impl SearchWorkspace {
             width,
             height,
             index: None,
+            spare: Vec::new(),
             jps: jps::JpsState::default(),
             jps_cells: Vec::new(),
             subgoals: None,
@@ -422,6 +430,12 @@ impl SearchWorkspace {
     pub fn bytes(&self) -> usize {
         use std::mem::size_of;
         self.index.as_ref().map_or(0, SearchIndex::bytes)
+            + self
+                .spare
+                .iter()
+                .map(|(i, j)| i.bytes() + j.bytes())
+                .sum::<usize>()
+            + self.spare.capacity() * size_of::<(SearchIndex, index::JumpTable)>()
             + self.subgoals.as_ref().map_or(0, SubgoalGraph::bytes)
             + self.subgoal.bytes()
             + self.jps.bytes()
@@ -463,7 +477,27 @@ impl SearchWorkspace {
         if fits {
             return Ok(None);
         }
-        self.index = None;
+        // The current index and its jump table aside (same map only); a spare one that fits
+        // back in its place: the same index `prepare` would build.
+        if let Some(old) = self.index.take().filter(|i| i.is_for(map)) {
+            if self.spare.len() >= SPARE_INDICES {
+                self.spare.remove(0);
+            }
+            let mut jumps = index::JumpTable::default();
+            self.jps.swap_jumps(&mut jumps);
+            self.spare.push((old, jumps));
+        }
+        self.spare.retain(|(i, _)| i.is_for(map));
+        if let Some(k) = self
+            .spare
+            .iter()
+            .position(|(i, _)| i.clearance_m().to_bits() == clearance_m.to_bits())
+        {
+            let (index, mut jumps) = self.spare.remove(k);
+            self.jps.swap_jumps(&mut jumps);
+            self.index = Some(index);
+            return Ok(None);
+        }
         let (index, stats) = SearchIndex::prepare(map, clearance_m)?;
         self.index = Some(index);
         Ok(Some(stats))
