@@ -299,28 +299,7 @@ impl ReferencePath {
                 (pose, turn / a.radius_m, (turn * ca, -turn * sa))
             }
             Piece::Clothoid(c) => {
-                let anchored = match self.clothoid_anchors.get(i) {
-                    Some(&(first, n, step)) if n > 0 => {
-                        let s = ds.clamp(0.0, c.length_m);
-                        let j = ((s / step) as usize).min(n - 1);
-                        let (at, (sn, cs)) = self.anchors[first + j];
-                        let s_anchor = j as f64 * step;
-                        small_clothoid_displacement(
-                            c.curvature_at(s_anchor),
-                            c.sharpness,
-                            s - s_anchor,
-                        )
-                        .map(|d| Pose {
-                            position: at
-                                + nalgebra::Vector2::new(cs * d.x - sn * d.y, sn * d.x + cs * d.y),
-                            heading_rad: c.start.heading_rad
-                                + c.curvature_start * s
-                                + 0.5 * c.sharpness * s * s,
-                        })
-                    }
-                    _ => None,
-                };
-                let pose = anchored.unwrap_or_else(|| self.pose_and_curvature_in(i, ds).0);
+                let pose = self.pose_and_curvature_in(i, ds).0;
                 let sc = pose.heading_rad.sin_cos();
                 (pose, c.curvature_at(ds), sc)
             }
@@ -356,12 +335,29 @@ impl ReferencePath {
                     },
                 }
             }
+            // From the anchor before `ds` by one 8-point rule with polynomial `sin` and `cos`
+            // ([`small_clothoid_displacement`], equal to `Clothoid::pose_from`'s to rounding and
+            // without its 16 libm calls), else by `pose_from`.
             Piece::Clothoid(c) => match self.clothoid_anchors.get(i) {
                 Some(&(first, n, step)) if n > 0 => {
                     let s = ds.clamp(0.0, c.length_m);
                     let j = ((s / step) as usize).min(n - 1);
-                    let (at, sin_cos) = self.anchors[first + j];
-                    c.pose_from(j as f64 * step, at, sin_cos, s)
+                    let (at, (sn, cs)) = self.anchors[first + j];
+                    let s_anchor = j as f64 * step;
+                    match small_clothoid_displacement(
+                        c.curvature_at(s_anchor),
+                        c.sharpness,
+                        s - s_anchor,
+                    ) {
+                        Some(d) => Pose {
+                            position: at
+                                + nalgebra::Vector2::new(cs * d.x - sn * d.y, sn * d.x + cs * d.y),
+                            heading_rad: c.start.heading_rad
+                                + c.curvature_start * s
+                                + 0.5 * c.sharpness * s * s,
+                        },
+                        None => c.pose_from(s_anchor, at, (sn, cs), s),
+                    }
                 }
                 _ => piece.pose_at(ds),
             },

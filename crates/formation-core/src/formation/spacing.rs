@@ -65,8 +65,9 @@ fn speed_bound_with(p_slope: f64, q: &OffsetProfile, k_max: f64) -> f64 {
 struct Cache {
     /// Positions at the samples for the current `p` (NaN: not yet computed).
     at: Vec<Vec<Point2<f64>>>,
-    /// Hints into `p` and `q` of the last evaluation ([`OffsetProfile::eval_from`]).
-    hints: Vec<[usize; 2]>,
+    /// Hints into `p` and `q` of the last evaluation ([`OffsetProfile::eval_from`]) and into
+    /// the track's pieces ([`Track::pose_and_normal_from`]).
+    hints: Vec<[usize; 3]>,
     /// Whether the current `p` is ordered ([`OffsetProfile::is_ordered`]).
     p_ordered: Vec<bool>,
     /// `L_i` for the current `p`.
@@ -110,15 +111,16 @@ pub(super) fn respace(
     // Whether each robot's `q` is ordered (then evaluated from a hint, the same values).
     let q_ordered: Vec<bool> = q.iter().map(OffsetProfile::is_ordered).collect();
     // `p` (walked from `hint[0]` if `p_ordered`) and `q` (from `hint[1]`) at `d`.
-    let position = |i: usize, p: &OffsetProfile, d: f64, p_ordered: bool, hint: &mut [usize; 2]| {
+    let position = |i: usize, p: &OffsetProfile, d: f64, p_ordered: bool, hint: &mut [usize; 3]| {
         let pv = if p_ordered {
             p.eval_from(d, &mut hint[0]).0
         } else {
             p.eval(d).0
         };
         let s = d + pv;
-        // The normal `(-sin, cos)` of the heading, cached on lines (the same values).
-        let (pose, _, n) = track.pose_and_normal(s);
+        // The normal `(-sin, cos)` of the heading, cached on lines; the piece walked from the
+        // robot's own hint (samples mostly come in order).
+        let (pose, _, n) = track.pose_and_normal_from(s, &mut hint[2]);
         let qv = if q_ordered[i] {
             q[i].eval_from(s, &mut hint[1]).0
         } else {
@@ -132,7 +134,7 @@ pub(super) fn respace(
     let unknown = Point2::new(f64::NAN, f64::NAN);
     let mut cache = Cache {
         at: vec![vec![unknown; n]; robots.len()],
-        hints: vec![[0, 0]; robots.len()],
+        hints: vec![[0, 0, 0]; robots.len()],
         p_ordered: p.iter().map(OffsetProfile::is_ordered).collect(),
         // `L_i` per robot for its current `p` (q does not change here).
         bound: (0..robots.len())
@@ -329,7 +331,7 @@ pub(super) fn respace(
             p[i] = profile;
             cache.p_ordered[i] = new_ordered;
             cache.bound[i] = speed_bound(&p[i], &q[i], k_max);
-            cache.hints[i] = [0, 0];
+            cache.hints[i] = [0, 0, 0];
         }
     }
     let (i, j, d) = order.iter().enumerate().find_map(|(rank, &i)| {
@@ -343,7 +345,7 @@ pub(super) fn respace(
         lower: i,
         higher: j,
         d_m: d,
-        at: position(i, &p[i], d, cache.p_ordered[i], &mut [0, 0]),
+        at: position(i, &p[i], d, cache.p_ordered[i], &mut [0, 0, 0]),
         dropped_back_m: (nominal - p[i].range(f64::NEG_INFINITY, f64::INFINITY).0).max(0.0),
     })
 }

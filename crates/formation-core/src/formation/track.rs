@@ -6,9 +6,10 @@ use crate::obstacles::{ObstacleMap, SLACK_CELLS};
 use crate::smooth::{Clothoid, Piece, Pose};
 use crate::trajectory::ReferencePath;
 use nalgebra::{Point2, Vector2};
+use std::cell::Cell;
 
 /// The reference path with its straight extensions.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone)]
 pub(crate) struct Track<'a> {
     pub path: &'a ReferencePath,
     start: Pose,
@@ -17,7 +18,14 @@ pub(crate) struct Track<'a> {
     start_sin_cos: (f64, f64),
     end_sin_cos: (f64, f64),
     length: f64,
+    /// The stretch the distance transform last proved free ([`Track::clear_by_distance`]):
+    /// `(map id, s_lo, s_hi, reach)`, every band within `[s_lo, s_hi]` whose robots stay within
+    /// `reach` of the track is clear on that map. Empty when `s_lo > s_hi`.
+    free: Cell<(u64, f64, f64, f64)>,
 }
+
+/// No stretch proven free yet.
+const NO_STRETCH: (u64, f64, f64, f64) = (0, 1.0, 0.0, f64::NEG_INFINITY);
 
 /// A robot's state at one instant.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -62,6 +70,7 @@ impl<'a> Track<'a> {
             start_sin_cos: (start.heading_rad.sin(), start.heading_rad.cos()),
             end_sin_cos: (end.heading_rad.sin(), end.heading_rad.cos()),
             length,
+            free: Cell::new(NO_STRETCH),
         }
     }
 
@@ -81,6 +90,18 @@ impl<'a> Track<'a> {
         } else {
             self.path.pose_curvature_sin_cos_at(s)
         };
+        (pose, k, Vector2::new(-sn, cs))
+    }
+
+    /// [`Track::pose_and_normal`] for a walker with its own piece hint (start with 0; see
+    /// `ReferencePath::pose_curvature_sin_cos_from`): a walk on instead of a binary search where
+    /// `s` mostly increases; the same values to rounding.
+    #[inline]
+    pub fn pose_and_normal_from(&self, s: f64, hint: &mut usize) -> (Pose, f64, Vector2<f64>) {
+        if s < 0.0 || s > self.length {
+            return self.pose_and_normal(s);
+        }
+        let (pose, k, (sn, cs)) = self.path.pose_curvature_sin_cos_from(s, hint);
         (pose, k, Vector2::new(-sn, cs))
     }
 
@@ -298,14 +319,32 @@ impl<'a> Track<'a> {
     /// `(s_b - s_a) / 2 + reach_m` around that point; if the middle point's cell is farther
     /// than that from every occupied square and the map border, the band is free. Exact, never
     /// sampled: a `false` only means "test exactly".
+    ///
+    /// The same argument proves a whole stretch: with clearance `C` at the middle point's cell,
+    /// every point within `delta = C - reach_m - 2 slack` of it along the track (and every robot
+    /// within `reach_m` of those) is clear, so the stretch `mid +- delta` (shrunk by 0.1 % against
+    /// rounding) is remembered and later bands inside it with no larger reach on the same map are
+    /// accepted without a pose or a look-up (the chunks of one robot's track come in order).
     fn clear_by_distance(&self, map: &ObstacleMap, s_a: f64, s_b: f64, reach_m: f64) -> bool {
-        let (centre, _) = self.pose(0.5 * (s_a + s_b));
+        let (id, lo, hi, reach) = self.free.get();
+        if id == map.id() && lo <= s_a && s_b <= hi && reach_m <= reach {
+            return true;
+        }
+        let mid = 0.5 * (s_a + s_b);
+        let (centre, _) = self.pose(mid);
         let radius = 0.5 * (s_b - s_a) + reach_m;
         let grid = map.grid();
         match grid.cell_at(centre.position) {
             Some((ix, iy)) => {
                 // The exact tests count touching within SLACK_CELLS as blocked: keep twice that.
-                map.cell_clearance_m(ix, iy) > radius + 2.0 * SLACK_CELLS * grid.resolution_m()
+                let slack = 2.0 * SLACK_CELLS * grid.resolution_m();
+                let c = map.cell_clearance_m(ix, iy);
+                let free = c > radius + slack;
+                if free {
+                    let delta = (c - reach_m - slack) * 0.999;
+                    self.free.set((map.id(), mid - delta, mid + delta, reach_m));
+                }
+                free
             }
             None => false,
         }
@@ -332,12 +371,7 @@ impl Track<'_> {
         ddq: f64,
     ) -> RobotState {
         let s = d + p;
-        let (pose, k, n) = if s < 0.0 || s > self.length {
-            self.pose_and_normal(s)
-        } else {
-            let (pose, k, (sn, cs)) = self.path.pose_curvature_sin_cos_from(s, hint);
-            (pose, k, Vector2::new(-sn, cs))
-        };
+        let (pose, k, n) = self.pose_and_normal_from(s, hint);
         barfoot_clark(pose, k, n, s, v_r, p, dp, q, dq, ddq)
     }
 }
@@ -444,6 +478,40 @@ mod tests {
         assert!(
             quick > 1000,
             "only {quick} quick accepts of {exact_free} free bands"
+        );
+        // The remembered stretches: bands walked in order along the track (as the lateral
+        // planner's chunks come), at shrinking levels and varying clearances, are accepted only
+        // where the exact test accepts them, and the memo does accept some of them.
+        let (mut remembered, mut walked) = (0, 0);
+        for _ in 0..40 {
+            let track = Track::new(&path);
+            let q0 = -0.6 + rnd() * 1.2;
+            let clearance = 0.05 + rnd() * 0.3;
+            let chunk = 0.05 + rnd() * 0.1;
+            let mut s_a = -1.0;
+            while s_a < track.length() + 1.0 {
+                let s_b = s_a + chunk;
+                for f in [1.0, 0.5, 0.0] {
+                    let q = f * q0;
+                    let before = track.free.get();
+                    let (id, lo, hi, reach) = before;
+                    let from_memo =
+                        id == map.id() && lo <= s_a && s_b <= hi && q.abs() + clearance <= reach;
+                    let free = track.band_is_free(&map, s_a, s_b, q, q, clearance, 0.0);
+                    let exact = track.band_is_free_exactly(&map, s_a, s_b, q, clearance);
+                    assert!(
+                        !free || exact,
+                        "accepted a blocked band at s = [{s_a}, {s_b}]"
+                    );
+                    remembered += usize::from(free && from_memo);
+                    walked += 1;
+                }
+                s_a = s_b;
+            }
+        }
+        assert!(
+            remembered > walked / 10,
+            "only {remembered} of {walked} bands accepted by a remembered stretch"
         );
     }
 }
