@@ -197,6 +197,10 @@ pub(super) fn respace(
         }
         (zones, first, shortfall)
     };
+    // Robots whose last scan found no conflict: a robot is compared with the robots before it
+    // in `order` only, whose `p` no longer changes once it is reached, so the final check below
+    // would find the same nothing again.
+    let mut clear = vec![false; robots.len()];
     for (rank, &i) in order.iter().enumerate() {
         let others = &order[..rank];
         if others.is_empty() {
@@ -216,6 +220,7 @@ pub(super) fn respace(
         for attempt in 1..=ATTEMPTS {
             let (found, _, shortfall) = conflicts(i, p, others, &mut cache);
             if found.is_empty() {
+                clear[i] = true;
                 break;
             }
             if attempt > 1 {
@@ -335,7 +340,7 @@ pub(super) fn respace(
         }
     }
     let (i, j, d) = order.iter().enumerate().find_map(|(rank, &i)| {
-        if rank == 0 {
+        if rank == 0 || clear[i] {
             return None;
         }
         conflicts(i, p, &order[..rank], &mut cache).1
