@@ -303,6 +303,9 @@ pub(crate) fn search_between(
         let search_opts = SearchOptions {
             clearance_m: clearance + extra,
             start_heading_rad: start.heading_rad,
+            // The search with the extra margin falls back to the one without it, not to a
+            // lattice sweep of the whole free space.
+            lattice_fallback: opts.search.lattice_fallback && extra == 0.0,
             ..opts.search
         };
         match search(

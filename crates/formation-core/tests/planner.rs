@@ -271,3 +271,41 @@ fn block_pruning_stays_complete() {
     // It is there to save expansions: most queries must see it do so.
     assert!(pruned_fewer * 2 > both, "{pruned_fewer} of {both}");
 }
+
+/// A start off the clearance mask (its cell's centre is too close to the map's edge, the start
+/// itself is not): the jump and subgoal searches cannot start there, the lattice fallback plans
+/// from the start point itself; with `lattice_fallback: false` the answer is a typed `NoPath`
+/// that says no fallback ran.
+#[test]
+fn lattice_fallback_can_be_turned_off() {
+    // 20 x 12, a block across the straight line between start and goal.
+    let mut cells = vec![false; 20 * 12];
+    for y in 3..9 {
+        for x in 8..11 {
+            cells[y * 20 + x] = true;
+        }
+    }
+    let grid = OccupancyGrid::new(20, 12, 1.0, Point2::origin(), &cells).unwrap();
+    let map = ObstacleMap::new(&grid);
+    let mut ws = SearchWorkspace::new(20, 12).unwrap();
+    let (s, g) = (Point2::new(0.9, 5.5), Point2::new(18.5, 5.5));
+    for children in [Children::Jps, Children::Subgoal, Children::Auto] {
+        let opts = SearchOptions {
+            children,
+            clearance_m: 0.6,
+            ..SearchOptions::default()
+        };
+        assert!(opts.lattice_fallback, "on by default");
+        let stats = search(&mut ws, &map, s, g, &opts).expect("the lattice plans from the start");
+        assert!(stats.fallback, "{children:?}: the fallback ran");
+        assert!(path_is_oracle_free(&grid, ws.path(), 0.6));
+        let off = SearchOptions {
+            lattice_fallback: false,
+            ..opts
+        };
+        match search(&mut ws, &map, s, g, &off) {
+            Err(PlanError::NoPath { stats }) => assert!(!stats.fallback, "{children:?}"),
+            other => panic!("{children:?}: expected NoPath, got {other:?}"),
+        }
+    }
+}

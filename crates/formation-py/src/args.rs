@@ -169,6 +169,7 @@ pub(crate) fn search_options(
         max_expansions,
         start_heading_rad: None,
         block_pruning: false,
+        lattice_fallback: true,
     })
 }
 

@@ -80,7 +80,10 @@ pub(super) fn plan_reference_for(
         ws.may_connect(map, a, b, with_extra);
     }
     if try_wide && ws.may_connect(map, a, b, wide) {
-        let wide_attempt = Attempt::new(formation, opts, wide);
+        let mut wide_attempt = Attempt::new(formation, opts, wide);
+        // Where the fast search finds no wide path the narrow reference is the fallback, not a
+        // lattice sweep of the whole free space.
+        wide_attempt.opts.search.lattice_fallback = false;
         if let Ok(stats) = wide_attempt.plan(ws, map, start, goal, route) {
             let wide_length = stats.length_m;
             // No narrow path is shorter than the straight line.

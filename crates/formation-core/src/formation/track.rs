@@ -8,6 +8,10 @@ use crate::trajectory::ReferencePath;
 use nalgebra::{Point2, Vector2};
 use std::cell::Cell;
 
+/// Rounding allowed in the inner-radius test of [`Track::band_is_free`]: the smoothing's radius
+/// floor is `|q| + min_inner` exactly, so a robot on such an arc sits on the limit, not inside it.
+const INNER_TOLERANCE_M: f64 = 1e-9;
+
 /// The reference path with its straight extensions.
 #[derive(Debug, Clone)]
 pub(crate) struct Track<'a> {
@@ -217,13 +221,13 @@ impl<'a> Track<'a> {
             Piece::Arc(a) => {
                 // Offset q to the left moves the point toward the centre on a left turn.
                 let radius = a.radius_m - a.sweep_rad.signum() * q_mid;
-                radius - half < min_inner_m
+                radius - half < min_inner_m - INNER_TOLERANCE_M
             }
             // The inner edge of the band is the one that stops first.
             Piece::Clothoid(c) => [c.curvature_start, c.curvature_end()].iter().any(|&k| {
-                [q_lo, q_hi]
-                    .iter()
-                    .any(|&q| q * k > 0.0 && 1.0 / k.abs() - q.abs() < min_inner_m)
+                [q_lo, q_hi].iter().any(|&q| {
+                    q * k > 0.0 && 1.0 / k.abs() - q.abs() < min_inner_m - INNER_TOLERANCE_M
+                })
             }),
         };
         if !self.all_parts(lo, hi, |piece, _, _, _| !too_tight(piece)) {
@@ -513,5 +517,40 @@ mod tests {
             remembered > walked / 10,
             "only {remembered} of {walked} bands accepted by a remembered stretch"
         );
+    }
+
+    /// A robot on an arc whose radius is the smoothing's floor `|q| + min_inner` sits on the
+    /// inner limit, which the test allows whatever the rounding of `radius - |q|`; a robot further
+    /// in (or a band reaching further in) is refused.
+    #[test]
+    fn inner_limit_is_allowed_exactly_at_the_floor() {
+        let grid = OccupancyGrid::new(40, 40, 0.5, Point2::origin(), &vec![false; 1600]).unwrap();
+        let map = ObstacleMap::new(&grid);
+        for q in [0.3, 0.45, 0.6, 0.7, 0.9, 1.1] {
+            for min_inner in [0.05, 0.1, 0.15] {
+                // A left turn: offsets to the left (q > 0) are on the centre side.
+                let path = ReferencePath::from_pieces(&[Piece::Arc(Arc {
+                    center: Point2::new(10.0, 10.0),
+                    radius_m: q + min_inner,
+                    start_angle_rad: -std::f64::consts::FRAC_PI_2,
+                    sweep_rad: std::f64::consts::FRAC_PI_2,
+                })]);
+                let track = Track::new(&path);
+                let l = track.length();
+                let free =
+                    |lo: f64, hi: f64| track.band_is_free(&map, 0.0, l, lo, hi, 0.1, min_inner);
+                assert!(free(q, q), "q = {q}, min_inner = {min_inner}");
+                // Transition bands ending on the inner limit: middle and half-width round apart.
+                for f in [0.25, 0.5, 0.75, 1.0] {
+                    assert!(
+                        free(q - f * q, q),
+                        "q = {q}, min_inner = {min_inner}, f = {f}"
+                    );
+                    assert!(!free(q - f * q, q + 1e-6));
+                }
+                assert!(!free(q + 1e-6, q + 1e-6));
+                assert!(free(-q, -q));
+            }
+        }
     }
 }

@@ -126,6 +126,13 @@ pub struct SearchOptions {
     /// cell, so narrow openings stay reachable. If the open list empties, `k` is reduced as
     /// usual, and at `k = 1` a block is a cell: the search stays complete. Default `false`.
     pub block_pruning: bool,
+    /// Where the jump search or the subgoal graph cannot answer (no path on the clearance mask,
+    /// or a start or goal off it), run the exact 8-connected lattice search, which is complete
+    /// for cell-centre paths whose diagonals may pass a corner the mask excludes. Default
+    /// `true`. `false` answers [`PlanError::NoPath`] there instead: for searches whose failure
+    /// has a cheaper fallback of the caller's (a formation's wide reference, a search with an
+    /// extra margin), since a failing lattice search sweeps the whole free space.
+    pub lattice_fallback: bool,
 }
 
 impl Default for SearchOptions {
@@ -141,6 +148,7 @@ impl Default for SearchOptions {
             max_expansions: 10_000_000,
             start_heading_rad: None,
             block_pruning: false,
+            lattice_fallback: true,
         }
     }
 }
@@ -985,6 +993,11 @@ fn search_jps(
             }
             jps::JpsOutcome::NoPath => {}
         }
+    }
+    if !opts.lattice_fallback {
+        return Err(PlanError::NoPath {
+            stats: Box::new(stats),
+        });
     }
     // The exact 8-connected lattice search: complete for the cell graph.
     let fallback = SearchOptions {
