@@ -34,6 +34,8 @@ const SKIP_MARGIN_CELLS: f64 = 1e-6;
 const MIN_SKIP_CELLS: f64 = 1.0;
 /// Length (cells) of one exact stretch of the walk.
 const EXACT_STRETCH_CELLS: f64 = 2.0;
+/// Longest exact stretch (cells): consecutive exact stretches double up to it.
+const MAX_EXACT_STRETCH_CELLS: f64 = 32.0;
 
 /// `floor` for values well inside the i64 range, without a libm call.
 #[inline]

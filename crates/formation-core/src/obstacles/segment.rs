@@ -25,6 +25,7 @@ impl ObstacleMap {
         // cell is `D` from all obstacles is free, so skip that stretch without looking at cells.
         // Where the free radius is small, test the next stretch exactly cell by cell.
         let mut t = 0.0_f64;
+        let mut stretch = EXACT_STRETCH_CELLS;
         loop {
             let (pu, pv) = (u0 + t * du, v0 + t * dv);
             let (ix, iy) = (floor_i64(pu), floor_i64(pv));
@@ -38,8 +39,8 @@ impl ObstacleMap {
                 }
                 t += free_radius * inv_len;
             } else {
-                let t1 = if len > EXACT_STRETCH_CELLS {
-                    (t + EXACT_STRETCH_CELLS / len).min(1.0)
+                let t1 = if len > stretch {
+                    (t + stretch * inv_len).min(1.0)
                 } else {
                     1.0
                 };
@@ -56,6 +57,7 @@ impl ObstacleMap {
                     return true;
                 }
                 t = t1;
+                stretch = (stretch * 2.0).min(MAX_EXACT_STRETCH_CELLS);
             }
         }
     }
@@ -124,29 +126,63 @@ pub(super) fn strips(
     let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
     let first = ceil_i64(amin - SLACK_CELLS) - 1;
     let last = floor_i64(amax + SLACK_CELLS);
-    let b_at = |a: f64| {
-        if da == 0.0 {
-            b0
-        } else {
-            b0 + (a - a0) * db / da
-        }
-    };
-    let column = |i: i64, visit: &mut dyn FnMut(i64, i64) -> bool| -> bool {
-        let lo = (i as f64).clamp(amin, amax);
-        let hi = ((i + 1) as f64).clamp(amin, amax);
-        let (bl, bh) = (b_at(lo), b_at(hi));
-        let (bmin, bmax) = if bl <= bh { (bl, bh) } else { (bh, bl) };
-        let jfirst = ceil_i64(bmin - SLACK_CELLS) - 1;
-        let jlast = floor_i64(bmax + SLACK_CELLS);
-        if db >= 0.0 {
-            (jfirst..=jlast).all(|j| visit(i, j))
-        } else {
-            (jfirst..=jlast).rev().all(|j| visit(i, j))
-        }
-    };
+    // One division per segment, not two per strip; SLACK_CELLS covers the different rounding.
+    let slope = if da == 0.0 { 0.0 } else { db / da };
+    let b_at = |a: f64| b0 + (a - a0) * slope;
+    let up = db >= 0.0;
     if da >= 0.0 {
-        (first..=last).all(|i| column(i, &mut visit))
+        let mut i = first;
+        while i <= last {
+            if !column(i, amin, amax, b_at, up, &mut visit) {
+                return false;
+            }
+            i += 1;
+        }
     } else {
-        (first..=last).rev().all(|i| column(i, &mut visit))
+        let mut i = last;
+        while i >= first {
+            if !column(i, amin, amax, b_at, up, &mut visit) {
+                return false;
+            }
+            i -= 1;
+        }
     }
+    true
+}
+
+/// The cells of strip `i` (the `a` interval `[i, i + 1]`) that the segment covers, in the order
+/// of increasing `b` when `up`.
+#[inline(always)]
+fn column(
+    i: i64,
+    amin: f64,
+    amax: f64,
+    b_at: impl Fn(f64) -> f64,
+    up: bool,
+    visit: &mut impl FnMut(i64, i64) -> bool,
+) -> bool {
+    let lo = (i as f64).clamp(amin, amax);
+    let hi = ((i + 1) as f64).clamp(amin, amax);
+    let (bl, bh) = (b_at(lo), b_at(hi));
+    let (bmin, bmax) = if bl <= bh { (bl, bh) } else { (bh, bl) };
+    let jfirst = ceil_i64(bmin - SLACK_CELLS) - 1;
+    let jlast = floor_i64(bmax + SLACK_CELLS);
+    if up {
+        let mut j = jfirst;
+        while j <= jlast {
+            if !visit(i, j) {
+                return false;
+            }
+            j += 1;
+        }
+    } else {
+        let mut j = jlast;
+        while j >= jfirst {
+            if !visit(i, j) {
+                return false;
+            }
+            j -= 1;
+        }
+    }
+    true
 }
