@@ -104,3 +104,62 @@ pub(super) fn edt_1d(f: &[i64], out: &mut [i64], v: &mut [usize], z: &mut [f64])
         *o = f[q] + d * d;
     }
 }
+
+/// The free radius (cells) each one-byte code of [`radius_codes`] stands for: quarter cells up
+/// to 31.75, then steps of two cells up to 286. 256 entries (2 KiB), so a lookup stays in L1.
+pub(super) static RADIUS_OF_CODE: [f64; 256] = radius_table();
+
+const fn radius_table() -> [f64; 256] {
+    let mut t = [0.0; 256];
+    let mut v = 0;
+    while v < 256 {
+        t[v] = if v < 128 {
+            v as f64 * 0.25
+        } else {
+            32.0 + (v - 128) as f64 * 2.0
+        };
+        v += 1;
+    }
+    t
+}
+
+/// Per cell the largest code whose radius is at most the exact distance `sqrt(d2)`: the segment
+/// walk's free radius in one byte (a quarter of the `u32` table's cache footprint, no square
+/// root), never larger than the truth. The radii are multiples of 1/4, so `r * r <= d2` is exact.
+pub(super) fn radius_codes(square_dist2: &[u32]) -> Vec<u8> {
+    square_dist2
+        .iter()
+        .map(|&d2| {
+            let d2 = f64::from(d2);
+            // Codes rise with the radius: the first whose radius is too large ends the run.
+            let guess = RADIUS_OF_CODE.partition_point(|&r| r * r <= d2);
+            guess.saturating_sub(1) as u8
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Each code is the largest radius not above the exact distance (checked by `sqrt`, which
+    /// the codes do not use), and the table rises.
+    #[test]
+    fn codes_round_the_distance_down() {
+        assert!(RADIUS_OF_CODE.windows(2).all(|w| w[0] < w[1]));
+        let d2s: Vec<u32> = (0..5000u32)
+            .chain([65_535, 81_796, 81_797, 100_000, u32::MAX])
+            .collect();
+        for (&d2, &code) in d2s.iter().zip(&radius_codes(&d2s)) {
+            let d = f64::from(d2).sqrt();
+            let r = RADIUS_OF_CODE[code as usize];
+            assert!(r <= d, "d2 {d2}: code radius {r} above {d}");
+            if code < 255 {
+                assert!(
+                    RADIUS_OF_CODE[code as usize + 1] > d,
+                    "d2 {d2}: code {code} too low"
+                );
+            }
+        }
+    }
+}

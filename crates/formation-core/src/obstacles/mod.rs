@@ -21,7 +21,7 @@ mod geometry;
 mod segment;
 
 use crate::grid::OccupancyGrid;
-use distance_transform::square_distance_transform;
+use distance_transform::{radius_codes, square_distance_transform, RADIUS_OF_CODE};
 use nalgebra::Point2;
 
 /// Rounding slack of the supercover walk, in cells: a segment that passes within this distance of a
@@ -83,6 +83,9 @@ pub struct ObstacleMap {
     /// Squared distance, in cells, from each cell's square to the nearest occupied square (0 for
     /// occupied cells and for cells touching one, the map border included).
     square_dist2: Vec<u32>,
+    /// Per cell, `square_dist2`'s distance rounded down to a one-byte code
+    /// ([`distance_transform::RADIUS_OF_CODE`]): what the segment walk reads.
+    radius_code: Vec<u8>,
     /// Unique per [`ObstacleMap::new`] call (a clone keeps it: same content), so a search index
     /// can tell which map it was prepared for without hashing the cells.
     id: u64,
@@ -94,9 +97,11 @@ impl ObstacleMap {
     /// Builds the obstacle model of `grid` (one distance transform, O(cells)).
     pub fn new(grid: &OccupancyGrid) -> Self {
         let square_dist2 = square_distance_transform(grid);
+        let radius_code = radius_codes(&square_dist2);
         ObstacleMap {
             grid: grid.clone(),
             square_dist2,
+            radius_code,
             id: NEXT_MAP_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
@@ -122,6 +127,17 @@ impl ObstacleMap {
     /// (touching counts as blocked).
     pub fn point_is_free(&self, p: Point2<f64>, clearance_m: f64) -> bool {
         self.segment_is_free(p, p, clearance_m)
+    }
+
+    /// A lower bound on the square distance of cell (ix, iy) in cells (within 1/4 cell below 32
+    /// cells), `None` outside the map.
+    #[inline]
+    fn free_radius_at(&self, ix: i64, iy: i64) -> Option<f64> {
+        let (w, h) = (self.grid.width() as i64, self.grid.height() as i64);
+        if ix < 0 || iy < 0 || ix >= w || iy >= h {
+            return None;
+        }
+        Some(RADIUS_OF_CODE[self.radius_code[(iy * w + ix) as usize] as usize])
     }
 
     /// Squared square distance of cell (ix, iy), `None` outside the map.

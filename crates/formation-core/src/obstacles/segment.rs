@@ -23,14 +23,15 @@ impl ObstacleMap {
         let inv_len = 1.0 / len;
         // Sphere tracing on the distance transform: every point within `D - c` of a point whose
         // cell is `D` from all obstacles is free, so skip that stretch without looking at cells.
-        // Where the free radius is small, test the next stretch exactly cell by cell.
+        // Where the free radius is small, test the next stretch exactly cell by cell. `D` is read
+        // from the one-byte codes (rounded down: skips are a little shorter, never unsafe).
         let mut t = 0.0_f64;
         let mut stretch = EXACT_STRETCH_CELLS;
         loop {
             let (pu, pv) = (u0 + t * du, v0 + t * dv);
             let (ix, iy) = (floor_i64(pu), floor_i64(pv));
-            let free_radius = match self.dist2_at(ix, iy) {
-                Some(d2) => (d2 as f64).sqrt() - c - SKIP_MARGIN_CELLS,
+            let free_radius = match self.free_radius_at(ix, iy) {
+                Some(r) => r - c - SKIP_MARGIN_CELLS,
                 None => return false, // outside the map
             };
             if free_radius >= MIN_SKIP_CELLS {
