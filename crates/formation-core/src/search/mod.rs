@@ -311,6 +311,9 @@ pub struct SearchWorkspace {
     heap: IndexedHeap,
     offsets: Vec<(i32, i32)>,
     path: Vec<Point2<f64>>,
+    /// The (map id, clearance bits) for which `path` is known to be left unchanged by Algorithm
+    /// 1 (its last pass removed nothing), so [`SearchWorkspace::reduce_path`] need not re-run it.
+    reduced: Option<(u64, u64)>,
 }
 
 impl SearchWorkspace {
@@ -348,6 +351,7 @@ impl SearchWorkspace {
             heap: IndexedHeap::with_nodes(0),
             offsets: Vec::new(),
             path: Vec::new(),
+            reduced: None,
         })
     }
 
@@ -546,6 +550,11 @@ impl SearchWorkspace {
 
     /// Applies Algorithm 1 ([`crate::reduce::reduce_waypoints`]) to the stored path in place.
     pub fn reduce_path(&mut self, map: &ObstacleMap, clearance_m: f64) -> Result<usize, PlanError> {
+        // A pass that removed nothing left the path as it was: the same pass again would make the
+        // same tests and remove nothing again.
+        if self.reduced == Some((map.id(), clearance_m.to_bits())) {
+            return Ok(0);
+        }
         crate::reduce::reduce_waypoints(map, clearance_m, &mut self.path)
     }
 
@@ -591,6 +600,7 @@ pub fn search(
 ) -> Result<SearchStats, PlanError> {
     opts.validate()?;
     ws.check_size(map)?;
+    ws.reduced = None;
     if matches!(
         opts.children,
         Children::Jps | Children::Subgoal | Children::Auto
@@ -658,6 +668,7 @@ pub fn search_with_index(
 ) -> Result<SearchStats, PlanError> {
     opts.validate()?;
     ws.check_size(map)?;
+    ws.reduced = None;
     if !matches!(
         opts.children,
         Children::Jps | Children::Subgoal | Children::Auto
@@ -727,7 +738,11 @@ fn search_subgoal(
             subgoal::SubgoalOutcome::Found => {
                 let cells = ws.jps_cells.iter();
                 if cell_path(&mut ws.path, map, start, cells, goal, clearance, &mut stats) {
-                    answer = Some(pull_taut(map, clearance, &mut ws.path));
+                    answer = Some(pull_taut(map, clearance, &mut ws.path).map(|fixed| {
+                        if fixed {
+                            ws.reduced = Some((map.id(), clearance.to_bits()));
+                        }
+                    }));
                 }
             }
             subgoal::SubgoalOutcome::NoPath => {}
@@ -847,15 +862,15 @@ fn cell_path<'a>(
 
 /// String pulling, then the way-points onto the corners they round, then pulling again: what both
 /// grid policies do with their cell path (each step never lengthens and tests every new segment).
+/// `true` when the last pull removed nothing (the path is then a fixed point of Algorithm 1).
 fn pull_taut(
     map: &ObstacleMap,
     clearance: f64,
     path: &mut Vec<Point2<f64>>,
-) -> Result<(), PlanError> {
+) -> Result<bool, PlanError> {
     crate::reduce::reduce_waypoints(map, clearance, path)?;
     crate::reduce::tighten_to_corners(map, clearance, path)?;
-    crate::reduce::reduce_waypoints(map, clearance, path)?;
-    Ok(())
+    Ok(crate::reduce::reduce_waypoints(map, clearance, path)? == 0)
 }
 
 /// The default policy: direct segment, then the jump search, then the lattice fallback.

@@ -111,3 +111,53 @@ fn graph_paths_are_octile_optimal_on_random_maps() {
     }
     assert!(checked > 1000, "only {checked} connected pairs");
 }
+
+/// `reduce_path` after a subgoal query gives what Algorithm 1 run afresh on the query's path
+/// gives (it may skip a pass only when that pass would change nothing), with and without
+/// clearance, for the map searched and for another model of the same grid.
+#[test]
+fn reduce_path_equals_a_fresh_algorithm_1() {
+    use crate::search::{search, Children, SearchOptions, SearchWorkspace};
+    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
+    let mut next = move || {
+        seed ^= seed << 13;
+        seed ^= seed >> 7;
+        seed ^= seed << 17;
+        seed
+    };
+    let (w, h) = (60usize, 50usize);
+    let mut compared = 0;
+    for density in [8u64, 20, 30] {
+        let cells: Vec<bool> = (0..w * h).map(|_| next() % 100 < density).collect();
+        let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+        let (map, other) = (ObstacleMap::new(&grid), ObstacleMap::new(&grid));
+        let mut ws = SearchWorkspace::new(w, h).unwrap();
+        for clearance_m in [0.0, 0.3] {
+            let opts = SearchOptions {
+                children: Children::Subgoal,
+                clearance_m,
+                ..SearchOptions::default()
+            };
+            for round in 0..40 {
+                let p = |n: u64| {
+                    Point2::new(
+                        (n % w as u64) as f64 + 0.5,
+                        (n / w as u64 % h as u64) as f64 + 0.5,
+                    )
+                };
+                let (a, b) = (p(next()), p(next()));
+                if search(&mut ws, &map, a, b, &opts).is_err() {
+                    continue;
+                }
+                let mut fresh = ws.path().to_vec();
+                let removed =
+                    crate::reduce::reduce_waypoints(&map, clearance_m, &mut fresh).unwrap();
+                let on = if round % 4 == 0 { &other } else { &map };
+                assert_eq!(ws.reduce_path(on, clearance_m).unwrap(), removed);
+                assert_eq!(ws.path(), &fresh[..]);
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared > 100, "{compared}");
+}
