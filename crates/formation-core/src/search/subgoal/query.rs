@@ -206,15 +206,12 @@ impl SubgoalState {
                 return if v == goal { 0.0 } else { h };
             }
             let row = &lm.dist[v as usize * count..][..count];
-            for l in 0..count {
-                if lo[l] == f64::NEG_INFINITY {
-                    continue;
-                }
-                let d = f64::from(row[l]);
-                if d.is_infinite() {
-                    return f64::INFINITY;
-                }
-                h = h.max(lo[l] - d - margin).max(d - hi[l] - margin);
+            // Branch-free, the same values: an unreached `v` (d infinite) of a landmark that
+            // reaches the goal gives `+inf`; a landmark that does not (lo -inf, hi +inf) gives
+            // `-inf` or NaN, which `max` ignores.
+            for ((&d, &lo), &hi) in row.iter().zip(&lo[..count]).zip(&hi[..count]) {
+                let d = f64::from(d);
+                h = h.max(lo - d - margin).max(d - hi - margin);
             }
             h
         };
