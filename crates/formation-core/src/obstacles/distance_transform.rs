@@ -131,9 +131,22 @@ pub(super) fn radius_codes(square_dist2: &[u32]) -> Vec<u8> {
         .iter()
         .map(|&d2| {
             let d2 = f64::from(d2);
-            // Codes rise with the radius: the first whose radius is too large ends the run.
-            let guess = RADIUS_OF_CODE.partition_point(|&r| r * r <= d2);
-            guess.saturating_sub(1) as u8
+            let d = d2.sqrt();
+            // A guess from the table's two steps, then the exact `r * r <= d2` decides (the
+            // square root's rounding moves the guess by one code at most).
+            let guess = if d < 32.0 {
+                (d * 4.0) as usize
+            } else {
+                (128 + ((d - 32.0) / 2.0) as usize).min(255)
+            };
+            let mut code = guess.min(255);
+            while code > 0 && RADIUS_OF_CODE[code] * RADIUS_OF_CODE[code] > d2 {
+                code -= 1;
+            }
+            while code < 255 && RADIUS_OF_CODE[code + 1] * RADIUS_OF_CODE[code + 1] <= d2 {
+                code += 1;
+            }
+            code as u8
         })
         .collect()
 }
