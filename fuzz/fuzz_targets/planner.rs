@@ -56,6 +56,7 @@ fuzz_target!(|data: &[u8]| {
         max_expansions: 1 + b.u8() as u64 * 100,
         start_heading_rad: None,
         block_pruning: b.u8() % 2 == 0,
+        lattice_fallback: b.u8() % 2 == 0,
     };
     let mut ws = SearchWorkspace::new(w, h).expect("small");
     if search(&mut ws, &map, s, g, &opts).is_ok() {
