@@ -24,7 +24,7 @@
 //!   else the robot starts dropped back; one whose return would end past the goal stays dropped
 //!   back to the goal (the robot stops behind its place: on the tested track).
 
-use super::profile::{OffsetProfile, Transition};
+use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::Formation;
 use super::track::Track;
 use nalgebra::Point2;
@@ -59,6 +59,96 @@ fn speed_bound_with(p_slope: f64, q: &OffsetProfile, k_max: f64) -> f64 {
     let (q_lo, q_hi) = q.range(f64::NEG_INFINITY, f64::INFINITY);
     let q_abs = q_lo.abs().max(q_hi.abs());
     (1.0 + p_slope) * (max_slope(q).powi(2) + (1.0 + q_abs * k_max).powi(2)).sqrt()
+}
+
+/// The drop-back profile for conflict zones `(first, last conflict, target)` in order: before
+/// each zone `p` reaches its target by `first - chunk` and holds it to `last + delta + chunk`
+/// (`delta = base - target`), each transition at least `max(3 |change|, chunk)` long. Between
+/// two zones too close to return to `base`, `p` goes straight from one target to the next (a
+/// deeper one ends where its zone's hold begins, a shallower one begins where the last hold
+/// ends: `p` is never above either target there). `Err(k)`: zones `k` and `k + 1` must merge.
+fn drop_back_profile(
+    levels: &[(f64, f64, f64)],
+    base: f64,
+    blend: Blend,
+    chunk: f64,
+    total: f64,
+) -> Result<OffsetProfile, usize> {
+    let len_of = |change: f64| (3.0 * change.abs()).max(chunk);
+    let mut profile = OffsetProfile::constant(base, blend);
+    // The level reached, where the last transition ends and where the last zone's hold ends.
+    let (mut level, mut end, mut held) = (base, 0.0_f64, 0.0_f64);
+    for (k, &(a, b, target)) in levels.iter().enumerate() {
+        let hold = a - chunk;
+        if level == base {
+            let delta = base - target;
+            let start = hold - len_of(delta);
+            if start >= end {
+                profile.push(Transition {
+                    start,
+                    end: hold,
+                    to: target,
+                });
+                end = hold;
+            } else if k == 0 && hold >= (2.0 * delta).max(chunk) {
+                // Steeper, from the start.
+                profile.push(Transition {
+                    start: 0.0,
+                    end: hold,
+                    to: target,
+                });
+                end = hold;
+            } else if k == 0 {
+                // Too close already at the start: start dropped back.
+                profile.base = target;
+            } else {
+                return Err(k - 1);
+            }
+        } else if target < level {
+            let start = hold - len_of(level - target);
+            if start < end {
+                return Err(k - 1);
+            }
+            profile.push(Transition {
+                start,
+                end: hold,
+                to: target,
+            });
+            end = hold;
+        } else if target > level {
+            let start = held.max(end);
+            let stop = start + len_of(target - level);
+            profile.push(Transition {
+                start,
+                end: stop,
+                to: target,
+            });
+            end = stop;
+        }
+        level = target;
+        held = b + (base - target) + chunk;
+        let back = held.max(end);
+        let back_end = back + len_of(base - target);
+        let returns = match levels.get(k + 1) {
+            Some(&(next_a, _, next_target)) => {
+                back_end <= next_a - chunk - len_of(base - next_target)
+            }
+            // Past the goal: dropped back to the goal.
+            None => back_end <= total,
+        };
+        if returns {
+            profile.push(Transition {
+                start: back,
+                end: back_end,
+                to: base,
+            });
+            level = base;
+            end = back_end;
+        } else if k + 1 == levels.len() {
+            break;
+        }
+    }
+    Ok(profile)
 }
 
 /// What [`respace`] keeps per robot between its conflict scans.
@@ -275,55 +365,24 @@ pub(super) fn respace(
             let most = zones.iter().map(|z| z.2).fold(0.0, f64::max);
             let deepest = base - target_of(behind_on(f64::NEG_INFINITY, f64::INFINITY), most);
             let reach = 3.0 * deepest.max(chunk / 3.0) + deepest + 2.0 * chunk;
-            // Spans (drop-back start, return start, first conflict, target) per zone, merged
-            // where the transitions would overlap.
-            let mut spans: Vec<(f64, f64, f64, f64)> = Vec::new();
-            for &(a, b, extra) in &zones {
-                let target = target_of(behind_on(a - reach, b + reach), extra);
-                let delta = base - target;
-                let len = (3.0 * delta).max(chunk);
-                let (start, back) = (a - len - chunk, b + delta + chunk);
-                match spans.last_mut() {
-                    Some(s) if start <= s.1 + (3.0 * (base - s.3)).max(chunk).max(len) => {
-                        s.3 = s.3.min(target);
-                        let delta = base - s.3;
-                        s.0 = s.0.min(s.2 - (3.0 * delta).max(chunk) - chunk);
-                        s.1 = s.1.max(back).max(b + delta + chunk);
+            // Each zone's own target; two zones whose drop-back and return would overlap go
+            // straight from one target to the next (not both to the deeper one: merged spans
+            // would take the route's deepest target and cascade back to the start), and are
+            // merged only where that transition does not fit between them.
+            let mut levels: Vec<(f64, f64, f64)> = zones
+                .iter()
+                .map(|&(a, b, extra)| (a, b, target_of(behind_on(a - reach, b + reach), extra)))
+                .collect();
+            let profile = loop {
+                match drop_back_profile(&levels, base, blend, chunk, total) {
+                    Ok(profile) => break profile,
+                    Err(k) => {
+                        let next = levels.remove(k + 1);
+                        let z = &mut levels[k];
+                        *z = (z.0.min(next.0), z.1.max(next.1), z.2.min(next.2));
                     }
-                    _ => spans.push((start, back, a, target)),
                 }
-            }
-            let mut profile = OffsetProfile::constant(base, blend);
-            for &(start, back, a, target) in &spans {
-                let delta = base - target;
-                let len = (3.0 * delta).max(chunk);
-                let steep = (2.0 * delta).max(chunk);
-                if start >= 0.0 {
-                    profile.push(Transition {
-                        start,
-                        end: start + len,
-                        to: target,
-                    });
-                } else if a - chunk >= steep {
-                    profile.push(Transition {
-                        start: 0.0,
-                        end: a - chunk,
-                        to: target,
-                    });
-                } else {
-                    // Too close already at the start: start dropped back.
-                    profile.base = target;
-                }
-                if back + len > total {
-                    // Dropped back to the goal.
-                    break;
-                }
-                profile.push(Transition {
-                    start: back,
-                    end: back + len,
-                    to: base,
-                });
-            }
+            };
             // A robot's position at `d` depends on `p(d)` only: keep the positions where the new
             // profile has the old value (everywhere outside the spans that changed).
             // Both walked from hints when ordered (increasing d: the same values as `eval`).
@@ -367,4 +426,54 @@ pub(super) fn respace(
         at: position(i, &p[i], d, cache.p_ordered[i], &mut [0, 0, 0]),
         dropped_back_m: (nominal - p[i].range(f64::NEG_INFINITY, f64::INFINITY).0).max(0.0),
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// Two zones too close to return to the base between them: the shallow first zone keeps its
+    /// own target (the old span merge gave it the deeper one and, on a long route, cascaded it
+    /// back to the start), every hold is at or below its target and every transition within the
+    /// slope bound.
+    #[test]
+    fn nearby_zones_keep_their_own_targets() {
+        let (base, chunk, total) = (-1.0, 0.125, 200.0);
+        // Zone 1 asks for 0.5 m back, zone 2 (close after) for 8 m back, zone 3 again 0.5 m.
+        let levels = [(20.0, 22.0, -1.5), (45.0, 46.0, -9.0), (60.0, 61.0, -1.5)];
+        let p = drop_back_profile(&levels, base, Blend::Cubic, chunk, total).unwrap();
+        for &(a, b, target) in &levels {
+            let (hold_a, hold_b) = (a - chunk, b + (base - target) + chunk);
+            let mut d = hold_a;
+            while d <= hold_b {
+                assert!(p.eval(d).0 <= target + 1e-9, "p({d}) above {target}");
+                d += 0.01;
+            }
+        }
+        // The first zone is not dropped back to the second one's target before it begins.
+        assert!(
+            p.eval(levels[0].0).0 > -2.0,
+            "p = {}",
+            p.eval(levels[0].0).0
+        );
+        assert_eq!(p.eval(0.0).0, base);
+        assert_eq!(p.eval(total).0, base);
+        let mut v = p.base;
+        for t in &p.transitions {
+            assert!(t.start >= 0.0 && t.end > t.start);
+            assert!(t.end - t.start >= (3.0 * (t.to - v).abs()).max(chunk) - 1e-9);
+            v = t.to;
+        }
+        assert!(p.is_ordered());
+    }
+
+    /// A deeper zone whose drop-back cannot begin after the last transition: the two merge.
+    #[test]
+    fn a_deeper_zone_without_room_merges() {
+        let levels = [(20.0, 20.5, -1.5), (22.0, 23.0, -9.0)];
+        assert_eq!(
+            drop_back_profile(&levels, -1.0, Blend::Cubic, 0.125, 200.0).err(),
+            Some(0)
+        );
+    }
 }
