@@ -154,9 +154,13 @@ pub(crate) fn reduce_runs_into(
 /// corner itself. For each interior way-point `q` (in order, with its current neighbours `a` and
 /// `b`), each convex corner of the occupied cells at a corner of `q`'s cell gives a candidate `q'`
 /// just off the corner (clearance plus 1e-3 cells, diagonally away from the one occupied cell
-/// there); the shortest candidate with `|a q'| + |q' b| < |a q| + |q b|` whose two segments are
-/// exactly free replaces `q`. So the path never lengthens and every changed segment was tested.
-/// Returns how many way-points moved. Allocates nothing.
+/// there); the shortest candidate with `|a q'| + |q' b| < |a q| + |q b|` whose segment to `a` is
+/// exactly free replaces `q`. Its segment to `b` is tested only if `b` stays where it is: when
+/// the next way-point moves, that segment is not part of the path. Where the deferred test fails,
+/// the move is taken back (the next candidate with both segments free, else `q` itself, whose own
+/// segment to its predecessor is then settled the same way). So the path never lengthens and
+/// every segment of the result was tested free or is one of the input. Returns how many
+/// way-points moved. Allocates nothing.
 ///
 /// Errors: [`PlanError::InvalidParameter`] for a negative or non-finite clearance.
 ///
@@ -182,18 +186,79 @@ pub fn tighten_to_corners(
     path: &mut [Point2<f64>],
 ) -> Result<usize, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    let grid = map.grid();
-    let res = grid.resolution_m();
-    let offset = (clearance_m + 1e-3 * res) * std::f64::consts::FRAC_1_SQRT_2;
-    let mut moved = 0;
-    for i in 1..path.len().saturating_sub(1) {
+    let n = path.len();
+    if n < 3 {
+        return Ok(0);
+    }
+    let mut state = Tighten {
+        map,
+        clearance_m,
+        offset: (clearance_m + 1e-3 * map.grid().resolution_m()) * std::f64::consts::FRAC_1_SQRT_2,
+        chain: [Point2::origin(); CHAIN],
+        chain_len: 0,
+        moved: 0,
+    };
+    for i in 1..n - 1 {
         let (a, q, b) = (path[i - 1], path[i], path[i + 1]);
+        // A full chain tests both segments, which settles every move before it: the originals
+        // to restore fit in a fixed array.
+        let both = state.chain_len == CHAIN;
+        let chosen = state.candidates(a, q, b).into_iter().find(|&(c, p)| {
+            c.is_finite()
+                && map.segment_is_free(p, a, clearance_m)
+                && (!both || map.segment_is_free(p, b, clearance_m))
+        });
+        match chosen {
+            Some((_, p)) => {
+                path[i] = p;
+                state.moved += 1;
+                if both {
+                    state.chain_len = 0;
+                } else {
+                    state.chain[state.chain_len] = q;
+                    state.chain_len += 1;
+                }
+            }
+            None => state.settle(path, i),
+        }
+    }
+    state.settle(path, n - 1);
+    Ok(state.moved)
+}
+
+/// How many moves in a row may wait for the test of their segment to the next way-point.
+const CHAIN: usize = 16;
+
+/// The state of one [`tighten_to_corners`] pass.
+struct Tighten<'m> {
+    map: &'m ObstacleMap,
+    clearance_m: f64,
+    /// Distance of a candidate from its corner along each axis, metres.
+    offset: f64,
+    /// Original positions of the last `chain_len` moved way-points (`path[i - chain_len..i]` when
+    /// way-point `i` is next), each moved with its segment to the next one not yet tested.
+    chain: [Point2<f64>; CHAIN],
+    chain_len: usize,
+    moved: usize,
+}
+
+impl Tighten<'_> {
+    /// The corner candidates for `q` between `a` and `b` that shorten the path, shortest first;
+    /// unused slots have an infinite cost.
+    fn candidates(
+        &self,
+        a: Point2<f64>,
+        q: Point2<f64>,
+        b: Point2<f64>,
+    ) -> [(f64, Point2<f64>); 4] {
+        let mut candidates = [(f64::INFINITY, q); 4];
+        let grid = self.map.grid();
+        let res = grid.resolution_m();
         let Some((ix, iy)) = grid.cell_at(q) else {
-            continue;
+            return candidates;
         };
         let cost = |p: Point2<f64>| (p - a).norm() + (b - p).norm();
         let current = cost(q);
-        let mut candidates = [(f64::INFINITY, q); 4];
         for (k, (cx, cy)) in [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().enumerate() {
             let (cx, cy) = (ix as i64 + cx, iy as i64 + cy);
             let around = [(cx - 1, cy - 1), (cx, cy - 1), (cx - 1, cy), (cx, cy)];
@@ -210,26 +275,51 @@ pub fn tighten_to_corners(
                 if around[j].1 < cy { 1.0 } else { -1.0 },
             );
             let corner = grid.origin() + nalgebra::Vector2::new(cx as f64 * res, cy as f64 * res);
-            let p = corner + nalgebra::Vector2::new(sx * offset, sy * offset);
+            let p = corner + nalgebra::Vector2::new(sx * self.offset, sy * self.offset);
             let c = cost(p);
             if c < current {
                 candidates[k] = (c, p);
             }
         }
         candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
-        for &(c, p) in &candidates {
-            if !c.is_finite() {
-                break;
-            }
-            // Both tests walk from `p`: a candidate fails mostly at the corner it hugs, found first.
-            if map.segment_is_free(p, a, clearance_m) && map.segment_is_free(p, b, clearance_m) {
-                path[i] = p;
-                moved += 1;
-                break;
-            }
-        }
+        candidates
     }
-    Ok(moved)
+
+    /// Way-point `i` stays where it is: makes sure the segment to it from `path[i - 1]` is free,
+    /// taking back moves of the chain (latest first) until it is.
+    fn settle(&mut self, path: &mut [Point2<f64>], mut i: usize) {
+        let (map, clearance_m) = (self.map, self.clearance_m);
+        while self.chain_len > 0 {
+            if map.segment_is_free(path[i - 1], path[i], clearance_m) {
+                break;
+            }
+            // Way-point `k` moved against the original `b = path[i]`, which is still there, and
+            // the same `a`: its candidates are those it chose from. Those before its choice
+            // failed their test to `a`; try the ones after it with both tests.
+            let k = i - 1;
+            self.chain_len -= 1;
+            let (a, q, b, failed) = (path[k - 1], self.chain[self.chain_len], path[i], path[k]);
+            path[k] = q;
+            self.moved -= 1;
+            let mut rest = self
+                .candidates(a, q, b)
+                .into_iter()
+                .skip_while(|&(_, p)| p != failed);
+            let _ = rest.next();
+            if let Some((_, p)) = rest.find(|&(c, p)| {
+                c.is_finite()
+                    && map.segment_is_free(p, a, clearance_m)
+                    && map.segment_is_free(p, b, clearance_m)
+            }) {
+                path[k] = p;
+                self.moved += 1;
+                break;
+            }
+            // Back at the original `q`: its segment to `b` is an input one; settle the one to `a`.
+            i = k;
+        }
+        self.chain_len = 0;
+    }
 }
 
 /// Length of a polyline, metres.
@@ -251,6 +341,51 @@ mod tests {
 
     fn p(x: f64, y: f64) -> Point2<f64> {
         Point2::new(x, y)
+    }
+
+    /// Random walks through free cell centres on random grids, tightened: every segment of the
+    /// result is exactly free and the path is never longer, whichever moves had to be taken back.
+    #[test]
+    fn tightening_keeps_every_segment_free() {
+        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
+        let mut next = move || {
+            seed ^= seed << 13;
+            seed ^= seed >> 7;
+            seed ^= seed << 17;
+            seed
+        };
+        let mut moved_total = 0;
+        for round in 0..60 {
+            let (w, h) = (24, 24);
+            let cells: Vec<bool> = (0..w * h).map(|_| next() % 100 < 22).collect();
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+            let map = ObstacleMap::new(&grid);
+            let clearance = [0.0, 0.2, 0.35][round % 3];
+            let Some(start) = (0..w * h).find(|&c| !cells[c]) else {
+                continue;
+            };
+            let mut path = vec![grid.cell_center(start % w, start / w)];
+            let (mut x, mut y) = ((start % w) as i64, (start / w) as i64);
+            for _ in 0..400 {
+                let (dx, dy) = ((next() % 3) as i64 - 1, (next() % 3) as i64 - 1);
+                let (nx, ny) = (x + dx, y + dy);
+                if (dx, dy) == (0, 0) || grid.is_occupied(nx, ny) {
+                    continue;
+                }
+                let c = grid.cell_center(nx as usize, ny as usize);
+                if map.segment_is_free(*path.last().unwrap(), c, clearance) {
+                    path.push(c);
+                    (x, y) = (nx, ny);
+                }
+            }
+            let before = polyline_length(&path);
+            moved_total += tighten_to_corners(&map, clearance, &mut path).unwrap();
+            assert!(polyline_length(&path) <= before + 1e-9);
+            for s in path.windows(2) {
+                assert!(map.segment_is_free(s[0], s[1], clearance), "{round}: {s:?}");
+            }
+        }
+        assert!(moved_total > 0);
     }
 
     /// A grid path that turns in open space is pulled off the turn; one that must round an

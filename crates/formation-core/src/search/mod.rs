@@ -1000,7 +1000,10 @@ fn search_jps(
                     crate::reduce::reduce_runs_into(map, clearance, back[0], runs, &mut ws.path)?;
                     ws.path.reverse();
                     crate::reduce::tighten_to_corners(map, clearance, &mut ws.path)?;
-                    crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)?;
+                    if crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)? == 0 {
+                        // A fixed point of Algorithm 1: a later `reduce_path` has nothing to do.
+                        ws.reduced = Some((map.id(), clearance.to_bits()));
+                    }
                     stats.k_succeeded = Some(1);
                     stats.length_m = crate::reduce::polyline_length(&ws.path);
                     return Ok(stats);
