@@ -69,15 +69,19 @@ impl SearchIndex {
         let (wpr, wpc) = (w.div_ceil(64), h.div_ceil(64));
         let rows = clearance_rows(map, clearance_m / grid.resolution_m(), wpr);
         let mut cols = vec![0u64; wpc * w];
-        let mut mask_cells = 0;
-        for y in 0..h {
-            for (i, &word) in rows[y * wpr..(y + 1) * wpr].iter().enumerate() {
-                let mut bits = word;
-                while bits != 0 {
-                    let x = i * 64 + bits.trailing_zeros() as usize;
-                    cols[x * wpc + y / 64] |= 1 << (y % 64);
-                    mask_cells += 1;
-                    bits &= bits - 1;
+        let mask_cells = rows.iter().map(|w| w.count_ones() as usize).sum();
+        // The transpose 64 x 64 cells at a time (a few hundred word operations per block, not
+        // one per cell in the mask).
+        let mut block = [0u64; 64];
+        for by in 0..wpc {
+            for bx in 0..wpr {
+                for (r, b) in block.iter_mut().enumerate() {
+                    let y = by * 64 + r;
+                    *b = if y < h { rows[y * wpr + bx] } else { 0 };
+                }
+                transpose64(&mut block);
+                for (c, &b) in block.iter().enumerate().take(w - bx * 64) {
+                    cols[(bx * 64 + c) * wpc + by] = b;
                 }
             }
         }
@@ -212,12 +216,21 @@ fn clearance_rows(map: &ObstacleMap, c: f64, wpr: usize) -> Vec<u64> {
     let pwords = pw.div_ceil(64) + 1;
     let ph = h + 2 * pad;
     let mut occupied = vec![0u64; pwords * ph];
+    let cells = grid.cells();
     for py in 0..ph {
         let row = &mut occupied[py * pwords..(py + 1) * pwords];
-        for px in 0..pw {
-            let (x, y) = (px as i64 - pad as i64, py as i64 - pad as i64);
-            if grid.is_occupied(x, y) {
-                row[px / 64] |= 1 << (px % 64);
+        // The frame (and every row of it above and below the map) is outside: occupied.
+        let inside = (pad..pad + h).contains(&py);
+        let (lo, hi) = if inside { (pad, pad + w) } else { (pw, pw) };
+        for px in (0..lo).chain(hi..pw) {
+            row[px / 64] |= 1 << (px % 64);
+        }
+        if inside {
+            // The map's row read as a slice, branch-free (no bounds test per cell).
+            let y = py - pad;
+            for (x, &c) in cells[y * w..(y + 1) * w].iter().enumerate() {
+                let px = x + pad;
+                row[px / 64] |= (c as u64) << (px % 64);
             }
         }
     }
@@ -255,6 +268,25 @@ fn clearance_rows(map: &ObstacleMap, c: f64, wpr: usize) -> Vec<u64> {
         }
     }
     rows
+}
+
+/// Transposes a 64 x 64 bit matrix in place (bit `c` of word `r` to bit `r` of word `c`): the
+/// off-diagonal halves swapped, then the quarters within each half, down to single bits
+/// (Hacker's Delight, section 7-3).
+fn transpose64(a: &mut [u64; 64]) {
+    let mut j = 32;
+    let mut m: u64 = 0x0000_0000_ffff_ffff;
+    while j != 0 {
+        let mut k = 0;
+        while k < 64 {
+            let t = ((a[k] >> j) ^ a[k + j]) & m;
+            a[k] ^= t << j;
+            a[k + j] ^= t;
+            k = (k + j + 1) & !j;
+        }
+        j >>= 1;
+        m ^= m << j;
+    }
 }
 
 /// Dilates the bit row `bits` by `half_width` cells either way (every set bit spreads over
@@ -380,7 +412,13 @@ impl JumpTable {
                 let east = !((cur[i] >> 1) | if i + 1 < wpr { cur[i + 1] << 63 } else { 0 });
                 let west = !((cur[i] << 1) | if i > 0 { cur[i - 1] >> 63 } else { 0 });
                 let (north, south) = (!above[i], !below[i]);
-                for (j, e) in out[i * 64..w.min((i + 1) * 64)].iter_mut().enumerate() {
+                let out = &mut out[i * 64..w.min((i + 1) * 64)];
+                if cur[i] == 0 {
+                    // 64 cells outside the mask (walls, mostly): one fill.
+                    out.fill(OFF_MASK);
+                    continue;
+                }
+                for (j, e) in out.iter_mut().enumerate() {
                     let b = |word: u64| (word >> j & 1) as u32;
                     *e = if b(cur[i]) == 0 {
                         OFF_MASK
