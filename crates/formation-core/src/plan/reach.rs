@@ -124,14 +124,14 @@ impl Reach {
             t_cells * t_cells * (1.0 - 1e-12) - 1e-9
         };
         let wpr = self.words_per_row;
+        let cells = grid.cells();
         for iy in 0..h {
             let row = &mut self.passable[iy * wpr..(iy + 1) * wpr];
             row.fill(0);
-            for ix in 0..w {
-                if !grid.is_occupied(ix as i64, iy as i64) && map.cell_dist2(ix, iy) as f64 > min_d2
-                {
-                    row[ix / 64] |= 1 << (ix % 64);
-                }
+            // The map's row as a slice and `&` (not `&&`): no bounds test nor branch per cell.
+            for (ix, &occupied) in cells[iy * w..(iy + 1) * w].iter().enumerate() {
+                let passable = !occupied & (map.cell_dist2(ix, iy) as f64 > min_d2);
+                row[ix / 64] |= (passable as u64) << (ix % 64);
             }
         }
         let bit = |bits: &[u64], x: usize, y: usize| bits[y * wpr + x / 64] >> (x % 64) & 1 == 1;
