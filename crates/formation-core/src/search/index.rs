@@ -418,13 +418,15 @@ impl JumpTable {
                     out.fill(OFF_MASK);
                     continue;
                 }
-                for (j, e) in out.iter_mut().enumerate() {
-                    let b = |word: u64| (word >> j & 1) as u32;
-                    *e = if b(cur[i]) == 0 {
-                        OFF_MASK
-                    } else {
-                        b(east) | b(north) << 8 | b(west) << 16 | b(south) << 24
-                    };
+                // The five words shifted on by one cell each step (no variable shifts).
+                let (mut c, mut e, mut n, mut wv, mut s) = (cur[i], east, north, west, south);
+                for x in out.iter_mut() {
+                    let stops = (e & 1) as u32
+                        | ((n & 1) as u32) << 8
+                        | ((wv & 1) as u32) << 16
+                        | ((s & 1) as u32) << 24;
+                    *x = if c & 1 == 0 { OFF_MASK } else { stops };
+                    (c, e, n, wv, s) = (c >> 1, e >> 1, n >> 1, wv >> 1, s >> 1);
                 }
             }
         }
