@@ -39,6 +39,8 @@ pub mod replay;
 pub mod scenarios;
 pub mod search;
 pub mod smooth;
+#[cfg(test)]
+mod test_rng;
 pub mod trajectory;
 
 pub use error::{Endpoint, PlanError};

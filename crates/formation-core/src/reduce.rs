@@ -347,13 +347,7 @@ mod tests {
     /// result is exactly free and the path is never longer, whichever moves had to be taken back.
     #[test]
     fn tightening_keeps_every_segment_free() {
-        let mut seed = 0x9e37_79b9_7f4a_7c15_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut next = crate::test_rng::xorshift(0x9e37_79b9_7f4a_7c15);
         let mut moved_total = 0;
         for round in 0..60 {
             let (w, h) = (24, 24);

@@ -235,13 +235,7 @@ mod tests {
     /// clustered (many equal), over several reuses of one heap.
     #[test]
     fn quad_heap_pops_in_key_order() {
-        let mut seed = 0x4a7_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut next = crate::test_rng::xorshift(0x4a7);
         let mut heap = QuadHeap::with_capacity(16);
         for round in 0..30 {
             heap.clear();

@@ -745,13 +745,7 @@ mod tests {
     #[test]
     fn table_jumps_equal_the_bit_scans() {
         const DIRS4: [(i64, i64); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
-        let mut seed = 0x7ab1e_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut next = crate::test_rng::xorshift(0x7ab1e);
         let (mut far, mut jumps, mut blocked) = (0, 0, 0);
         for round in 0..24 {
             let (w, h) = (3 + (next() % 300) as usize, 3 + (next() % 200) as usize);

@@ -553,13 +553,7 @@ mod tests {
 
     #[test]
     fn jump_search_cost_is_the_exact_octile_optimum_on_random_maps() {
-        let mut seed = 0x5eed_u64;
-        let mut next = move || {
-            seed ^= seed << 13;
-            seed ^= seed >> 7;
-            seed ^= seed << 17;
-            seed
-        };
+        let mut next = crate::test_rng::xorshift(0x5eed);
         let (mut found, mut unreachable) = (0, 0);
         for round in 0..60 {
             let (w, h) = (8 + (next() % 70) as usize, 8 + (next() % 70) as usize);

@@ -37,13 +37,7 @@ fn dijkstra(index: &SearchIndex, s: (i64, i64)) -> Vec<f64> {
 /// cell path is made of legal straight runs of exactly the octile optimum's length.
 #[test]
 fn graph_paths_are_octile_optimal_on_random_maps() {
-    let mut seed = 0x2545_f491_4f6c_dd1du64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        seed
-    };
+    let mut next = crate::test_rng::xorshift(0x2545_f491_4f6c_dd1d);
     let mut checked = 0;
     // A map narrower than a word and one wider than a word (the stop bits' word boundaries),
     // with no landmarks, a few and the most.
@@ -118,13 +112,7 @@ fn graph_paths_are_octile_optimal_on_random_maps() {
 #[test]
 fn reduce_path_equals_a_fresh_algorithm_1() {
     use crate::search::{search, Children, SearchOptions, SearchWorkspace};
-    let mut seed = 0x9e37_79b9_7f4a_7c15u64;
-    let mut next = move || {
-        seed ^= seed << 13;
-        seed ^= seed >> 7;
-        seed ^= seed << 17;
-        seed
-    };
+    let mut next = crate::test_rng::xorshift(0x9e37_79b9_7f4a_7c15);
     let (w, h) = (60usize, 50usize);
     let mut compared = 0;
     for density in [8u64, 20, 30] {
