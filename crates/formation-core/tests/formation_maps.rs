@@ -625,6 +625,17 @@ fn the_8room_000_diamond_column_keeps_its_order() {
     }
 }
 
+/// The map `rel` under the folder named by the environment variable `var` (an output folder of
+/// `examples/gen_maps`), with its obstacle map.
+fn synthetic_map(var: &str, rel: &str) -> (OccupancyGrid, ObstacleMap) {
+    let dir = std::env::var(var)
+        .unwrap_or_else(|_| panic!("set {var} to an output folder of examples/gen_maps"));
+    let grid =
+        formation_core::io::load_map(std::path::Path::new(&dir).join(rel).as_path()).unwrap();
+    let map = ObstacleMap::new(&grid);
+    (grid, map)
+}
+
 /// An 8room_000 diamond route of the second synthetic set (`gen_maps --seed 2`), issue 9: the
 /// column forms right after the start, and R4 re-spaced for a conflict 120 m on, where R3 is
 /// dropped back further; the doubled shortfall of that far conflict used to push R4's drop-back
@@ -634,11 +645,7 @@ fn the_8room_000_diamond_column_keeps_its_order() {
 #[test]
 #[ignore = "needs FORMATION_EXTRA_MAPS2 (the maps of examples/gen_maps --seed 2)"]
 fn the_8room_000_diamond_of_seed_2_drops_back_per_zone() {
-    let dir = std::env::var("FORMATION_EXTRA_MAPS2")
-        .expect("set FORMATION_EXTRA_MAPS2 to the output folder of examples/gen_maps --seed 2");
-    let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
-    let grid = formation_core::io::load_map(path.as_path()).unwrap();
-    let map = ObstacleMap::new(&grid);
+    let (grid, map) = synthetic_map("FORMATION_EXTRA_MAPS2", "maps/room/8room_000.map");
     let (start, goal) = (
         Pose::new(301.5, 498.5, -2.6942),
         Pose::new(3.5, 355.5, -2.6942),
@@ -697,11 +704,7 @@ fn a_route_behind_the_start_turns_ahead_of_it_without_a_ring_retry() {
 #[test]
 #[ignore = "needs FORMATION_EXTRA_MAPS (the maps of examples/gen_maps)"]
 fn the_maze512_16_0_route_behind_its_start_turns_ahead() {
-    let dir = std::env::var("FORMATION_EXTRA_MAPS")
-        .expect("set FORMATION_EXTRA_MAPS to the output folder of examples/gen_maps");
-    let path = std::path::Path::new(&dir).join("maps/maze/maze512-16-0.map");
-    let grid = formation_core::io::load_map(path.as_path()).unwrap();
-    let map = ObstacleMap::new(&grid);
+    let (grid, map) = synthetic_map("FORMATION_EXTRA_MAPS", "maps/maze/maze512-16-0.map");
     let (start, goal) = (
         Pose::new(305.5, 127.5, 1.5835),
         Pose::new(302.5, 363.5, 1.5835),
