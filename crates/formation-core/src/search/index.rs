@@ -544,6 +544,27 @@ impl JumpTable {
     }
 }
 
+/// The straight jump from `(x, y)` in direction `dir` (0, 2, 4 or 6) by the bit scans alone
+/// ([`SearchIndex::scan_row`] / [`SearchIndex::scan_col`]), stopping at `goal` where it is on the
+/// line: what a table byte of 0 asks for, and the reference the table is tested against.
+#[inline]
+fn straight_scan(
+    index: &SearchIndex,
+    x: usize,
+    y: usize,
+    dir: usize,
+    goal: (usize, usize),
+) -> Option<(usize, usize)> {
+    match dir {
+        0 | 4 => index
+            .scan_row(x, y, dir == 0, (goal.1 == y).then_some(goal.0))
+            .map(|c| (c, y)),
+        _ => index
+            .scan_col(x, y, dir == 2, (goal.0 == x).then_some(goal.1))
+            .map(|c| (x, c)),
+    }
+}
+
 /// The straight jump from `(x, y)` in direction `dir` (0, 2, 4 or 6) whose table byte is
 /// `byte`: the next jump point (or `goal`, where it comes first), `None` when the line is
 /// blocked first. The same answer as [`SearchIndex::scan_row`] / [`SearchIndex::scan_col`].
@@ -557,14 +578,7 @@ pub(crate) fn straight_jump(
     goal: (usize, usize),
 ) -> Option<(usize, usize)> {
     if byte == 0 {
-        return match dir {
-            0 | 4 => index
-                .scan_row(x, y, dir == 0, (goal.1 == y).then_some(goal.0))
-                .map(|c| (c, y)),
-            _ => index
-                .scan_col(x, y, dir == 2, (goal.0 == x).then_some(goal.1))
-                .map(|c| (x, c)),
-        };
+        return straight_scan(index, x, y, dir, goal);
     }
     let k = (byte & NEAR_MAX) as usize;
     // The goal's distance along the line ahead, if it is on it.
@@ -800,14 +814,7 @@ mod tests {
                             } else {
                                 (usize::MAX, usize::MAX)
                             };
-                            let scan = match dir {
-                                0 | 4 => index
-                                    .scan_row(x, y, dir == 0, (goal.1 == y).then_some(goal.0))
-                                    .map(|c| (c, y)),
-                                _ => index
-                                    .scan_col(x, y, dir == 2, (goal.0 == x).then_some(goal.1))
-                                    .map(|c| (x, c)),
-                            };
+                            let scan = straight_scan(&index, x, y, dir, goal);
                             assert_eq!(
                                 straight_jump(&index, byte, x, y, dir, goal),
                                 scan,
