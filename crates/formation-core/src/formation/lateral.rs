@@ -157,6 +157,14 @@ pub(super) fn plan_lateral(
     if level.iter().all(|&l| l == 0) {
         return Ok(OffsetProfile::constant(r.q_m, blend));
     }
+    // The band each chunk has been proven free for, bit for bit as `band_is_free` was asked
+    // (first the scan's level, then the last profile range that passed): the check below asks
+    // again only where the profile's range there has changed, since the same question has the
+    // same answer.
+    let mut proven: Vec<(f64, f64)> = level
+        .iter()
+        .map(|&l| (LEVELS[l] * r.q_m, LEVELS[l] * r.q_m))
+        .collect();
     // A constriction at the start or the goal: the robot starts (ends) at the narrower level
     // and widens (narrows) as soon (as late) as the map allows.
     // Curvature the robot may spend on a width change.
@@ -308,13 +316,17 @@ pub(super) fn plan_lateral(
         // Check every chunk against the real profile's range there.
         let mut bad = None;
         let ordered = profile.is_ordered();
-        for c in 0..n {
+        for (c, known) in proven.iter_mut().enumerate() {
             let (a, b) = bounds(c);
             let (lo, hi) = profile.range_in(a, b, ordered);
+            if known.0.to_bits() == lo.to_bits() && known.1.to_bits() == hi.to_bits() {
+                continue;
+            }
             if !track.band_is_free(map, a, b, lo, hi, clearance, margin) {
                 bad = Some(c);
                 break;
             }
+            *known = (lo, hi);
         }
         match bad {
             None => {
@@ -369,6 +381,13 @@ pub(super) fn plan_lateral(
 /// Re-spacing moves robots along their tracks, past the stretches [`plan_lateral`] tested
 /// (behind the start, past the goal): tests each re-spaced robot's whole track again with its
 /// final profiles.
+///
+/// A robot with a lateral offset is tested in the chunks of [`plan_lateral`]'s grid
+/// (`p_m + k chunk`, cut at the ends of its track): a chunk that is one of the chunks
+/// [`plan_lateral`] checked against this very profile is the same band test with the same
+/// answer (free), so only the chunks the re-spacing moved the robot onto are tested. A robot on
+/// the reference line ([`check_column`], no inner limit there) is tested chunk by chunk from its
+/// start as before.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn retest_respaced(
     map: &ObstacleMap,
@@ -390,10 +409,31 @@ pub(super) fn retest_respaced(
             p_profiles[i].eval(0.0).0,
             total + p_profiles[i].eval(total).0,
         );
-        let mut a = s0;
         let q_ordered = q_profiles[i].is_ordered();
+        // plan_lateral's grid and the number of its chunks (its `bounds`).
+        let (g0, g1) = (r.p_m, total + r.p_m);
+        let n_lateral = ((g1 - g0) / chunk).ceil().max(1.0) as i64;
+        let on_grid = r.q_m != 0.0;
+        let mut k = ((s0 - g0) / chunk).floor() as i64;
+        let mut a = s0;
         while a < s1 {
-            let b = (a + chunk).min(s1);
+            let b = if on_grid {
+                // The grid point after `a` (rounding may put `a` on or past the next one).
+                while g0 + (k + 1) as f64 * chunk <= a {
+                    k += 1;
+                }
+                (g0 + (k + 1) as f64 * chunk).min(s1)
+            } else {
+                (a + chunk).min(s1)
+            };
+            let checked = on_grid && (0..n_lateral).contains(&k) && {
+                let (ga, gb) = (g0 + k as f64 * chunk, (g0 + (k + 1) as f64 * chunk).min(g1));
+                a.to_bits() == ga.to_bits() && b.to_bits() == gb.to_bits()
+            };
+            if checked {
+                a = b;
+                continue;
+            }
             let (lo, hi) = q_profiles[i].range_in(a, b, q_ordered);
             if !track.band_is_free(map, a, b, lo, hi, r.radius_m + margin, margin) {
                 return Err(if a <= s0 + chunk {
