@@ -63,6 +63,12 @@ pub(super) fn blocked_error(track: &Track, robot: &RobotSpec, s: f64) -> PlanErr
     }
 }
 
+/// Chunks tested at once (at the nominal level, or the reference line) before they are tested
+/// one by one: a band over the union of chunks contains each chunk's band (the same offsets on
+/// a part of the track), so where the union is free every chunk is, by one test instead of
+/// several; only where it is not are the chunks tested one by one, which finds the same levels.
+const BLOCK_CHUNKS: usize = 8;
+
 /// A robot that drives on the reference line: its whole track must be clear.
 pub(super) fn check_column(
     map: &ObstacleMap,
@@ -73,10 +79,22 @@ pub(super) fn check_column(
     s0: f64,
     s1: f64,
 ) -> Result<(), PlanError> {
+    let clearance = r.radius_m + margin;
     let mut s = s0;
+    // The end of the current block of chunks and whether one test proved all of them free.
+    let (mut block_end, mut block_free) = (s0, false);
     while s < s1 {
         let e = (s + chunk).min(s1);
-        if !track.band_is_free(map, s, e, 0.0, 0.0, r.radius_m + margin, 0.0) {
+        if s >= block_end {
+            // The same chunk ends as the walk below computes them.
+            let mut end = e;
+            for _ in 1..BLOCK_CHUNKS {
+                end = (end + chunk).min(s1);
+            }
+            block_end = end;
+            block_free = end > e && track.band_is_free(map, s, end, 0.0, 0.0, clearance, 0.0);
+        }
+        if !block_free && !track.band_is_free(map, s, e, 0.0, 0.0, clearance, 0.0) {
             if s <= s0 {
                 return Err(does_not_fit(track, r, Endpoint::Start, s));
             }
@@ -132,8 +150,20 @@ pub(super) fn plan_lateral(
     let bounds = |c: usize| (s0 + c as f64 * chunk, (s0 + (c + 1) as f64 * chunk).min(s1));
     // Level index allowed in each chunk (0 = nominal).
     let mut level = vec![0usize; n];
+    // The chunks of the current block and whether one test proved all of them free.
+    let (mut block_end, mut block_free) = (0, false);
     for (c, lv) in level.iter_mut().enumerate() {
         let (a, b) = bounds(c);
+        if c >= block_end {
+            let last = (c + BLOCK_CHUNKS).min(n) - 1;
+            block_end = last + 1;
+            block_free = last > c
+                && track.band_is_free(map, a, bounds(last).1, r.q_m, r.q_m, clearance, margin);
+        }
+        if block_free {
+            // Free at the nominal level (0).
+            continue;
+        }
         match LEVELS
             .iter()
             .position(|&f| track.band_is_free(map, a, b, f * r.q_m, f * r.q_m, clearance, margin))

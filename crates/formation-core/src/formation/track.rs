@@ -517,6 +517,54 @@ mod tests {
             remembered > walked / 10,
             "only {remembered} of {walked} bands accepted by a remembered stretch"
         );
+        // A block of chunks accepted by one band over their union (lateral.rs tests blocks of
+        // chunks first): every chunk's own band, with the same offsets, passes the exact test.
+        // On a tangent-continuous path, as the smoothing makes them (the path above has a kink
+        // at its last joint, where a line's offset would start from the arc's normal).
+        let path = ReferencePath::from_pieces(&[
+            Piece::Line(Line {
+                start: Point2::new(2.0, 2.0),
+                end: Point2::new(12.0, 2.0),
+            }),
+            Piece::Arc(Arc {
+                center: Point2::new(12.0, 6.0),
+                radius_m: 4.0,
+                start_angle_rad: -std::f64::consts::FRAC_PI_2,
+                sweep_rad: std::f64::consts::PI,
+            }),
+            Piece::Line(Line {
+                start: Point2::new(12.0, 10.0),
+                end: Point2::new(3.0, 10.0),
+            }),
+        ]);
+        let (mut blocks, mut chunks_free) = (0, 0);
+        for _ in 0..4000 {
+            let track = Track::new(&path);
+            let s_a = -1.0 + rnd() * (track.length() + 2.0);
+            let chunk = 0.05 + rnd() * 0.1;
+            let count = 2 + (rnd() * 8.0) as usize;
+            let q = -0.6 + rnd() * 1.2;
+            let clearance = 0.05 + rnd() * 0.3;
+            let s_b = s_a + count as f64 * chunk;
+            if !track.band_is_free(&map, s_a, s_b, q, q, clearance, 0.1) {
+                continue;
+            }
+            blocks += 1;
+            for k in 0..count {
+                let (a, b) = (s_a + k as f64 * chunk, s_a + (k + 1) as f64 * chunk);
+                let b = b.min(s_b);
+                assert!(
+                    track.band_is_free_exactly(&map, a, b, q, clearance),
+                    "chunk [{a}, {b}] of a free block [{s_a}, {s_b}] is blocked"
+                );
+                assert!(Track::new(&path).band_is_free(&map, a, b, q, q, clearance, 0.1));
+                chunks_free += 1;
+            }
+        }
+        assert!(
+            blocks > 200,
+            "only {blocks} free blocks ({chunks_free} chunks)"
+        );
     }
 
     /// A robot on an arc whose radius is the smoothing's floor `|q| + min_inner` sits on the
