@@ -8,7 +8,7 @@
 //! The primitives are solved by shooting on the deflection, not by closed forms: CC Case 1 (a CC
 //! turn, then the line to the next way-point) finds `delta` where the line from the turn's end
 //! along its exit heading passes through the target (a sign change of the cross product, scanned
-//! on 64 steps of `2 pi` and bisected to `1e-12`); CC CSC (turn, line, turn to the goal pose) does
+//! on 64 steps of `2 pi` and solved on the bracket by regula falsi to full precision); CC CSC (turn, line, turn to the goal pose) does
 //! the same on the first deflection, the second following from the goal heading. Every piece is
 //! tested exactly (clothoids on covering arcs with a proven bound, [`super::Clothoid`]).
 
@@ -110,11 +110,16 @@ pub fn cc_turn(start: Pose, delta_rad: f64, kappa: f64, sigma: f64) -> CcTurn {
 /// The clothoids' displacements of full-curvature CC turns (peak `kappa`) left and right, which
 /// do not depend on the deflection: computed once per primitive instead of at every step of its
 /// shooting (the same calls, so the same values bit for bit).
+#[derive(Debug, Clone, Copy)]
 struct TurnShape {
     kappa: f64,
     sigma: f64,
     /// `[left, right]`: (entry clothoid, exit clothoid) displacements.
     full: [(Vector2<f64>, Vector2<f64>); 2],
+    /// The deflection of the two full clothoids, `kappa^2 / sigma`.
+    d_full: f64,
+    /// `(sin, cos)` of `d_full / 2`.
+    half_sc: (f64, f64),
 }
 
 impl TurnShape {
@@ -126,61 +131,133 @@ impl TurnShape {
                 clothoid_displacement(turn * kappa, -turn * sigma, l),
             )
         });
-        TurnShape { kappa, sigma, full }
+        let d_full = kappa * kappa / sigma;
+        TurnShape {
+            kappa,
+            sigma,
+            full,
+            d_full,
+            half_sc: (0.5 * d_full).sin_cos(),
+        }
     }
 
     /// Displacement of a CC turn of deflection `delta` that starts at the origin heading 0
     /// (cheaper than building it).
     fn displacement(&self, delta: f64) -> Vector2<f64> {
+        self.displacement_sc(delta).0
+    }
+
+    /// [`displacement`](Self::displacement) and `(sin, cos)` of `delta`, with one `sin_cos` call:
+    /// the other angles by the addition formulas from the precomputed half turn of the clothoids.
+    fn displacement_sc(&self, delta: f64) -> (Vector2<f64>, (f64, f64)) {
         let (kappa, sigma) = (self.kappa, self.sigma);
         let turn = delta.signum();
         let d = delta.abs();
         if d == 0.0 {
-            return Vector2::zeros();
+            return (Vector2::zeros(), (0.0, 1.0));
         }
-        let full = d >= kappa * kappa / sigma;
-        let (peak, sweep) = if full {
-            (kappa, d - kappa * kappa / sigma)
-        } else {
-            ((sigma * d).sqrt(), 0.0)
-        };
-        let l = peak / sigma;
-        let (c_in, c_out) = if full {
-            self.full[usize::from(turn < 0.0)]
-        } else {
-            (
-                clothoid_displacement(0.0, turn * sigma, l),
-                clothoid_displacement(turn * peak, -turn * sigma, l),
-            )
-        };
-        let h1 = turn * 0.5 * peak * l;
-        let mut v = c_in;
-        let mut h = h1;
-        if sweep > 0.0 {
-            let r = 1.0 / peak;
-            // Chord of the arc in the frame of its start heading.
-            let chord = Vector2::new(r * sweep.sin(), turn * r * (1.0 - sweep.cos()));
-            v += rotate(chord, h);
-            h += turn * sweep;
+        if d < self.d_full {
+            // Two clothoids, the turn symmetric about the normal line at their joint (heading
+            // `delta / 2`): the exit mirrors the entry there, so the end is `2 (c_in . n) n`.
+            let l = (d / sigma).sqrt();
+            let c_in = entry_displacement(turn, sigma, l, 0.5 * d);
+            let (sn, cs) = (0.5 * delta).sin_cos();
+            let n = Vector2::new(cs, sn);
+            return (
+                2.0 * c_in.dot(&n) * n,
+                (2.0 * sn * cs, (cs - sn) * (cs + sn)),
+            );
         }
-        v + rotate(c_out, h)
+        let sweep = d - self.d_full;
+        let r = 1.0 / kappa;
+        let (c_in, c_out) = self.full[usize::from(turn < 0.0)];
+        // Heading `h1 = turn d_full / 2` after the entry clothoid, `h2 = h1 + turn sweep` after
+        // the arc, `delta = h2 + h1` at the end.
+        let (s1, c1) = (turn * self.half_sc.0, self.half_sc.1);
+        let (ss, cs) = sweep.sin_cos();
+        let (s_sw, c_sw) = (turn * ss, cs);
+        // Chord of the arc in the frame of its start heading, rotated by h1.
+        let (cx, cy) = (r * ss, turn * r * (1.0 - cs));
+        let chord = Vector2::new(c1 * cx - s1 * cy, s1 * cx + c1 * cy);
+        let (s2, c2) = (s1 * c_sw + c1 * s_sw, c1 * c_sw - s1 * s_sw);
+        let out = Vector2::new(c2 * c_out.x - s2 * c_out.y, s2 * c_out.x + c2 * c_out.y);
+        (c_in + chord + out, (s2 * c1 + c2 * s1, c2 * c1 - s2 * s1))
     }
 }
 
-/// Bisects `g` on `[a, b]` where it changes sign.
-fn bisect(mut a: f64, mut b: f64, g: impl Fn(f64) -> f64) -> f64 {
-    let mut ga = g(a);
-    for _ in 0..60 {
-        let m = 0.5 * (a + b);
-        let gm = g(m);
-        if (gm < 0.0) == (ga < 0.0) {
-            a = m;
-            ga = gm;
+/// The displacement of a clothoid from curvature 0 at sharpness `turn * sigma` over length `l`
+/// whose heading turns by `a = sigma l^2 / 2`: `l integral_0^1 (cos, turn sin)(a t^2) dt`, by the
+/// power series `sum (-1)^k a^(2k) / ((2k)! (4k + 1))` (and the sine's) where `a <= 1` (terms
+/// below `1e-18` after 20, no cancellation), else by the quadrature.
+fn entry_displacement(turn: f64, sigma: f64, l: f64, a: f64) -> Vector2<f64> {
+    if a > 1.0 {
+        return clothoid_displacement(0.0, turn * sigma, l);
+    }
+    let (mut c, mut s) = (0.0, 0.0);
+    let mut term = 1.0; // a^k / k!
+    for k in 0..24u32 {
+        let contribution = term / f64::from(2 * k + 1);
+        let sign = if (k / 2) % 2 == 0 { 1.0 } else { -1.0 };
+        if k % 2 == 0 {
+            c += sign * contribution;
         } else {
-            b = m;
+            s += sign * contribution;
         }
-        if (b - a).abs() < 1e-13 {
+        term *= a / f64::from(k + 1);
+        if term < 1e-18 {
             break;
+        }
+    }
+    Vector2::new(l * c, turn * l * s)
+}
+
+/// A root of `g` on the bracket `[a, b]` where `g(a) = ga` and `g(b) = gb` differ in sign, by
+/// regula falsi with the Illinois modification (superlinear: about 6 to 10 evaluations from a
+/// scan step to full precision, where bisection to `1e-13` took about 40). A step that leaves the
+/// bracket, or an end kept three times (slow one-sided convergence), falls back to bisection;
+/// the bracket always holds a sign change, so the result is within the last bracket's width.
+fn solve_bracketed(
+    mut a: f64,
+    mut b: f64,
+    mut ga: f64,
+    mut gb: f64,
+    g: impl Fn(f64) -> f64,
+) -> f64 {
+    let mut x_prev = f64::NAN;
+    // -1: the last update moved `b`; +1: it moved `a`; the count of repeats of that side.
+    let (mut side, mut repeats) = (0i32, 0u32);
+    for _ in 0..100 {
+        let (lo, hi) = if a < b { (a, b) } else { (b, a) };
+        let mut x = (a * gb - b * ga) / (gb - ga);
+        if !(x > lo && x < hi) || repeats >= 3 {
+            x = 0.5 * (a + b);
+            repeats = 0;
+        }
+        let gx = g(x);
+        if gx == 0.0 || (x - x_prev).abs() <= 1e-15 * x.abs().max(1.0) || hi - lo < 1e-15 {
+            return x;
+        }
+        x_prev = x;
+        if (gx < 0.0) == (gb < 0.0) {
+            b = x;
+            gb = gx;
+            if side == -1 {
+                ga *= 0.5;
+                repeats += 1;
+            } else {
+                repeats = 0;
+            }
+            side = -1;
+        } else {
+            a = x;
+            ga = gx;
+            if side == 1 {
+                gb *= 0.5;
+                repeats += 1;
+            } else {
+                repeats = 0;
+            }
+            side = 1;
         }
     }
     0.5 * (a + b)
@@ -188,24 +265,22 @@ fn bisect(mut a: f64, mut b: f64, g: impl Fn(f64) -> f64) -> f64 {
 
 const SCAN_STEPS: usize = 64;
 
+/// Radii whose turn shapes [`smooth_waypoints_cc`] keeps (`0.8^32` is below any useful floor).
+const SHAPE_CACHE: usize = 32;
+
 fn cross(a: Vector2<f64>, b: Vector2<f64>) -> f64 {
     a.x * b.y - a.y * b.x
 }
 
 /// The deflection of the CC Case 1 from `start` to `target` turning `turn` (+1 left, -1 right):
 /// the smallest `|delta|` whose exit line passes through the target ahead.
-fn cc_case1_delta(
-    start: Pose,
-    target: Point2<f64>,
-    turn: f64,
-    kappa: f64,
-    sigma: f64,
-) -> Option<f64> {
-    let shape = TurnShape::new(kappa, sigma);
+fn cc_case1_delta(start: Pose, target: Point2<f64>, turn: f64, shape: &TurnShape) -> Option<f64> {
+    let (sn0, cs0) = start.heading_rad.sin_cos();
     let eval = |delta: f64| {
-        let h = start.heading_rad + delta;
-        let e = start.position + rotate(shape.displacement(delta), start.heading_rad);
-        let u = Vector2::new(h.cos(), h.sin());
+        let (v, (sd, cd)) = shape.displacement_sc(delta);
+        let e = start.position + Vector2::new(cs0 * v.x - sn0 * v.y, sn0 * v.x + cs0 * v.y);
+        // The exit heading `start + delta`.
+        let u = Vector2::new(cs0 * cd - sn0 * sd, sn0 * cd + cs0 * sd);
         let w = target - e;
         (cross(u, w), u.dot(&w), w.norm())
     };
@@ -214,18 +289,37 @@ fn cc_case1_delta(
         return Some(0.0);
     }
     let step = turn * TAU / SCAN_STEPS as f64;
+    // Past the two full clothoids a change of the deflection by `x` turns the rest of the turn
+    // about the arc's centre: the end moves by at most `|x| rho` (`rho = r + l` bounds its
+    // distance from the centre) and the exit direction by `|x|`, so `g = u x w` changes by at
+    // most `|x| (|w| + rho (1 + |x|))`. Scan points closer than `|g|` over that keep the sign of
+    // `g` and are skipped: the sign changes found, and so the roots, are the full scan's.
+    let rho = 1.0 / shape.kappa + shape.kappa / shape.sigma;
     let mut prev = g0;
-    for j in 1..=SCAN_STEPS {
+    let mut prev_delta = 0.0;
+    let mut j = 1;
+    while j <= SCAN_STEPS {
         let delta = step * j as f64;
-        let (g, _, _) = eval(delta);
+        let (g, _, wn) = eval(delta);
         if (g < 0.0) != (prev < 0.0) {
-            let root = bisect(delta - step, delta, |x| eval(x).0);
+            let root = solve_bracketed(prev_delta, delta, prev, g, |x| eval(x).0);
             let (gr, dot, n) = eval(root);
             if dot > 0.0 && gr.abs() <= 1e-9 * n.max(1.0) {
                 return Some(root);
             }
         }
         prev = g;
+        prev_delta = delta;
+        j += 1;
+        if delta.abs() >= shape.d_full {
+            let lipschitz = wn + rho * (1.0 + TAU);
+            // A relative margin for the rounding of `g` and the bound.
+            let reach = g.abs() / lipschitz * (1.0 - 1e-6) - 1e-12;
+            let skip = (reach / step.abs()).floor();
+            if skip >= 1.0 {
+                j += (skip as usize).min(SCAN_STEPS);
+            }
+        }
     }
     None
 }
@@ -238,9 +332,19 @@ pub fn cc_case1(
     kappa: f64,
     sigma: f64,
 ) -> Option<(CcTurn, Line)> {
+    cc_case1_with(start, target, left, &TurnShape::new(kappa, sigma))
+}
+
+/// [`cc_case1`] with the turn's full-curvature clothoids computed already.
+fn cc_case1_with(
+    start: Pose,
+    target: Point2<f64>,
+    left: bool,
+    shape: &TurnShape,
+) -> Option<(CcTurn, Line)> {
     let turn = if left { 1.0 } else { -1.0 };
-    let delta = cc_case1_delta(start, target, turn, kappa, sigma)?;
-    let t = cc_turn(start, delta, kappa, sigma);
+    let delta = cc_case1_delta(start, target, turn, shape)?;
+    let t = cc_turn(start, delta, shape.kappa, shape.sigma);
     Some((
         t,
         Line {
@@ -270,12 +374,17 @@ impl CcCsc {
 
 /// CC CSC from `start` to `goal` with turn directions `(first, second)` (+1 left, -1 right).
 pub fn cc_csc(start: Pose, goal: Pose, turns: (f64, f64), kappa: f64, sigma: f64) -> Option<CcCsc> {
+    cc_csc_with(start, goal, turns, &TurnShape::new(kappa, sigma))
+}
+
+/// [`cc_csc`] with the turns' full-curvature clothoids computed already.
+fn cc_csc_with(start: Pose, goal: Pose, turns: (f64, f64), shape: &TurnShape) -> Option<CcCsc> {
+    let (kappa, sigma) = (shape.kappa, shape.sigma);
     let total = goal.heading_rad - start.heading_rad;
     let second_of = |d1: f64| {
         let m = mod_2pi(turns.1 * (total - d1));
         turns.1 * m
     };
-    let shape = TurnShape::new(kappa, sigma);
     let eval = |d1: f64| {
         let d2 = second_of(d1);
         let h = start.heading_rad + d1;
@@ -296,7 +405,7 @@ pub fn cc_csc(start: Pose, goal: Pose, turns: (f64, f64), kappa: f64, sigma: f64
             let d1 = step * j as f64;
             let (g, _, _) = eval(d1);
             if (g < 0.0) != (prev < 0.0) {
-                let r = bisect(d1 - step, d1, |x| eval(x).0);
+                let r = solve_bracketed(d1 - step, d1, prev, g, |x| eval(x).0);
                 let (gr, dot, n) = eval(r);
                 if dot >= 0.0 && gr.abs() <= 1e-9 * n.max(1.0) {
                     root = Some(r);
@@ -398,6 +507,9 @@ pub fn smooth_waypoints_cc(
         ..SmoothStats::default()
     };
     let n = waypoints.len();
+    // The turn shapes of the radii tried, by reduction count: the radius sequence is the same at
+    // every pair, so each is computed once per call (the same values as computed afresh).
+    let mut shapes: [Option<TurnShape>; SHAPE_CACHE] = [None; SHAPE_CACHE];
     let mut pose = Pose {
         position: waypoints[0],
         heading_rad: start_heading_rad,
@@ -407,11 +519,20 @@ pub fn smooth_waypoints_cc(
         let to_goal_pose = (i == n - 2).then_some(goal_heading_rad).flatten();
         let mut r = opts.turning_radius_m;
         let mut long_way_fallback: Option<((CcTurn, Line), f64)> = None;
+        let mut reductions = 0usize;
         loop {
-            let kappa = 1.0 / r;
-            // The turn scales with the radius: a smaller radius with the same sharpness would
-            // still need long clothoids.
-            let sigma = sigma * (opts.turning_radius_m / r).powi(2);
+            let shape = {
+                let make = || {
+                    let kappa = 1.0 / r;
+                    // The turn scales with the radius: a smaller radius with the same sharpness
+                    // would still need long clothoids.
+                    TurnShape::new(kappa, sigma * (opts.turning_radius_m / r).powi(2))
+                };
+                match shapes.get_mut(reductions) {
+                    Some(slot) => *slot.get_or_insert_with(make),
+                    None => make(),
+                }
+            };
             let found = match to_goal_pose {
                 Some(h) => {
                     let goal = Pose {
@@ -420,7 +541,7 @@ pub fn smooth_waypoints_cc(
                     };
                     let mut best: Option<CcCsc> = None;
                     for turns in [(1.0, 1.0), (-1.0, -1.0), (1.0, -1.0), (-1.0, 1.0)] {
-                        if let Some(p) = cc_csc(pose, goal, turns, kappa, sigma) {
+                        if let Some(p) = cc_csc_with(pose, goal, turns, &shape) {
                             stats.piece_tests += 1;
                             let free = turn_is_free(&p.first, map, opts.clearance_m)
                                 && Piece::Line(p.line).is_free(map, opts.clearance_m)
@@ -440,7 +561,7 @@ pub fn smooth_waypoints_cc(
                 None => {
                     let mut best: Option<(CcTurn, Line, bool)> = None;
                     for left in [true, false] {
-                        if let Some((t, l)) = cc_case1(pose, target, left, kappa, sigma) {
+                        if let Some((t, l)) = cc_case1_with(pose, target, left, &shape) {
                             stats.piece_tests += 1;
                             let len = t.length_m + (l.end - l.start).norm();
                             let free = turn_is_free(&t, map, opts.clearance_m)
@@ -512,8 +633,133 @@ pub fn smooth_waypoints_cc(
             }
             r = (r * opts.radius_reduction).max(opts.min_turning_radius_m);
             stats.radius_reductions += 1;
+            reductions += 1;
         }
         stats.pairs += 1;
     }
     Ok((stats, pose.heading_rad))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The shooting's closed-form end of a turn (series and mirror for two clothoids, cached
+    /// clothoids and arc chord otherwise) against the built turn's end by quadrature.
+    #[test]
+    fn turn_displacement_matches_the_built_turn() {
+        let mut next = crate::test_rng::xorshift(0xc10_7401d);
+        let mut uniform = || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        for _ in 0..2000 {
+            let kappa = 0.2 + 3.0 * uniform();
+            let sigma = 0.05 + 4.0 * uniform();
+            let delta = (uniform() * 2.0 - 1.0) * TAU;
+            let shape = TurnShape::new(kappa, sigma);
+            let (v, (sd, cd)) = shape.displacement_sc(delta);
+            assert!((sd - delta.sin()).abs() < 1e-14 && (cd - delta.cos()).abs() < 1e-14);
+            let built = cc_turn(Pose::new(0.0, 0.0, 0.0), delta, kappa, sigma)
+                .end
+                .position;
+            let scale = 1.0 + v.norm();
+            assert!(
+                (built.coords - v).norm() < 1e-12 * scale,
+                "kappa {kappa} sigma {sigma} delta {delta}: {v} vs {built}"
+            );
+        }
+    }
+
+    /// The scan with its skips and the bracketed solver against the plain scan of all 64 steps
+    /// with bisection (the earlier code): the same deflection, or none, for random targets near
+    /// and far, with the turn's exit line through the target.
+    #[test]
+    fn case1_deflection_matches_the_full_scan_with_bisection() {
+        let mut next = crate::test_rng::xorshift(0x5ca_1e5);
+        let mut uniform = || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        let (mut found, mut none) = (0, 0);
+        for _ in 0..3000 {
+            let kappa = 0.3 + 2.0 * uniform();
+            let sigma = kappa * kappa * (0.2 + 3.0 * uniform());
+            let start = Pose::new(0.0, 0.0, (uniform() * 2.0 - 1.0) * PI);
+            let reach = [0.5, 3.0, 30.0][(uniform() * 3.0) as usize % 3];
+            let target = Point2::new(
+                (uniform() * 2.0 - 1.0) * reach,
+                (uniform() * 2.0 - 1.0) * reach,
+            );
+            let turn = if uniform() < 0.5 { 1.0 } else { -1.0 };
+            let shape = TurnShape::new(kappa, sigma);
+            let eval = |delta: f64| {
+                let h = start.heading_rad + delta;
+                let e = start.position + rotate(shape.displacement(delta), start.heading_rad);
+                let u = Vector2::new(h.cos(), h.sin());
+                let w = target - e;
+                (cross(u, w), u.dot(&w), w.norm())
+            };
+            let bisect = |mut a: f64, mut b: f64| {
+                let ga = eval(a).0;
+                for _ in 0..200 {
+                    let m = 0.5 * (a + b);
+                    if (eval(m).0 < 0.0) == (ga < 0.0) {
+                        a = m;
+                    } else {
+                        b = m;
+                    }
+                }
+                0.5 * (a + b)
+            };
+            let step = turn * TAU / SCAN_STEPS as f64;
+            let mut reference = None;
+            let (g0, dot0, n0) = eval(0.0);
+            if g0.abs() <= 1e-12 * n0.max(1.0) && dot0 > 0.0 {
+                reference = Some(0.0);
+            } else {
+                for j in 1..=SCAN_STEPS {
+                    let (d0, d1) = (step * (j - 1) as f64, step * j as f64);
+                    if (eval(d0).0 < 0.0) != (eval(d1).0 < 0.0) {
+                        let root = bisect(d0, d1);
+                        let (gr, dot, n) = eval(root);
+                        if dot > 0.0 && gr.abs() <= 1e-9 * n.max(1.0) {
+                            reference = Some(root);
+                            break;
+                        }
+                    }
+                }
+            }
+            let got = cc_case1_delta(start, target, turn, &shape);
+            match (got, reference) {
+                (Some(a), Some(b)) => {
+                    assert!(
+                        (a - b).abs() < 1e-9,
+                        "{start:?} {target} {turn}: {a} vs {b}"
+                    );
+                    let t = cc_turn(start, a, kappa, sigma);
+                    let (u, w) = (t.end.direction(), target - t.end.position);
+                    assert!(cross(u, w).abs() < 1e-9 * (1.0 + w.norm()) && u.dot(&w) > 0.0);
+                    found += 1;
+                }
+                (None, None) => none += 1,
+                other => panic!("{start:?} {target} {turn} kappa {kappa} sigma {sigma}: {other:?}"),
+            }
+        }
+        assert!(found > 2000 && none > 10, "found {found}, none {none}");
+    }
+
+    /// Regula falsi with the Illinois step finds known roots to full precision, also of a flat
+    /// function where plain regula falsi stalls on one side.
+    #[test]
+    fn bracketed_solver_finds_known_roots() {
+        let f = |x: f64| x.cos() - x;
+        let root = 0.739_085_133_215_160_6;
+        let x = solve_bracketed(0.0, 1.0, f(0.0), f(1.0), f);
+        assert!((x - root).abs() < 1e-15, "{x}");
+        // Reversed bracket, the other sign convention.
+        let x = solve_bracketed(1.0, 0.0, -f(1.0), -f(0.0), |x| -f(x));
+        assert!((x - root).abs() < 1e-15, "{x}");
+        let g = |x: f64| x.powi(9) - 1e-9;
+        let x = solve_bracketed(-0.5, 1.0, g(-0.5), g(1.0), g);
+        assert!((x - 0.1).abs() < 1e-12, "{x}");
+        // A step discontinuity: the sign change is found, as bisection would.
+        let h = |x: f64| if x < 0.3 { -1.0 } else { 1.0 };
+        let x = solve_bracketed(0.0, 1.0, -1.0, 1.0, h);
+        assert!((x - 0.3).abs() < 1e-12, "{x}");
+    }
 }
