@@ -225,14 +225,22 @@ impl Clothoid {
         }
         let l = self.length_m / n as f64;
         let dev = sigma * l * l * l / 12.0 + q_m.abs() * sigma * l * l / 8.0 + 1e-9;
+        // Each sub-piece's start from the previous one's: the quadrature covers `l` per step, not
+        // the whole length up to it (rounding differences are inside the `1e-9` allowance).
+        let mut p = self.start;
+        let mut sc = p.heading_rad.sin_cos();
         for j in 0..n {
-            let p = self.pose_at(j as f64 * l);
+            if j > 0 {
+                let s_prev = (j - 1) as f64 * l;
+                p = self.pose_from(s_prev, p.position, sc, j as f64 * l);
+                sc = p.heading_rad.sin_cos();
+            }
             let k = self.curvature_at((j as f64 + 0.5) * l);
-            let normal = Vector2::new(-p.heading_rad.sin(), p.heading_rad.cos());
+            let normal = Vector2::new(-sc.0, sc.1);
             let free = if k.abs() * l < 1e-9 {
                 // Straight to rounding: the segment, with the heading change's deviation added.
                 let a = p.position + q_m * normal;
-                let b = a + l * Vector2::new(p.heading_rad.cos(), p.heading_rad.sin());
+                let b = a + l * Vector2::new(sc.1, sc.0);
                 let extra = (k.abs() + sigma * l) * l * (l + q_m.abs());
                 map.segment_is_free(a, b, clearance_m + dev + extra)
             } else {
