@@ -4,8 +4,8 @@
 //!   once for a map so it never allocates while searching. Order: smaller `f`, then smaller `h`,
 //!   then smaller `seq` (the order of insertion or last improvement), so ties break the same way
 //!   every run.
-//! - [`QuadHeap`]: a 4-ary min-heap of `u128` keys for the jump search (keys are unique there,
-//!   so the order is total and the same every run).
+//! - [`QuadHeap`]: a 4-ary min-heap of `u128` keys for the jump search and the subgoal-graph
+//!   query (keys are unique there, so the order is total and the same every run).
 
 const NOT_IN_HEAP: u32 = u32::MAX;
 
@@ -164,6 +164,48 @@ impl QuadHeap {
         self.keys.clear();
     }
 
+    /// Keys held.
+    pub fn len(&self) -> usize {
+        self.keys.len()
+    }
+
+    /// Room for at least `additional` more keys (grows only if needed).
+    pub fn reserve(&mut self, additional: usize) {
+        self.keys.reserve(additional);
+    }
+
+    /// Keeps only the keys `keep` accepts, in place, then restores the heap order bottom-up
+    /// (Floyd: linear in the keys kept).
+    pub fn retain(&mut self, keep: impl FnMut(&u128) -> bool) {
+        self.keys.retain(keep);
+        let n = self.keys.len();
+        if n < 2 {
+            return;
+        }
+        for i in (0..=(n - 2) / 4).rev() {
+            let key = self.keys[i];
+            let mut at = i;
+            loop {
+                let first = 4 * at + 1;
+                if first >= n {
+                    break;
+                }
+                let mut c = first;
+                for j in first + 1..(first + 4).min(n) {
+                    if self.keys[j] < self.keys[c] {
+                        c = j;
+                    }
+                }
+                if self.keys[c] >= key {
+                    break;
+                }
+                self.keys[at] = self.keys[c];
+                at = c;
+            }
+            self.keys[at] = key;
+        }
+    }
+
     /// Adds `key`.
     #[inline]
     pub fn push(&mut self, key: u128) {
@@ -262,6 +304,31 @@ mod tests {
             }
             assert_eq!(heap.pop(), None);
             assert!(popped > 1000);
+        }
+    }
+
+    /// `retain` against a filtered, sorted oracle: the kept keys pop in order, the others never.
+    #[test]
+    fn quad_heap_retain_keeps_order() {
+        let mut next = crate::test_rng::xorshift(0x51);
+        let mut heap = QuadHeap::with_capacity(8);
+        for round in 0..40 {
+            heap.clear();
+            let mut oracle: Vec<u128> = Vec::new();
+            for _ in 0..(round * 37 % 500) {
+                let key = (next() % 1000) as u128;
+                heap.push(key);
+                oracle.push(key);
+            }
+            let modulus = 2 + round as u128 % 5;
+            heap.retain(|k| k % modulus != 0);
+            oracle.retain(|k| k % modulus != 0);
+            assert_eq!(heap.len(), oracle.len());
+            oracle.sort_unstable();
+            for want in oracle {
+                assert_eq!(heap.pop(), Some(want), "round {round}");
+            }
+            assert_eq!(heap.pop(), None);
         }
     }
 

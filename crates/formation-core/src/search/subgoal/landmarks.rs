@@ -1,13 +1,14 @@
 //! Landmark (differential) heuristics on the subgoal graph (ALT: Goldberg and Harrelson 2005):
-//! graph distances from a few far-apart subgoals, stored as `f32`, give lower bounds on the
-//! distance to the goal through the triangle inequality.
+//! graph distances from a few far-apart subgoals, stored as `u16` multiples of a per-graph
+//! quantum (half the bytes of `f32`, so twice the landmarks in the same memory), give lower
+//! bounds on the distance to the goal through the triangle inequality.
 //!
 //! For a landmark `L` and a goal `t`, `lo <= d(L, t) <= hi` with `lo = max(d(L, c) - oct(c, t))`
 //! and `hi = min(d(L, c) + oct(c, t))` over the subgoals `c` direct-h-reachable from `t` (their
 //! grid distance to `t` is the octile distance). Then `d(v, t) >= lo - d(L, v)` and
 //! `d(v, t) >= d(L, v) - hi`. Graph distances are grid distances (the subgoal graph keeps them),
-//! so the bounds are admissible; stored in `f32`, each term is lowered by a margin that covers
-//! the rounding, and the query re-opens a closed subgoal when it finds a shorter way to it, so
+//! so the bounds are admissible; stored rounded to the quantum, each term is lowered by a margin
+//! that covers the rounding (one quantum), and the query re-opens a closed subgoal when it finds a shorter way to it, so
 //! the search stays optimal although the rounded bounds are not exactly consistent.
 
 use std::cmp::Ordering;
@@ -16,13 +17,19 @@ use std::collections::BinaryHeap;
 /// Most landmarks a graph keeps.
 pub(super) const MAX_LANDMARKS: usize = 8;
 
+/// The stored value of a subgoal a landmark does not reach.
+pub(super) const UNREACHED: u16 = u16::MAX;
+
 #[derive(Debug, Clone, Default)]
 pub(super) struct Landmarks {
     /// Landmarks per subgoal.
     pub count: usize,
-    /// `dist[v * count + l]`: graph distance from landmark `l` to subgoal `v` (infinite when not
-    /// connected).
-    pub dist: Vec<f32>,
+    /// `dist[v * count + l]`: graph distance from landmark `l` to subgoal `v` in quanta, rounded
+    /// to nearest ([`UNREACHED`] when not connected). Moved into the graph's per-subgoal records
+    /// once built (then empty).
+    pub dist: Vec<u16>,
+    /// The length of one unit of `dist`.
+    pub quantum: f64,
     /// What each bound is lowered by: at least twice the largest rounding error of a distance.
     pub margin: f64,
 }
@@ -60,7 +67,7 @@ impl Landmarks {
         let mut dist = vec![0.0f64; n];
         let mut nearest = vec![f64::INFINITY; n];
         let mut heap = BinaryHeap::new();
-        let mut out = vec![0.0f32; n * count];
+        let mut exact = vec![0.0f64; n * count];
         // Dijkstra from `source`: the distance of every subgoal (infinite if unreached).
         let run = |source: u32, dist: &mut [f64], heap: &mut BinaryHeap<Item>| {
             dist.fill(f64::INFINITY);
@@ -96,7 +103,7 @@ impl Landmarks {
         for l in 0..count {
             run(next, &mut dist, &mut heap);
             for v in 0..n {
-                out[v * count + l] = dist[v] as f32;
+                exact[v * count + l] = dist[v];
                 if dist[v].is_finite() {
                     largest = largest.max(dist[v]);
                     nearest[v] = nearest[v].min(dist[v]);
@@ -104,17 +111,43 @@ impl Landmarks {
             }
             next = farthest(&nearest);
         }
+        let quantum = if largest > 0.0 {
+            largest / f64::from(UNREACHED - 1)
+        } else {
+            1.0
+        };
+        let dist = exact
+            .iter()
+            .map(|&d| {
+                if d.is_finite() {
+                    ((d / quantum).round() as u16).min(UNREACHED - 1)
+                } else {
+                    UNREACHED
+                }
+            })
+            .collect();
         Landmarks {
             count,
-            dist: out,
-            // f32 rounds to nearest: an error of at most 2^-24 of the value; two values meet in
-            // each bound, and a little more covers the f64 arithmetic.
-            margin: 4.0 * largest * f64::from(f32::EPSILON) + 1e-9,
+            dist,
+            quantum,
+            // Rounding to nearest errs by at most half a quantum; two values meet in each bound,
+            // and a little more covers the f64 arithmetic.
+            margin: 1.001 * quantum + 1e-9,
         }
     }
 
     pub fn bytes(&self) -> usize {
-        self.dist.capacity() * 4
+        self.dist.capacity() * 2
+    }
+
+    /// The distance a stored value stands for (infinite for [`UNREACHED`]).
+    #[inline]
+    pub fn decode(&self, q: u16) -> f64 {
+        if q == UNREACHED {
+            f64::INFINITY
+        } else {
+            f64::from(q) * self.quantum
+        }
     }
 }
 

@@ -20,7 +20,7 @@
 //!
 //! Memory: 3.5 bits per cell (subgoal bit set and its rank, stop bits by rows and by columns)
 //! plus 4 bytes per subgoal (its column and row, packed), 4 per subgoal and per directed edge (CSR) and
-//! 4 per subgoal and landmark in the graph; 20 bytes per subgoal in the query state. Landmarks are
+//! 2 per subgoal and landmark in the graph; 20 bytes per subgoal in the query state. Landmarks are
 //! added only while the whole (index, graph, query state) stays within 15 bytes per cell.
 
 mod landmarks;
@@ -68,9 +68,13 @@ pub struct SubgoalGraph {
     bits: Vec<u64>,
     /// Subgoals in the words before each word: a subgoal's id is its rank in row-major order.
     rank: Vec<u32>,
-    /// Column and row of each subgoal packed as `y << x_bits | x` (no division on the hot path;
-    /// `x_bits + y_bits <= 28` as a map has at most 2^26 cells).
+    /// One record of `stride` words per subgoal, so a relaxation loads one place: its column
+    /// and row packed as `y << x_bits | x` (no division on the hot path; `x_bits + y_bits <= 28`
+    /// as a map has at most 2^26 cells), then its distances from the landmarks, two `u16` per
+    /// word (`landmarks` module).
     xy: Vec<u32>,
+    /// Words per record: 1 + half the landmark count, rounded up.
+    stride: usize,
     x_bits: u32,
     /// Edges of subgoal `i`: `targets[offsets[i]..offsets[i + 1]]`.
     offsets: Vec<u32>,
@@ -133,6 +137,7 @@ impl SubgoalGraph {
             bits,
             rank,
             xy,
+            stride: 1,
             x_bits,
             offsets: Vec::new(),
             targets: Vec::new(),
@@ -144,7 +149,7 @@ impl SubgoalGraph {
         {
             let g = &graph;
             let stops = g.stops(index, None);
-            for u in 0..g.xy.len() as u32 {
+            for u in 0..g.subgoal_count() as u32 {
                 let s = g.coords(u);
                 stops.direct_h_reachable(s, &mut |v| {
                     if v != u {
@@ -156,7 +161,7 @@ impl SubgoalGraph {
         }
         pairs.sort_unstable();
         pairs.dedup();
-        let n = graph.xy.len();
+        let n = graph.subgoal_count();
         let mut offsets = Vec::with_capacity(n + 1);
         let mut targets = Vec::with_capacity(pairs.len());
         let mut at = 0;
@@ -174,6 +179,7 @@ impl SubgoalGraph {
         graph.prune_redundant_edges();
         graph.xy.shrink_to_fit();
         graph.landmarks = graph.landmarks_within_budget(index, landmarks);
+        graph.interleave_landmarks();
         let stats = PrepareStats {
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
             bytes: graph.bytes(),
@@ -196,7 +202,7 @@ impl SubgoalGraph {
         let mut alive = vec![true; self.targets.len()];
         let list =
             |u: u32| self.offsets[u as usize] as usize..self.offsets[u as usize + 1] as usize;
-        for u in 0..self.xy.len() as u32 {
+        for u in 0..self.subgoal_count() as u32 {
             for e in list(u) {
                 let v = self.targets[e];
                 if v < u || !alive[e] {
@@ -233,7 +239,7 @@ impl SubgoalGraph {
         }
         let mut offsets = Vec::with_capacity(self.offsets.len());
         let mut targets = Vec::with_capacity(alive.iter().filter(|&&a| a).count());
-        for u in 0..self.xy.len() as u32 {
+        for u in 0..self.subgoal_count() as u32 {
             offsets.push(targets.len() as u32);
             for e in list(u) {
                 if alive[e] {
@@ -249,17 +255,46 @@ impl SubgoalGraph {
     /// As many landmarks (up to 8) as fit the budget of [`BYTES_PER_CELL_BUDGET`] with the index,
     /// the graph and the query state ([`SubgoalState::bytes_for`]).
     fn landmarks_within_budget(&self, index: &SearchIndex, forced: Option<usize>) -> Landmarks {
-        let n = self.xy.len();
+        let n = self.subgoal_count();
         let cells = (index.width * index.height) as f64;
         let used = index.bytes() + self.bytes() + SubgoalState::bytes_for(n);
         let room = BYTES_PER_CELL_BUDGET * cells - used as f64;
         let count = match forced {
             Some(count) => count,
             None if n == 0 || room <= 0.0 => 0,
-            None => (room / (4.0 * n as f64)) as usize,
+            None => (room / (2.0 * n as f64)) as usize,
         };
         let cost = |u: u32, v: u32| octile(self.coords(u), self.coords(v));
         Landmarks::build(n, count, &self.offsets, &self.targets, &cost)
+    }
+
+    /// Moves the landmark distances into the subgoal records (beside the coordinates), so the
+    /// query finds both in one cache line.
+    fn interleave_landmarks(&mut self) {
+        let count = self.landmarks.count;
+        if count == 0 {
+            return;
+        }
+        let n = self.subgoal_count();
+        let stride = 1 + count.div_ceil(2);
+        let mut records = Vec::with_capacity(n * stride);
+        for v in 0..n {
+            records.push(self.xy[v]);
+            let row = &self.landmarks.dist[v * count..][..count];
+            records.extend(
+                row.chunks(2)
+                    .map(|p| u32::from(p[0]) | u32::from(*p.get(1).unwrap_or(&0)) << 16),
+            );
+        }
+        self.xy = records;
+        self.stride = stride;
+        self.landmarks.dist = Vec::new();
+    }
+
+    /// Subgoal `id`'s record: its packed coordinates, then its landmark distances, two per word.
+    #[inline]
+    pub(super) fn record(&self, id: u32) -> &[u32] {
+        &self.xy[id as usize * self.stride..][..self.stride]
     }
 
     /// Number of landmarks of the query's heuristic.
@@ -279,12 +314,12 @@ impl SubgoalGraph {
 
     /// Number of subgoals.
     pub fn subgoal_count(&self) -> usize {
-        self.xy.len()
+        self.xy.len() / self.stride
     }
 
     /// Directed edges per subgoal (0 without subgoals).
     pub fn average_degree(&self) -> f64 {
-        self.targets.len() as f64 / self.xy.len().max(1) as f64
+        self.targets.len() as f64 / self.subgoal_count().max(1) as f64
     }
 
     /// Number of directed edges (twice the undirected ones).
@@ -331,7 +366,12 @@ impl SubgoalGraph {
 
     #[inline]
     pub(super) fn coords(&self, id: u32) -> (i64, i64) {
-        let c = self.xy[id as usize];
+        self.unpack(self.xy[id as usize * self.stride])
+    }
+
+    /// Column and row of a packed coordinate word.
+    #[inline]
+    pub(super) fn unpack(&self, c: u32) -> (i64, i64) {
         (
             (c & ((1 << self.x_bits) - 1)) as i64,
             (c >> self.x_bits) as i64,

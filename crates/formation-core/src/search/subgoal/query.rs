@@ -5,39 +5,22 @@
 use super::landmarks::MAX_LANDMARKS;
 use super::sweep::legal;
 use super::{octile, SubgoalGraph};
+use crate::search::heap::QuadHeap;
 use crate::search::index::SearchIndex;
-use std::cmp::Ordering;
-use std::collections::BinaryHeap;
 
-/// An open-list entry, 16 bytes: smallest `f` first, then largest `g` (only a tie-break), then
-/// smallest node. No stale check beyond "closed" is needed: with a consistent heuristic an
-/// improved entry always pops before the old one.
-#[derive(Debug, Clone, Copy)]
-struct Open {
-    f: f64,
-    g: f32,
-    node: u32,
+/// An open-list key, 16 bytes, in the order the queue pops: smallest `f` first, then largest
+/// `g` (only a tie-break), then smallest node. `f >= 0` and `g >= 0`, so their IEEE bits order
+/// as the values do. No stale check beyond "closed" and the `g` is needed: with a consistent
+/// heuristic an improved entry always pops before the old one.
+#[inline]
+fn open_key(f: f64, g: f32, node: u32) -> u128 {
+    u128::from(f.to_bits()) << 64 | u128::from(!g.to_bits()) << 32 | u128::from(node)
 }
 
-impl PartialEq for Open {
-    fn eq(&self, other: &Self) -> bool {
-        self.cmp(other) == Ordering::Equal
-    }
-}
-impl Eq for Open {}
-impl PartialOrd for Open {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Open {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other
-            .f
-            .total_cmp(&self.f)
-            .then(self.g.total_cmp(&other.g))
-            .then(other.node.cmp(&self.node))
-    }
+/// The `g` and node of an open-list key.
+#[inline]
+fn open_entry(key: u128) -> (f32, u32) {
+    (f32::from_bits(!((key >> 32) as u32)), key as u32)
 }
 
 /// Outcome of one graph search.
@@ -58,7 +41,7 @@ pub(crate) struct SubgoalState {
     /// Per subgoal (and the start and the goal, last), in one place: one cache line per visit.
     slots: Vec<Slot>,
     generation: u32,
-    open: BinaryHeap<Open>,
+    open: QuadHeap,
     start_edges: Vec<u32>,
     nodes: Vec<u32>,
     /// Per landmark, the bounds on its distance to the goal (see the `landmarks` module).
@@ -83,7 +66,7 @@ impl SubgoalState {
     /// The bytes [`SubgoalState::ensure`] allocates for a graph of `subgoals`.
     pub fn bytes_for(subgoals: usize) -> usize {
         let n = subgoals + 2;
-        n * (8 + 4 + 4) + Self::open_room(n) * std::mem::size_of::<Open>() + 2 * 256 * 4
+        n * (8 + 4 + 4) + Self::open_room(n) * 16 + 2 * 256 * 4
     }
 
     fn open_room(n: usize) -> usize {
@@ -95,7 +78,7 @@ impl SubgoalState {
         if self.slots.len() != n {
             self.slots = vec![Slot::default(); n];
             self.generation = 0;
-            self.open = BinaryHeap::with_capacity(Self::open_room(n));
+            self.open = QuadHeap::with_capacity(Self::open_room(n));
             self.start_edges = Vec::with_capacity(256);
             self.nodes = Vec::with_capacity(256);
         }
@@ -103,7 +86,7 @@ impl SubgoalState {
 
     pub fn bytes(&self) -> usize {
         self.slots.capacity() * std::mem::size_of::<Slot>()
-            + self.open.capacity() * std::mem::size_of::<Open>()
+            + self.open.capacity() * 16
             + (self.start_edges.capacity() + self.nodes.capacity()) * 4
     }
 
@@ -112,9 +95,10 @@ impl SubgoalState {
     /// that frees less than a quarter of it.
     fn drop_stale_entries(&mut self) {
         let slots = &self.slots;
-        self.open.retain(|e| {
-            let s = slots[e.node as usize];
-            s.stamp & CLOSED == 0 && e.g <= s.g as f32
+        self.open.retain(|&key| {
+            let (g, node) = open_entry(key);
+            let s = slots[node as usize];
+            s.stamp & CLOSED == 0 && g <= s.g as f32
         });
         if self.open.len() > self.open.capacity() / 4 * 3 {
             self.open.reserve(self.open.capacity());
@@ -167,9 +151,10 @@ impl SubgoalState {
                     return;
                 }
                 slots[vi].stamp = gen << 3 | TO_GOAL;
-                let to_goal = octile(graph.coords(v), t);
+                let rec = graph.record(v);
+                let to_goal = octile(graph.unpack(rec[0]), t);
                 for l in 0..count {
-                    let d = f64::from(lm.dist[vi * count + l]);
+                    let d = lm.decode(stored(&rec[1..], l));
                     if d.is_finite() {
                         lo[l] = lo[l].max(d - to_goal);
                         hi[l] = hi[l].min(d + to_goal);
@@ -197,21 +182,27 @@ impl SubgoalState {
                 v => graph.coords(v),
             }
         };
-        let (lo, hi, margin) = (self.lo, self.hi, lm.margin);
+        // The bounds lowered by the rounding margin once, not per evaluation.
+        let (mut lo, mut hi) = (self.lo, self.hi);
+        for l in 0..count {
+            lo[l] -= lm.margin;
+            hi[l] += lm.margin;
+        }
         // Octile distance raised by the landmark bounds; infinite when a landmark reaches the
         // goal and not `v` (then `v` cannot reach it either).
-        let heuristic = |v: u32, pv: (i64, i64)| -> f64 {
+        // `row`: the subgoal's landmark distances (two `u16` per word), empty for the start and
+        // the goal.
+        let heuristic = |v: u32, pv: (i64, i64), row: &[u32]| -> f64 {
             let mut h = octile(pv, t);
             if v >= n {
                 return if v == goal { 0.0 } else { h };
             }
-            let row = &lm.dist[v as usize * count..][..count];
             // Branch-free, the same values: an unreached `v` (d infinite) of a landmark that
             // reaches the goal gives `+inf`; a landmark that does not (lo -inf, hi +inf) gives
             // `-inf` or NaN, which `max` ignores.
-            for ((&d, &lo), &hi) in row.iter().zip(&lo[..count]).zip(&hi[..count]) {
-                let d = f64::from(d);
-                h = h.max(lo - d - margin).max(d - hi - margin);
+            for (l, (&lo, &hi)) in lo[..count].iter().zip(&hi[..count]).enumerate() {
+                let d = lm.decode(stored(row, l));
+                h = h.max(lo - d).max(d - hi);
             }
             h
         };
@@ -220,18 +211,14 @@ impl SubgoalState {
             parent: u32::MAX,
             stamp: gen << 3 | SEEN,
         };
-        self.open.push(Open {
-            f: octile(s, t),
-            g: 0.0,
-            node: start,
-        });
+        self.open.push(open_key(octile(s, t), 0.0, start));
         while let Some(top) = self.open.pop() {
-            let u = top.node;
+            let (top_g, u) = open_entry(top);
             let ui = u as usize;
             let Slot {
                 g: gu, stamp: su, ..
             } = self.slots[ui];
-            if su & CLOSED != 0 || top.g > gu as f32 {
+            if su & CLOSED != 0 || top_g > gu as f32 {
                 continue;
             }
             self.slots[ui].stamp = su | CLOSED;
@@ -245,7 +232,13 @@ impl SubgoalState {
             let pu = at(u);
             let relax = |this: &mut Self, v: u32| {
                 let vi = v as usize;
-                let pv = at(v);
+                // One record load gives the coordinates and the landmark distances.
+                let (pv, row) = if v < n {
+                    let rec = graph.record(v);
+                    (graph.unpack(rec[0]), &rec[1..])
+                } else {
+                    (at(v), &[][..])
+                };
                 let gv = gu + octile(pu, pv);
                 let slot = &mut this.slots[vi];
                 let sv = slot.stamp;
@@ -253,7 +246,7 @@ impl SubgoalState {
                 if current && sv & SEEN != 0 && gv >= slot.g {
                     return;
                 }
-                let h = heuristic(v, pv);
+                let h = heuristic(v, pv, row);
                 if h == f64::INFINITY {
                     return;
                 }
@@ -267,11 +260,7 @@ impl SubgoalState {
                 if this.open.len() == this.open.capacity() {
                     this.drop_stale_entries();
                 }
-                this.open.push(Open {
-                    f: gv + h,
-                    g: gv as f32,
-                    node: v,
-                });
+                this.open.push(open_key(gv + h, gv as f32, v));
             };
             if u == start {
                 for i in 0..self.start_edges.len() {
@@ -351,6 +340,12 @@ impl SubgoalState {
         }
         SubgoalOutcome::Found
     }
+}
+
+/// Landmark `l`'s stored distance in a record's landmark words (two per word, low half first).
+#[inline]
+fn stored(row: &[u32], l: usize) -> u16 {
+    (row[l >> 1] >> ((l & 1) * 16)) as u16
 }
 
 /// `steps` legal moves from `a` along `d` on the mask: the end cell, or `None`.
