@@ -25,11 +25,14 @@ pub struct ReferencePath {
     /// `(sin, cos)` of each line piece's cached heading (`(0, 1)` for other pieces): the
     /// normal of the offset curves without a libm call per query.
     line_sin_cos: Vec<(f64, f64)>,
-    /// Per piece: its first anchor in `anchors`, their count and spacing (clothoids only).
-    clothoid_anchors: Vec<(usize, usize, f64)>,
-    /// Exact points of the clothoids (position and `(sin, cos)` of the heading), spaced so that
-    /// the heading turns by at most [`ANCHOR_PHASE_RAD`] between two: a pose is integrated from
-    /// the anchor before it, not from the clothoid's start.
+    /// Per piece: its first anchor in `anchors`, their count and spacing in metres (clothoids
+    /// and arcs; none on lines).
+    piece_anchors: Vec<(usize, usize, f64)>,
+    /// Exact points of the clothoids (position and `(sin, cos)` of the heading) and of the arcs
+    /// (position and `(sin, cos)` of the angle around the centre), spaced so that the heading
+    /// turns by at most [`ANCHOR_PHASE_RAD`] between two: a clothoid's pose is integrated from
+    /// the anchor before it, not from the clothoid's start, and the walkers' `(sin, cos)` is the
+    /// anchor's turned by the small remaining angle (polynomials, no libm call).
     anchors: Vec<(Point2<f64>, (f64, f64))>,
     /// The piece of the last look-up: queries mostly walk along the path, so the next one is
     /// usually in it or the next piece, and a binary search is needed only otherwise. Only a
@@ -45,7 +48,7 @@ impl Clone for ReferencePath {
             starts_m: self.starts_m.clone(),
             line_headings_rad: self.line_headings_rad.clone(),
             line_sin_cos: self.line_sin_cos.clone(),
-            clothoid_anchors: self.clothoid_anchors.clone(),
+            piece_anchors: self.piece_anchors.clone(),
             anchors: self.anchors.clone(),
             last_piece: AtomicUsize::new(self.last_piece.load(Ordering::Relaxed)),
         }
@@ -67,7 +70,7 @@ impl ReferencePath {
             starts_m: Vec::with_capacity(pieces + 1),
             line_headings_rad: Vec::with_capacity(pieces),
             line_sin_cos: Vec::with_capacity(pieces),
-            clothoid_anchors: Vec::with_capacity(pieces),
+            piece_anchors: Vec::with_capacity(pieces),
             anchors: Vec::with_capacity(pieces),
             last_piece: AtomicUsize::new(0),
         }
@@ -107,7 +110,7 @@ impl ReferencePath {
         self.starts_m.clear();
         self.line_headings_rad.clear();
         self.line_sin_cos.clear();
-        self.clothoid_anchors.clear();
+        self.piece_anchors.clear();
         self.anchors.clear();
         let mut s = 0.0;
         for p in &self.pieces {
@@ -120,7 +123,7 @@ impl ReferencePath {
             self.line_headings_rad.push(h);
             self.line_sin_cos.push((h.sin(), h.cos()));
             let first = self.anchors.len();
-            self.clothoid_anchors.push(match p {
+            self.piece_anchors.push(match p {
                 Piece::Clothoid(c) => {
                     let len = c.length_m;
                     let turn = c.curvature_start.abs().max(c.curvature_end().abs()) * len
@@ -131,6 +134,21 @@ impl ReferencePath {
                         let pose = c.pose_at(j as f64 * step);
                         self.anchors
                             .push((pose.position, pose.heading_rad.sin_cos()));
+                    }
+                    (first, n, step)
+                }
+                Piece::Arc(a) if a.radius_m > 0.0 => {
+                    let sweep = a.sweep_rad.abs();
+                    let n = ((sweep / ANCHOR_PHASE_RAD).ceil() as usize).clamp(1, 4096);
+                    let step = a.radius_m * sweep / n as f64;
+                    let turn = if a.sweep_rad >= 0.0 { 1.0 } else { -1.0 };
+                    for j in 0..n {
+                        let angle = a.start_angle_rad + turn * (j as f64 * step) / a.radius_m;
+                        let (sa, ca) = angle.sin_cos();
+                        self.anchors.push((
+                            a.center + a.radius_m * nalgebra::Vector2::new(ca, sa),
+                            (sa, ca),
+                        ));
                     }
                     (first, n, step)
                 }
@@ -287,11 +305,12 @@ impl ReferencePath {
         };
         match &self.pieces[i] {
             Piece::Arc(a) => {
-                // `Piece::pose_at` of an arc, keeping the angle's sin and cos.
+                // `Piece::pose_at` of an arc, with the angle's sin and cos turned on from the
+                // anchor before it (`angle_sin_cos`).
                 let turn = if a.sweep_rad >= 0.0 { 1.0 } else { -1.0 };
                 let s = ds.clamp(0.0, a.radius_m * a.sweep_rad.abs());
                 let angle = a.start_angle_rad + turn * s / a.radius_m;
-                let (sa, ca) = (angle.sin(), angle.cos());
+                let (sa, ca) = self.anchored_sin_cos(i, s, |u, _| turn * u / a.radius_m, angle);
                 let pose = Pose {
                     position: a.center + a.radius_m * nalgebra::Vector2::new(ca, sa),
                     heading_rad: angle + turn * std::f64::consts::FRAC_PI_2,
@@ -300,7 +319,13 @@ impl ReferencePath {
             }
             Piece::Clothoid(c) => {
                 let pose = self.pose_and_curvature_in(i, ds).0;
-                let sc = pose.heading_rad.sin_cos();
+                let s = ds.clamp(0.0, c.length_m);
+                let sc = self.anchored_sin_cos(
+                    i,
+                    s,
+                    |u, s_anchor| c.curvature_at(s_anchor) * u + 0.5 * c.sharpness * u * u,
+                    pose.heading_rad,
+                );
                 (pose, c.curvature_at(ds), sc)
             }
             Piece::Line(_) => {
@@ -312,6 +337,35 @@ impl ReferencePath {
                 (pose, k, sc)
             }
         }
+    }
+
+    /// `(sin, cos)` of an angle at arc length `s` into piece `i` (already clamped to the
+    /// piece): the anchor's before `s` turned by `phase(s - s_anchor, s_anchor)`, the angle's
+    /// change since that anchor, with polynomial `sin` and `cos` ([`small_sin_cos`]; the
+    /// rotation agrees with libm to a few units of rounding). `angle.sin_cos()` where the piece
+    /// has no anchors or the change is larger than the polynomials cover.
+    #[inline]
+    fn anchored_sin_cos(
+        &self,
+        i: usize,
+        s: f64,
+        phase: impl Fn(f64, f64) -> f64,
+        angle: f64,
+    ) -> (f64, f64) {
+        if let Some(&(first, n, step)) = self.piece_anchors.get(i) {
+            if n > 0 {
+                let j = ((s / step) as usize).min(n - 1);
+                let s_anchor = j as f64 * step;
+                let delta = phase(s - s_anchor, s_anchor);
+                // At most ANCHOR_PHASE_RAD by the anchors' spacing (up to rounding).
+                if delta.abs() <= 1.2 * ANCHOR_PHASE_RAD {
+                    let (_, (sn, cs)) = self.anchors[first + j];
+                    let (sd, cd) = small_sin_cos(delta);
+                    return (sn * cd + cs * sd, cs * cd - sn * sd);
+                }
+            }
+        }
+        angle.sin_cos()
     }
 
     /// Pose and curvature at arc length `ds` into piece `i`.
@@ -338,7 +392,7 @@ impl ReferencePath {
             // From the anchor before `ds` by one 8-point rule with polynomial `sin` and `cos`
             // ([`small_clothoid_displacement`], equal to `Clothoid::pose_from`'s to rounding and
             // without its 16 libm calls), else by `pose_from`.
-            Piece::Clothoid(c) => match self.clothoid_anchors.get(i) {
+            Piece::Clothoid(c) => match self.piece_anchors.get(i) {
                 Some(&(first, n, step)) if n > 0 => {
                     let s = ds.clamp(0.0, c.length_m);
                     let j = ((s / step) as usize).min(n - 1);
@@ -412,7 +466,8 @@ fn small_clothoid_displacement(k0: f64, sigma: f64, s: f64) -> Option<nalgebra::
     Some(nalgebra::Vector2::new(x * 0.5 * s, y * 0.5 * s))
 }
 
-/// `(sin x, cos x)` for `|x| <= 0.25` by Taylor polynomials (Horner in `x^2`).
+/// `(sin x, cos x)` for `|x| <= 0.3` by Taylor polynomials (Horner in `x^2`; truncation below
+/// `1e-18`).
 #[inline]
 fn small_sin_cos(x: f64) -> (f64, f64) {
     let z = x * x;
@@ -877,6 +932,84 @@ mod tests {
         assert!(small_clothoid_displacement(2.0, 0.0, 0.2).is_none());
     }
 
+    /// Over a long route of lines, arcs (small and large radii, both turns) and clothoids, the
+    /// walker's poses and heading `(sin, cos)` (turned on from the anchors) stay within 1e-9 m
+    /// and 1e-12 of the direct evaluation (`Piece::pose_at` and libm), also for a point 1 m to
+    /// the side (an offset robot); the largest differences measured are printed.
+    #[test]
+    fn walker_poses_match_the_direct_evaluation_on_a_long_route() {
+        let mut pieces = Vec::new();
+        let mut pose = Pose::new(3.0, -7.0, 0.4);
+        let mut next = crate::test_rng::xorshift(0x05ee_df10);
+        let mut unit = || (next() >> 11) as f64 / (1u64 << 53) as f64;
+        for k in 0..120 {
+            let len = 1.0 + 20.0 * unit();
+            let piece = match k % 3 {
+                0 => {
+                    let end = pose.position + pose.direction() * len;
+                    Piece::Line(crate::smooth::Line {
+                        start: pose.position,
+                        end,
+                    })
+                }
+                1 => {
+                    let radius = 0.3 + 60.0 * unit();
+                    let turn = if unit() < 0.5 { 1.0 } else { -1.0 };
+                    let n = nalgebra::Vector2::new(-pose.heading_rad.sin(), pose.heading_rad.cos());
+                    let center = pose.position + n * (turn * radius);
+                    let r = pose.position - center;
+                    Piece::Arc(crate::smooth::Arc {
+                        center,
+                        radius_m: radius,
+                        start_angle_rad: r.y.atan2(r.x),
+                        sweep_rad: turn * (0.1 + 3.0 * unit()),
+                    })
+                }
+                _ => Piece::Clothoid(Clothoid {
+                    start: pose,
+                    curvature_start: 2.0 * unit() - 1.0,
+                    sharpness: 0.8 * unit() - 0.4,
+                    length_m: len.min(8.0),
+                }),
+            };
+            pose = piece.pose_at(piece.length_m());
+            pieces.push(piece);
+        }
+        let path = ReferencePath::from_pieces(&pieces);
+        let total = path.length_m();
+        assert!(total > 1000.0, "{total}");
+        let starts: Vec<f64> = std::iter::once(0.0)
+            .chain(pieces.iter().scan(0.0, |acc, p| {
+                *acc += p.length_m();
+                Some(*acc)
+            }))
+            .collect();
+        let (mut worst_m, mut worst_sc) = (0.0_f64, 0.0_f64);
+        let mut hint = 0;
+        let steps = 400_000;
+        for j in 0..=steps {
+            let s = total * j as f64 / steps as f64;
+            let (pose, _, (sn, cs)) = path.pose_curvature_sin_cos_from(s, &mut hint);
+            let i = starts[1..]
+                .partition_point(|&end| end < s)
+                .min(pieces.len() - 1);
+            let want = pieces[i].pose_at(s - starts[i]);
+            let (wsn, wcs) = want.heading_rad.sin_cos();
+            let side = |p: Point2<f64>, sn: f64, cs: f64| p + nalgebra::Vector2::new(-sn, cs);
+            worst_m = worst_m
+                .max((pose.position - want.position).norm())
+                .max((side(pose.position, sn, cs) - side(want.position, wsn, wcs)).norm());
+            worst_sc = worst_sc.max((sn - wsn).abs()).max((cs - wcs).abs());
+            assert!(
+                (pose.heading_rad - want.heading_rad).abs() < 1e-9,
+                "at s = {s}"
+            );
+        }
+        println!("largest difference: {worst_m:e} m, sin/cos {worst_sc:e}");
+        assert!(worst_m < 1e-9, "{worst_m} m");
+        assert!(worst_sc < 1e-12, "{worst_sc}");
+    }
+
     /// Poses integrated from a clothoid's anchors are its poses (to rounding), the piece hint
     /// never changes a look-up, and a long clothoid has anchors at most 0.25 rad apart.
     #[test]
@@ -892,7 +1025,7 @@ mod tests {
             end: Point2::new(1.0, -2.0),
         });
         let path = ReferencePath::from_pieces(&[line, Piece::Clothoid(c)]);
-        let (_, n, _) = path.clothoid_anchors[1];
+        let (_, n, _) = path.piece_anchors[1];
         assert!(n >= 4 * 7, "{n} anchors for a turn of about 7 rad");
         // (s = 4 is the line's end: the first piece that ends there.)
         for k in 1..=400 {

@@ -14,7 +14,7 @@ use super::profile::{Blend, OffsetProfile};
 use super::reference::plan_reference_for;
 use super::report::{check_limits, shape_sequence, ShapeStage};
 use super::shape::Formation;
-use super::spacing::respace;
+use super::spacing::{respace, SpacingScratch};
 use super::speed::{speed_caps, subdivide};
 use super::track::{RobotState, Track};
 use crate::error::{check_non_negative, check_positive, PlanError};
@@ -136,6 +136,8 @@ pub const MAX_SAMPLES: usize = 4_000_000;
 #[derive(Debug, Clone)]
 pub struct FormationWorkspace {
     plan: PlanWorkspace,
+    /// Re-spacing's buffers, reused by every plan.
+    spacing: SpacingScratch,
 }
 
 impl FormationWorkspace {
@@ -145,6 +147,7 @@ impl FormationWorkspace {
     pub fn new(width: usize, height: usize) -> Result<Self, PlanError> {
         Ok(FormationWorkspace {
             plan: PlanWorkspace::new(width, height)?,
+            spacing: SpacingScratch::default(),
         })
     }
 
@@ -255,7 +258,7 @@ fn plan_once(
     };
 
     // The reference: wide enough for the whole formation where the map allows (reference.rs).
-    let ws = &mut ws.plan;
+    let FormationWorkspace { plan: ws, spacing } = ws;
     let reference_stats =
         plan_reference_for(ws, map, formation, start, goal, opts, &route, ref_clearance)?;
     let path = ReferencePath::from_pieces(ws.trajectory().path().pieces());
@@ -265,9 +268,9 @@ fn plan_once(
     // Lateral offsets and along-path spacing, with steep width changes at a crowded start or
     // goal first (lateral.rs); where that plan does not fit, once more without them.
     let order = formation.priority_order();
-    let offsets = |steep_ends: bool| {
+    let mut offsets = |steep_ends: bool| {
         plan_offsets(
-            map, formation, &track, &order, chunk, margin, opts, total, steep_ends,
+            map, formation, &track, &order, chunk, margin, opts, total, steep_ends, spacing,
         )
     };
     let (q_profiles, p_profiles) = match offsets(true) {
@@ -381,6 +384,7 @@ fn plan_offsets(
     opts: &FormationOptions,
     total: f64,
     steep_ends: bool,
+    spacing: &mut SpacingScratch,
 ) -> Result<(Vec<OffsetProfile>, Vec<OffsetProfile>), PlanError> {
     let robots = formation.robots();
     let mut q_profiles: Vec<OffsetProfile> = robots
@@ -410,6 +414,7 @@ fn plan_offsets(
         margin,
         total,
         order,
+        spacing,
     ) {
         return Err(PlanError::RobotsTooClose {
             first: robots[c.higher].name.clone(),

@@ -151,19 +151,34 @@ fn drop_back_profile(
     Ok(profile)
 }
 
-/// What [`respace`] keeps per robot between its conflict scans.
-struct Cache {
-    /// Positions at the samples for the current `p` (NaN: not yet computed).
+/// The buffers of [`respace`], kept in the formation workspace and reused by every plan (their
+/// capacity grows to the longest route's; nothing is allocated per plan once it has).
+#[derive(Debug, Clone, Default)]
+pub(super) struct SpacingScratch {
+    /// Per robot, its positions at the samples.
     at: Vec<Vec<Point2<f64>>>,
+    /// The shortfall per sample.
+    flagged: Vec<f64>,
+    /// Per robot: hints, whether `p` is ordered, `L_i`.
+    hints: Vec<[usize; 3]>,
+    p_ordered: Vec<bool>,
+    bound: Vec<f64>,
+}
+
+/// What [`respace`] keeps per robot between its conflict scans (borrowed from a
+/// [`SpacingScratch`]).
+struct Cache<'a> {
+    /// Positions at the samples for the current `p` (NaN: not yet computed).
+    at: &'a mut [Vec<Point2<f64>>],
     /// Hints into `p` and `q` of the last evaluation ([`OffsetProfile::eval_from`]) and into
     /// the track's pieces ([`Track::pose_and_normal_from`]).
-    hints: Vec<[usize; 3]>,
+    hints: &'a mut Vec<[usize; 3]>,
     /// Whether the current `p` is ordered ([`OffsetProfile::is_ordered`]).
-    p_ordered: Vec<bool>,
+    p_ordered: &'a mut Vec<bool>,
     /// `L_i` for the current `p`.
-    bound: Vec<f64>,
+    bound: &'a mut Vec<f64>,
     /// The shortfall at each conflicting sample of one scan, 0 elsewhere (reused by every scan).
-    flagged: Vec<f64>,
+    flagged: &'a mut [f64],
 }
 
 /// A pair of robots that re-spacing could not separate.
@@ -194,6 +209,7 @@ pub(super) fn respace(
     margin: f64,
     total: f64,
     order: &[usize],
+    scratch: &mut SpacingScratch,
 ) -> Option<TooClose> {
     let robots = formation.robots();
     let h = chunk / 4.0;
@@ -222,15 +238,35 @@ pub(super) fn respace(
     let n = (total / h).ceil() as usize + 1;
     // Each robot's positions at the samples for its current `p`, filled lazily (NaN: not yet).
     let unknown = Point2::new(f64::NAN, f64::NAN);
+    let SpacingScratch {
+        at,
+        flagged,
+        hints,
+        p_ordered,
+        bound,
+    } = scratch;
+    if at.len() < robots.len() {
+        at.resize_with(robots.len(), Vec::new);
+    }
+    for x in at.iter_mut().take(robots.len()) {
+        x.clear();
+        x.resize(n, unknown);
+    }
+    flagged.clear();
+    flagged.resize(n, 0.0);
+    hints.clear();
+    hints.resize(robots.len(), [0, 0, 0]);
+    p_ordered.clear();
+    p_ordered.extend(p.iter().map(OffsetProfile::is_ordered));
+    bound.clear();
+    // `L_i` per robot for its current `p` (q does not change here).
+    bound.extend((0..robots.len()).map(|r| speed_bound(&p[r], &q[r], k_max)));
     let mut cache = Cache {
-        at: vec![vec![unknown; n]; robots.len()],
-        hints: vec![[0, 0, 0]; robots.len()],
-        p_ordered: p.iter().map(OffsetProfile::is_ordered).collect(),
-        // `L_i` per robot for its current `p` (q does not change here).
-        bound: (0..robots.len())
-            .map(|r| speed_bound(&p[r], &q[r], k_max))
-            .collect(),
-        flagged: vec![0.0; n],
+        at: &mut at[..robots.len()],
+        hints,
+        p_ordered,
+        bound,
+        flagged: &mut flagged[..],
     };
     let at = |r: usize, k: usize, p: &[OffsetProfile], cache: &mut Cache| {
         let x = cache.at[r][k];
@@ -270,8 +306,9 @@ pub(super) fn respace(
                     }
                     k += 1;
                 } else {
-                    // Samples closer than this pass too (module docs).
-                    k += (((dist - need) / (l * h)).floor() as usize).max(1);
+                    // Samples closer than this pass too (module docs); the quotient is
+                    // positive, so truncation is its floor.
+                    k += (((dist - need) / (l * h)) as usize).max(1);
                 }
             }
         }
