@@ -17,7 +17,9 @@
 //! - The same bound skips samples that cannot conflict: a pair `D` apart at one sample stays at
 //!   least `need` apart for `(D - need) / (L_i + L_j)` metres of `d`, so only samples where two
 //!   robots' tracks can come within reach are evaluated (the verdict at every sample is the full
-//!   scan's).
+//!   scan's). Inside a block of samples the same bound taken over the block alone (`p`, `p'` there
+//!   and `q`, `q'`, `K` where the robot's track is then, [`local_bounds`]) skips further: 1 on a
+//!   straight stretch at constant offsets, where the route's `L_i` may be 3.
 //! - Conflicts are zones (runs of conflicting samples); each zone gets its own drop-back and return,
 //!   two zones whose transitions would overlap are one. A drop-back that would have to begin
 //!   before the start begins at the start if there is room for a steeper one (`1 + p' >= 1/4`),
@@ -59,6 +61,43 @@ fn speed_bound_with(p_slope: f64, q: &OffsetProfile, k_max: f64) -> f64 {
     let (q_lo, q_hi) = q.range(f64::NEG_INFINITY, f64::INFINITY);
     let q_abs = q_lo.abs().max(q_hi.abs());
     (1.0 + p_slope) * (max_slope(q).powi(2) + (1.0 + q_abs * k_max).powi(2)).sqrt()
+}
+
+/// Samples per block of the local speed bounds ([`local_bounds`]).
+const BLOCK: usize = 32;
+
+/// `L_i` over each block `b` of samples `[b BLOCK, (b + 1) BLOCK]` (closed: a block's last
+/// sample is the next one's first), never above `global` (the route's): the module docs' bound
+/// from the ranges of `p` and `p'` over the block's reference distances and of `q`, `q'` and `K`
+/// over the track arc lengths `d + p(d)` reaches there (within `[d_a + min p, d_b + max p]`). On
+/// straight stretches at constant offsets it is 1, so the scans skip further than with `global`.
+#[allow(clippy::too_many_arguments)]
+fn local_bounds(
+    track: &Track,
+    p: &OffsetProfile,
+    q: &OffsetProfile,
+    (p_ordered, q_ordered): (bool, bool),
+    h: f64,
+    n: usize,
+    global: f64,
+    out: &mut Vec<f64>,
+) {
+    let abs_max = |r: (f64, f64)| r.0.abs().max(r.1.abs());
+    out.clear();
+    let blocks = n.saturating_sub(1) / BLOCK + 1;
+    for b in 0..blocks {
+        let d_a = (b * BLOCK) as f64 * h;
+        let d_b = ((b + 1) * BLOCK).min(n.saturating_sub(1)) as f64 * h;
+        let pb = p.bounds_on_in(d_a, d_b, p_ordered);
+        let (s_a, s_b) = (d_a + pb.value.0, d_b + pb.value.1);
+        let qb = q.bounds_on_in(s_a, s_b, q_ordered);
+        let kb = track.curvature_bounds(s_a, s_b);
+        let k = abs_max((kb.k_min, kb.k_max));
+        let l = (1.0 + abs_max(pb.d1))
+            * (abs_max(qb.d1).powi(2) + (1.0 + abs_max(qb.value) * k).powi(2)).sqrt();
+        // `min` keeps `global` where a bound is NaN.
+        out.push(l.min(global));
+    }
 }
 
 /// The drop-back profile for conflict zones `(first, last conflict, target)` in order: before
@@ -163,6 +202,8 @@ pub(super) struct SpacingScratch {
     hints: Vec<[usize; 3]>,
     p_ordered: Vec<bool>,
     bound: Vec<f64>,
+    /// Per robot, `L_i` per block of samples ([`local_bounds`]).
+    local: Vec<Vec<f64>>,
 }
 
 /// What [`respace`] keeps per robot between its conflict scans (borrowed from a
@@ -177,6 +218,8 @@ struct Cache<'a> {
     p_ordered: &'a mut Vec<bool>,
     /// `L_i` for the current `p`.
     bound: &'a mut Vec<f64>,
+    /// `L_i` per block of samples for the current `p` ([`local_bounds`]).
+    local: &'a mut [Vec<f64>],
     /// The shortfall at each conflicting sample of one scan, 0 elsewhere (reused by every scan).
     flagged: &'a mut [f64],
 }
@@ -244,6 +287,7 @@ pub(super) fn respace(
         hints,
         p_ordered,
         bound,
+        local,
     } = scratch;
     if at.len() < robots.len() {
         at.resize_with(robots.len(), Vec::new);
@@ -261,11 +305,19 @@ pub(super) fn respace(
     bound.clear();
     // `L_i` per robot for its current `p` (q does not change here).
     bound.extend((0..robots.len()).map(|r| speed_bound(&p[r], &q[r], k_max)));
+    if local.len() < robots.len() {
+        local.resize_with(robots.len(), Vec::new);
+    }
+    for (r, out) in local.iter_mut().take(robots.len()).enumerate() {
+        let ordered = (p_ordered[r], q_ordered[r]);
+        local_bounds(track, &p[r], &q[r], ordered, h, n, bound[r], out);
+    }
     let mut cache = Cache {
         at: &mut at[..robots.len()],
         hints,
         p_ordered,
         bound,
+        local: &mut local[..robots.len()],
         flagged: &mut flagged[..],
     };
     let at = |r: usize, k: usize, p: &[OffsetProfile], cache: &mut Cache| {
@@ -306,9 +358,17 @@ pub(super) fn respace(
                     }
                     k += 1;
                 } else {
-                    // Samples closer than this pass too (module docs); the quotient is
-                    // positive, so truncation is its floor.
-                    k += (((dist - need) / (l * h)) as usize).max(1);
+                    // Samples closer than this pass too (module docs): by the route's bound
+                    // from k on, by the blocks' own bounds up to the end of k's block (then
+                    // the next block's from there). The quotients are positive, so truncation
+                    // is their floor. Only samples that cannot conflict are skipped: the same
+                    // verdicts as a full scan.
+                    let room = dist - need;
+                    let b = k / BLOCK;
+                    let l_block = cache.local[i][b] + cache.local[j][b];
+                    let end = (b + 1) * BLOCK;
+                    let by_block = ((room / (l_block * h)) as usize).min(end - k);
+                    k += ((room / (l * h)) as usize).max(by_block).max(1);
                 }
             }
         }
@@ -446,6 +506,18 @@ pub(super) fn respace(
             p[i] = profile;
             cache.p_ordered[i] = new_ordered;
             cache.bound[i] = speed_bound(&p[i], &q[i], k_max);
+            let ordered = (new_ordered, q_ordered[i]);
+            let global = cache.bound[i];
+            local_bounds(
+                track,
+                &p[i],
+                &q[i],
+                ordered,
+                h,
+                n,
+                global,
+                &mut cache.local[i],
+            );
             cache.hints[i] = [0, 0, 0];
         }
     }
@@ -502,6 +574,73 @@ mod tests {
             v = t.to;
         }
         assert!(p.is_ordered());
+    }
+
+    /// The blocks' bounds hold: on a line, an arc and a clothoid-free turn with transitions of
+    /// `p` and `q`, the robot's speed along `d` (central differences at dense points) stays
+    /// within its block's `L_i`, which is 1 on the straight stretch at constant offsets and never
+    /// above the route's.
+    #[test]
+    fn local_bounds_hold_and_are_tight_on_straights() {
+        use crate::smooth::{Arc, Line, Piece};
+        use crate::trajectory::ReferencePath;
+        let arc = Piece::Arc(Arc {
+            center: Point2::new(6.0, 1.5),
+            radius_m: 1.5,
+            start_angle_rad: -std::f64::consts::FRAC_PI_2,
+            sweep_rad: 2.0,
+        });
+        let arc_end = arc.pose_at(arc.length_m());
+        let path = ReferencePath::from_pieces(&[
+            Piece::Line(Line {
+                start: Point2::new(0.0, 0.0),
+                end: Point2::new(6.0, 0.0),
+            }),
+            arc,
+            Piece::Line(Line {
+                start: arc_end.position,
+                end: arc_end.position + 5.0 * arc_end.direction(),
+            }),
+        ]);
+        let track = Track::new(&path);
+        let mut q = OffsetProfile::constant(0.5, Blend::Cubic);
+        q.push(Transition {
+            start: 5.0,
+            end: 6.5,
+            to: -0.4,
+        });
+        let mut p = OffsetProfile::constant(-0.6, Blend::Cubic);
+        p.push(Transition {
+            start: 7.0,
+            end: 8.5,
+            to: -1.4,
+        });
+        let h = 0.02;
+        let n = (track.length() / h) as usize;
+        let global = speed_bound(&p, &q, track.path.max_abs_curvature());
+        let mut local = Vec::new();
+        local_bounds(&track, &p, &q, (true, true), h, n, global, &mut local);
+        let at = |d: f64| {
+            let pv = p.eval(d).0;
+            let (pose, _, normal) = track.pose_and_normal(d + pv);
+            pose.position + q.eval(d + pv).0 * normal
+        };
+        for (b, &l) in local.iter().enumerate() {
+            assert!(l <= global);
+            let (d_a, d_b) = (
+                (b * BLOCK) as f64 * h,
+                ((b + 1) * BLOCK).min(n - 1) as f64 * h,
+            );
+            for j in 0..=40 {
+                let d = d_a + (d_b - d_a) * j as f64 / 40.0;
+                let e = 1e-6;
+                let speed = (at(d + e) - at(d - e)).norm() / (2.0 * e);
+                assert!(speed <= l * (1.0 + 1e-6), "{speed} > {l} at d = {d}");
+            }
+        }
+        // The first blocks: straight, constant offsets.
+        assert!((local[0] - 1.0).abs() < 1e-12, "{}", local[0]);
+        assert!(global > 1.5, "{global}");
     }
 
     /// A deeper zone whose drop-back cannot begin after the last transition: the two merge.
