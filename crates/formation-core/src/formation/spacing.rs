@@ -71,6 +71,36 @@ const BLOCK: usize = 32;
 /// from the ranges of `p` and `p'` over the block's reference distances and of `q`, `q'` and `K`
 /// over the track arc lengths `d + p(d)` reaches there (within `[d_a + min p, d_b + max p]`). On
 /// straight stretches at constant offsets it is 1, so the scans skip further than with `global`.
+/// What [`local_bounds`] finds for one robot over one block of samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BlockBound {
+    /// `L_i` over the block (at most the route's).
+    l: f64,
+    /// The range of `a = (1 + p') (1 - q K)`, the robot's speed along the tangent `T`.
+    a: (f64, f64),
+    /// The largest `|(1 + p') q'|`, its speed along the normal.
+    side: f64,
+    /// The track arc lengths the robot reaches over the block.
+    s: (f64, f64),
+}
+
+/// A bound on the rate `|d(x_i - x_j)/dd|` at which two robots' distance changes over a block:
+/// `dx/dd = a T + (1 + p') q' N` (Frenet), so it is at most
+/// `|a_i - a_j| + |a_j| |T_i - T_j| + side_i + side_j` with `|T_i - T_j| <= min(2, max |K| span)`
+/// over the arc lengths both reach (the heading turns by at most that between them); and at most
+/// `L_i + L_j`. It is 0 for two robots at constant offsets on one straight.
+fn relative_bound(track: &Track, bi: &BlockBound, bj: &BlockBound) -> f64 {
+    let (lo, hi) = (bi.s.0.min(bj.s.0), bi.s.1.max(bj.s.1));
+    let kb = track.curvature_bounds(lo, hi);
+    let k = kb.k_min.abs().max(kb.k_max.abs());
+    let turn = (k * (hi - lo)).min(2.0);
+    let da = (bi.a.1 - bj.a.0).max(bj.a.1 - bi.a.0).max(0.0);
+    let aj = bj.a.0.abs().max(bj.a.1.abs());
+    let rel = da + aj * turn + bi.side + bj.side;
+    // `min` keeps the sum where the bound is NaN.
+    rel.min(bi.l + bj.l)
+}
+
 #[allow(clippy::too_many_arguments)]
 fn local_bounds(
     track: &Track,
@@ -80,7 +110,7 @@ fn local_bounds(
     h: f64,
     n: usize,
     global: f64,
-    out: &mut Vec<f64>,
+    out: &mut Vec<BlockBound>,
 ) {
     let abs_max = |r: (f64, f64)| r.0.abs().max(r.1.abs());
     out.clear();
@@ -95,8 +125,28 @@ fn local_bounds(
         let k = abs_max((kb.k_min, kb.k_max));
         let l = (1.0 + abs_max(pb.d1))
             * (abs_max(qb.d1).powi(2) + (1.0 + abs_max(qb.value) * k).powi(2)).sqrt();
-        // `min` keeps `global` where a bound is NaN.
-        out.push(l.min(global));
+        let range = |x: [f64; 4]| {
+            (
+                x.iter().copied().fold(f64::INFINITY, f64::min),
+                x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            )
+        };
+        let (q_lo, q_hi) = qb.value;
+        let qk = range([
+            q_lo * kb.k_min,
+            q_lo * kb.k_max,
+            q_hi * kb.k_min,
+            q_hi * kb.k_max,
+        ]);
+        let (w_lo, w_hi) = (1.0 - qk.1, 1.0 - qk.0);
+        let (f_lo, f_hi) = (1.0 + pb.d1.0, 1.0 + pb.d1.1);
+        out.push(BlockBound {
+            // `min` keeps `global` where a bound is NaN.
+            l: l.min(global),
+            a: range([f_lo * w_lo, f_lo * w_hi, f_hi * w_lo, f_hi * w_hi]),
+            side: abs_max((f_lo, f_hi)) * abs_max(qb.d1),
+            s: (s_a, s_b),
+        });
     }
 }
 
@@ -202,8 +252,8 @@ pub(super) struct SpacingScratch {
     hints: Vec<[usize; 3]>,
     p_ordered: Vec<bool>,
     bound: Vec<f64>,
-    /// Per robot, `L_i` per block of samples ([`local_bounds`]).
-    local: Vec<Vec<f64>>,
+    /// Per robot, its bounds per block of samples ([`local_bounds`]).
+    local: Vec<Vec<BlockBound>>,
 }
 
 /// What [`respace`] keeps per robot between its conflict scans (borrowed from a
@@ -218,8 +268,8 @@ struct Cache<'a> {
     p_ordered: &'a mut Vec<bool>,
     /// `L_i` for the current `p`.
     bound: &'a mut Vec<f64>,
-    /// `L_i` per block of samples for the current `p` ([`local_bounds`]).
-    local: &'a mut [Vec<f64>],
+    /// The bounds per block of samples for the current `p` ([`local_bounds`]).
+    local: &'a mut [Vec<BlockBound>],
     /// The shortfall at each conflicting sample of one scan, 0 elsewhere (reused by every scan).
     flagged: &'a mut [f64],
 }
@@ -365,9 +415,10 @@ pub(super) fn respace(
                     // verdicts as a full scan.
                     let room = dist - need;
                     let b = k / BLOCK;
-                    let l_block = cache.local[i][b] + cache.local[j][b];
+                    // The relative bound, less a hair for rounding at the pieces' joints.
+                    let rel = relative_bound(track, &cache.local[i][b], &cache.local[j][b]);
                     let end = (b + 1) * BLOCK;
-                    let by_block = ((room / (l_block * h)) as usize).min(end - k);
+                    let by_block = (((room - 1e-9) / (rel * h)) as usize).min(end - k);
                     k += ((room / (l * h)) as usize).max(by_block).max(1);
                 }
             }
@@ -579,7 +630,8 @@ mod tests {
     /// The blocks' bounds hold: on a line, an arc and a clothoid-free turn with transitions of
     /// `p` and `q`, the robot's speed along `d` (central differences at dense points) stays
     /// within its block's `L_i`, which is 1 on the straight stretch at constant offsets and never
-    /// above the route's.
+    /// above the route's; and so does the rate of two robots' difference ([`relative_bound`]),
+    /// 0 where both are on the same straight at constant offsets.
     #[test]
     fn local_bounds_hold_and_are_tight_on_straights() {
         use crate::smooth::{Arc, Line, Piece};
@@ -625,7 +677,8 @@ mod tests {
             let (pose, _, normal) = track.pose_and_normal(d + pv);
             pose.position + q.eval(d + pv).0 * normal
         };
-        for (b, &l) in local.iter().enumerate() {
+        for (b, bound) in local.iter().enumerate() {
+            let l = bound.l;
             assert!(l <= global);
             let (d_a, d_b) = (
                 (b * BLOCK) as f64 * h,
@@ -639,7 +692,39 @@ mod tests {
             }
         }
         // The first blocks: straight, constant offsets.
-        assert!((local[0] - 1.0).abs() < 1e-12, "{}", local[0]);
+        assert!((local[0].l - 1.0).abs() < 1e-12, "{:?}", local[0]);
+        // A second robot at constant offsets: the pair's relative bound holds (the rate of
+        // x_i - x_j by central differences) and is 0 where both are on the first straight.
+        let (qj, pj) = (
+            OffsetProfile::constant(-0.5, Blend::Cubic),
+            OffsetProfile::constant(-1.2, Blend::Cubic),
+        );
+        let mut local_j = Vec::new();
+        let global_j = speed_bound(&pj, &qj, track.path.max_abs_curvature());
+        local_bounds(&track, &pj, &qj, (true, true), h, n, global_j, &mut local_j);
+        let at_j = |d: f64| {
+            let (pose, _, normal) = track.pose_and_normal(d - 1.2);
+            pose.position - 0.5 * normal
+        };
+        for (b, (bi, bj)) in local.iter().zip(&local_j).enumerate() {
+            let rel = relative_bound(&track, bi, bj);
+            assert!(rel <= bi.l + bj.l);
+            let (d_a, d_b) = (
+                (b * BLOCK) as f64 * h,
+                ((b + 1) * BLOCK).min(n - 1) as f64 * h,
+            );
+            for j in 0..=40 {
+                let d = d_a + (d_b - d_a) * j as f64 / 40.0;
+                let e = 1e-6;
+                let diff = |d: f64| at(d) - at_j(d);
+                let rate = (diff(d + e) - diff(d - e)).norm() / (2.0 * e);
+                assert!(
+                    rate <= rel * (1.0 + 1e-6) + 1e-6,
+                    "{rate} > {rel} at d = {d}"
+                );
+            }
+        }
+        assert_eq!(relative_bound(&track, &local[1], &local_j[1]), 0.0);
         assert!(global > 1.5, "{global}");
     }
 
