@@ -270,7 +270,8 @@ struct Cache<'a> {
     bound: &'a mut Vec<f64>,
     /// The bounds per block of samples for the current `p` ([`local_bounds`]).
     local: &'a mut [Vec<BlockBound>],
-    /// The shortfall at each conflicting sample of one scan, 0 elsewhere (reused by every scan).
+    /// The shortfall at each conflicting sample of one scan, 0 elsewhere (reused by every scan:
+    /// all 0 between scans, each scan clears the range it flagged).
     flagged: &'a mut [f64],
 }
 
@@ -392,7 +393,8 @@ pub(super) fn respace(
                      others: &[usize],
                      cache: &mut Cache|
      -> (Vec<(f64, f64, f64)>, Option<Conflict>) {
-        cache.flagged.fill(0.0);
+        // The flagged samples lie in `lo..=hi` (none: lo > hi).
+        let (mut lo, mut hi) = (n, 0);
         let mut first: Option<Conflict> = None;
         let l_i = cache.bound[i];
         for &j in others {
@@ -403,6 +405,7 @@ pub(super) fn respace(
                 let dist = (at(i, k, p, cache) - at(j, k, p, cache)).norm();
                 if dist < need {
                     cache.flagged[k] = cache.flagged[k].max(need - dist);
+                    (lo, hi) = (lo.min(k), hi.max(k));
                     if first.is_none_or(|(_, _, d)| (k as f64 * h) < d) {
                         first = Some((i, j, k as f64 * h));
                     }
@@ -424,8 +427,9 @@ pub(super) fn respace(
             }
         }
         let mut zones: Vec<(f64, f64, f64)> = Vec::new();
-        for (k, &short) in cache.flagged.iter().enumerate().filter(|(_, &f)| f > 0.0) {
-            let d = k as f64 * h;
+        let flagged = cache.flagged.get_mut(lo..=hi).unwrap_or_default();
+        for (k, &short) in flagged.iter().enumerate().filter(|(_, &f)| f > 0.0) {
+            let d = (lo + k) as f64 * h;
             match zones.last_mut() {
                 Some(z) if d - z.1 <= h * 1.5 => {
                     z.1 = d;
@@ -434,6 +438,7 @@ pub(super) fn respace(
                 _ => zones.push((d, d, short)),
             }
         }
+        flagged.fill(0.0);
         (zones, first)
     };
     // Robots whose last scan found no conflict: a robot is compared with the robots before it
