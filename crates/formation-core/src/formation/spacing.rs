@@ -17,7 +17,9 @@
 //! - The same bound skips samples that cannot conflict: a pair `D` apart at one sample stays at
 //!   least `need` apart for `(D - need) / (L_i + L_j)` metres of `d`, so only samples where two
 //!   robots' tracks can come within reach are evaluated (the verdict at every sample is the full
-//!   scan's).
+//!   scan's). Inside a block of samples the same bound taken over the block alone (`p`, `p'` there
+//!   and `q`, `q'`, `K` where the robot's track is then, [`local_bounds`]) skips further: 1 on a
+//!   straight stretch at constant offsets, where the route's `L_i` may be 3.
 //! - Conflicts are zones (runs of conflicting samples); each zone gets its own drop-back and return,
 //!   two zones whose transitions would overlap are one. A drop-back that would have to begin
 //!   before the start begins at the start if there is room for a steeper one (`1 + p' >= 1/4`),
@@ -59,6 +61,93 @@ fn speed_bound_with(p_slope: f64, q: &OffsetProfile, k_max: f64) -> f64 {
     let (q_lo, q_hi) = q.range(f64::NEG_INFINITY, f64::INFINITY);
     let q_abs = q_lo.abs().max(q_hi.abs());
     (1.0 + p_slope) * (max_slope(q).powi(2) + (1.0 + q_abs * k_max).powi(2)).sqrt()
+}
+
+/// Samples per block of the local speed bounds ([`local_bounds`]).
+const BLOCK: usize = 32;
+
+/// `L_i` over each block `b` of samples `[b BLOCK, (b + 1) BLOCK]` (closed: a block's last
+/// sample is the next one's first), never above `global` (the route's): the module docs' bound
+/// from the ranges of `p` and `p'` over the block's reference distances and of `q`, `q'` and `K`
+/// over the track arc lengths `d + p(d)` reaches there (within `[d_a + min p, d_b + max p]`). On
+/// straight stretches at constant offsets it is 1, so the scans skip further than with `global`.
+/// What [`local_bounds`] finds for one robot over one block of samples.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct BlockBound {
+    /// `L_i` over the block (at most the route's).
+    l: f64,
+    /// The range of `a = (1 + p') (1 - q K)`, the robot's speed along the tangent `T`.
+    a: (f64, f64),
+    /// The largest `|(1 + p') q'|`, its speed along the normal.
+    side: f64,
+    /// The track arc lengths the robot reaches over the block.
+    s: (f64, f64),
+}
+
+/// A bound on the rate `|d(x_i - x_j)/dd|` at which two robots' distance changes over a block:
+/// `dx/dd = a T + (1 + p') q' N` (Frenet), so it is at most
+/// `|a_i - a_j| + |a_j| |T_i - T_j| + side_i + side_j` with `|T_i - T_j| <= min(2, max |K| span)`
+/// over the arc lengths both reach (the heading turns by at most that between them); and at most
+/// `L_i + L_j`. It is 0 for two robots at constant offsets on one straight.
+fn relative_bound(track: &Track, bi: &BlockBound, bj: &BlockBound) -> f64 {
+    let (lo, hi) = (bi.s.0.min(bj.s.0), bi.s.1.max(bj.s.1));
+    let kb = track.curvature_bounds(lo, hi);
+    let k = kb.k_min.abs().max(kb.k_max.abs());
+    let turn = (k * (hi - lo)).min(2.0);
+    let da = (bi.a.1 - bj.a.0).max(bj.a.1 - bi.a.0).max(0.0);
+    let aj = bj.a.0.abs().max(bj.a.1.abs());
+    let rel = da + aj * turn + bi.side + bj.side;
+    // `min` keeps the sum where the bound is NaN.
+    rel.min(bi.l + bj.l)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn local_bounds(
+    track: &Track,
+    p: &OffsetProfile,
+    q: &OffsetProfile,
+    (p_ordered, q_ordered): (bool, bool),
+    h: f64,
+    n: usize,
+    global: f64,
+    out: &mut Vec<BlockBound>,
+) {
+    let abs_max = |r: (f64, f64)| r.0.abs().max(r.1.abs());
+    out.clear();
+    let blocks = n.saturating_sub(1) / BLOCK + 1;
+    for b in 0..blocks {
+        let d_a = (b * BLOCK) as f64 * h;
+        let d_b = ((b + 1) * BLOCK).min(n.saturating_sub(1)) as f64 * h;
+        let pb = p.bounds_on_in(d_a, d_b, p_ordered);
+        let (s_a, s_b) = (d_a + pb.value.0, d_b + pb.value.1);
+        let qb = q.bounds_on_in(s_a, s_b, q_ordered);
+        let kb = track.curvature_bounds(s_a, s_b);
+        let k = abs_max((kb.k_min, kb.k_max));
+        let l = (1.0 + abs_max(pb.d1))
+            * (abs_max(qb.d1).powi(2) + (1.0 + abs_max(qb.value) * k).powi(2)).sqrt();
+        let range = |x: [f64; 4]| {
+            (
+                x.iter().copied().fold(f64::INFINITY, f64::min),
+                x.iter().copied().fold(f64::NEG_INFINITY, f64::max),
+            )
+        };
+        let (q_lo, q_hi) = qb.value;
+        let qk = range([
+            q_lo * kb.k_min,
+            q_lo * kb.k_max,
+            q_hi * kb.k_min,
+            q_hi * kb.k_max,
+        ]);
+        let (w_lo, w_hi) = (1.0 - qk.1, 1.0 - qk.0);
+        let (f_lo, f_hi) = (1.0 + pb.d1.0, 1.0 + pb.d1.1);
+        out.push(BlockBound {
+            // `min` keeps `global` where a bound is NaN.
+            l: l.min(global),
+            a: range([f_lo * w_lo, f_lo * w_hi, f_hi * w_lo, f_hi * w_hi]),
+            side: abs_max((f_lo, f_hi)) * abs_max(qb.d1),
+            s: (s_a, s_b),
+        });
+    }
 }
 
 /// The drop-back profile for conflict zones `(first, last conflict, target)` in order: before
@@ -151,19 +240,39 @@ fn drop_back_profile(
     Ok(profile)
 }
 
-/// What [`respace`] keeps per robot between its conflict scans.
-struct Cache {
-    /// Positions at the samples for the current `p` (NaN: not yet computed).
+/// The buffers of [`respace`], kept in the formation workspace and reused by every plan (their
+/// capacity grows to the longest route's; nothing is allocated per plan once it has).
+#[derive(Debug, Clone, Default)]
+pub(super) struct SpacingScratch {
+    /// Per robot, its positions at the samples.
     at: Vec<Vec<Point2<f64>>>,
+    /// The shortfall per sample.
+    flagged: Vec<f64>,
+    /// Per robot: hints, whether `p` is ordered, `L_i`.
+    hints: Vec<[usize; 3]>,
+    p_ordered: Vec<bool>,
+    bound: Vec<f64>,
+    /// Per robot, its bounds per block of samples ([`local_bounds`]).
+    local: Vec<Vec<BlockBound>>,
+}
+
+/// What [`respace`] keeps per robot between its conflict scans (borrowed from a
+/// [`SpacingScratch`]).
+struct Cache<'a> {
+    /// Positions at the samples for the current `p` (NaN: not yet computed).
+    at: &'a mut [Vec<Point2<f64>>],
     /// Hints into `p` and `q` of the last evaluation ([`OffsetProfile::eval_from`]) and into
     /// the track's pieces ([`Track::pose_and_normal_from`]).
-    hints: Vec<[usize; 3]>,
+    hints: &'a mut Vec<[usize; 3]>,
     /// Whether the current `p` is ordered ([`OffsetProfile::is_ordered`]).
-    p_ordered: Vec<bool>,
+    p_ordered: &'a mut Vec<bool>,
     /// `L_i` for the current `p`.
-    bound: Vec<f64>,
-    /// The shortfall at each conflicting sample of one scan, 0 elsewhere (reused by every scan).
-    flagged: Vec<f64>,
+    bound: &'a mut Vec<f64>,
+    /// The bounds per block of samples for the current `p` ([`local_bounds`]).
+    local: &'a mut [Vec<BlockBound>],
+    /// The shortfall at each conflicting sample of one scan, 0 elsewhere (reused by every scan:
+    /// all 0 between scans, each scan clears the range it flagged).
+    flagged: &'a mut [f64],
 }
 
 /// A pair of robots that re-spacing could not separate.
@@ -194,6 +303,7 @@ pub(super) fn respace(
     margin: f64,
     total: f64,
     order: &[usize],
+    scratch: &mut SpacingScratch,
 ) -> Option<TooClose> {
     let robots = formation.robots();
     let h = chunk / 4.0;
@@ -222,15 +332,44 @@ pub(super) fn respace(
     let n = (total / h).ceil() as usize + 1;
     // Each robot's positions at the samples for its current `p`, filled lazily (NaN: not yet).
     let unknown = Point2::new(f64::NAN, f64::NAN);
+    let SpacingScratch {
+        at,
+        flagged,
+        hints,
+        p_ordered,
+        bound,
+        local,
+    } = scratch;
+    if at.len() < robots.len() {
+        at.resize_with(robots.len(), Vec::new);
+    }
+    for x in at.iter_mut().take(robots.len()) {
+        x.clear();
+        x.resize(n, unknown);
+    }
+    flagged.clear();
+    flagged.resize(n, 0.0);
+    hints.clear();
+    hints.resize(robots.len(), [0, 0, 0]);
+    p_ordered.clear();
+    p_ordered.extend(p.iter().map(OffsetProfile::is_ordered));
+    bound.clear();
+    // `L_i` per robot for its current `p` (q does not change here).
+    bound.extend((0..robots.len()).map(|r| speed_bound(&p[r], &q[r], k_max)));
+    if local.len() < robots.len() {
+        local.resize_with(robots.len(), Vec::new);
+    }
+    for (r, out) in local.iter_mut().take(robots.len()).enumerate() {
+        let ordered = (p_ordered[r], q_ordered[r]);
+        local_bounds(track, &p[r], &q[r], ordered, h, n, bound[r], out);
+    }
     let mut cache = Cache {
-        at: vec![vec![unknown; n]; robots.len()],
-        hints: vec![[0, 0, 0]; robots.len()],
-        p_ordered: p.iter().map(OffsetProfile::is_ordered).collect(),
-        // `L_i` per robot for its current `p` (q does not change here).
-        bound: (0..robots.len())
-            .map(|r| speed_bound(&p[r], &q[r], k_max))
-            .collect(),
-        flagged: vec![0.0; n],
+        at: &mut at[..robots.len()],
+        hints,
+        p_ordered,
+        bound,
+        local: &mut local[..robots.len()],
+        flagged: &mut flagged[..],
     };
     let at = |r: usize, k: usize, p: &[OffsetProfile], cache: &mut Cache| {
         let x = cache.at[r][k];
@@ -254,7 +393,8 @@ pub(super) fn respace(
                      others: &[usize],
                      cache: &mut Cache|
      -> (Vec<(f64, f64, f64)>, Option<Conflict>) {
-        cache.flagged.fill(0.0);
+        // The flagged samples lie in `lo..=hi` (none: lo > hi).
+        let (mut lo, mut hi) = (n, 0);
         let mut first: Option<Conflict> = None;
         let l_i = cache.bound[i];
         for &j in others {
@@ -265,19 +405,31 @@ pub(super) fn respace(
                 let dist = (at(i, k, p, cache) - at(j, k, p, cache)).norm();
                 if dist < need {
                     cache.flagged[k] = cache.flagged[k].max(need - dist);
+                    (lo, hi) = (lo.min(k), hi.max(k));
                     if first.is_none_or(|(_, _, d)| (k as f64 * h) < d) {
                         first = Some((i, j, k as f64 * h));
                     }
                     k += 1;
                 } else {
-                    // Samples closer than this pass too (module docs).
-                    k += (((dist - need) / (l * h)).floor() as usize).max(1);
+                    // Samples closer than this pass too (module docs): by the route's bound
+                    // from k on, by the blocks' own bounds up to the end of k's block (then
+                    // the next block's from there). The quotients are positive, so truncation
+                    // is their floor. Only samples that cannot conflict are skipped: the same
+                    // verdicts as a full scan.
+                    let room = dist - need;
+                    let b = k / BLOCK;
+                    // The relative bound, less a hair for rounding at the pieces' joints.
+                    let rel = relative_bound(track, &cache.local[i][b], &cache.local[j][b]);
+                    let end = (b + 1) * BLOCK;
+                    let by_block = (((room - 1e-9) / (rel * h)) as usize).min(end - k);
+                    k += ((room / (l * h)) as usize).max(by_block).max(1);
                 }
             }
         }
         let mut zones: Vec<(f64, f64, f64)> = Vec::new();
-        for (k, &short) in cache.flagged.iter().enumerate().filter(|(_, &f)| f > 0.0) {
-            let d = k as f64 * h;
+        let flagged = cache.flagged.get_mut(lo..=hi).unwrap_or_default();
+        for (k, &short) in flagged.iter().enumerate().filter(|(_, &f)| f > 0.0) {
+            let d = (lo + k) as f64 * h;
             match zones.last_mut() {
                 Some(z) if d - z.1 <= h * 1.5 => {
                     z.1 = d;
@@ -286,6 +438,7 @@ pub(super) fn respace(
                 _ => zones.push((d, d, short)),
             }
         }
+        flagged.fill(0.0);
         (zones, first)
     };
     // Robots whose last scan found no conflict: a robot is compared with the robots before it
@@ -409,6 +562,18 @@ pub(super) fn respace(
             p[i] = profile;
             cache.p_ordered[i] = new_ordered;
             cache.bound[i] = speed_bound(&p[i], &q[i], k_max);
+            let ordered = (new_ordered, q_ordered[i]);
+            let global = cache.bound[i];
+            local_bounds(
+                track,
+                &p[i],
+                &q[i],
+                ordered,
+                h,
+                n,
+                global,
+                &mut cache.local[i],
+            );
             cache.hints[i] = [0, 0, 0];
         }
     }
@@ -465,6 +630,107 @@ mod tests {
             v = t.to;
         }
         assert!(p.is_ordered());
+    }
+
+    /// The blocks' bounds hold: on a line, an arc and a clothoid-free turn with transitions of
+    /// `p` and `q`, the robot's speed along `d` (central differences at dense points) stays
+    /// within its block's `L_i`, which is 1 on the straight stretch at constant offsets and never
+    /// above the route's; and so does the rate of two robots' difference ([`relative_bound`]),
+    /// 0 where both are on the same straight at constant offsets.
+    #[test]
+    fn local_bounds_hold_and_are_tight_on_straights() {
+        use crate::smooth::{Arc, Line, Piece};
+        use crate::trajectory::ReferencePath;
+        let arc = Piece::Arc(Arc {
+            center: Point2::new(6.0, 1.5),
+            radius_m: 1.5,
+            start_angle_rad: -std::f64::consts::FRAC_PI_2,
+            sweep_rad: 2.0,
+        });
+        let arc_end = arc.pose_at(arc.length_m());
+        let path = ReferencePath::from_pieces(&[
+            Piece::Line(Line {
+                start: Point2::new(0.0, 0.0),
+                end: Point2::new(6.0, 0.0),
+            }),
+            arc,
+            Piece::Line(Line {
+                start: arc_end.position,
+                end: arc_end.position + 5.0 * arc_end.direction(),
+            }),
+        ]);
+        let track = Track::new(&path);
+        let mut q = OffsetProfile::constant(0.5, Blend::Cubic);
+        q.push(Transition {
+            start: 5.0,
+            end: 6.5,
+            to: -0.4,
+        });
+        let mut p = OffsetProfile::constant(-0.6, Blend::Cubic);
+        p.push(Transition {
+            start: 7.0,
+            end: 8.5,
+            to: -1.4,
+        });
+        let h = 0.02;
+        let n = (track.length() / h) as usize;
+        let global = speed_bound(&p, &q, track.path.max_abs_curvature());
+        let mut local = Vec::new();
+        local_bounds(&track, &p, &q, (true, true), h, n, global, &mut local);
+        let at = |d: f64| {
+            let pv = p.eval(d).0;
+            let (pose, _, normal) = track.pose_and_normal(d + pv);
+            pose.position + q.eval(d + pv).0 * normal
+        };
+        for (b, bound) in local.iter().enumerate() {
+            let l = bound.l;
+            assert!(l <= global);
+            let (d_a, d_b) = (
+                (b * BLOCK) as f64 * h,
+                ((b + 1) * BLOCK).min(n - 1) as f64 * h,
+            );
+            for j in 0..=40 {
+                let d = d_a + (d_b - d_a) * j as f64 / 40.0;
+                let e = 1e-6;
+                let speed = (at(d + e) - at(d - e)).norm() / (2.0 * e);
+                assert!(speed <= l * (1.0 + 1e-6), "{speed} > {l} at d = {d}");
+            }
+        }
+        // The first blocks: straight, constant offsets.
+        assert!((local[0].l - 1.0).abs() < 1e-12, "{:?}", local[0]);
+        // A second robot at constant offsets: the pair's relative bound holds (the rate of
+        // x_i - x_j by central differences) and is 0 where both are on the first straight.
+        let (qj, pj) = (
+            OffsetProfile::constant(-0.5, Blend::Cubic),
+            OffsetProfile::constant(-1.2, Blend::Cubic),
+        );
+        let mut local_j = Vec::new();
+        let global_j = speed_bound(&pj, &qj, track.path.max_abs_curvature());
+        local_bounds(&track, &pj, &qj, (true, true), h, n, global_j, &mut local_j);
+        let at_j = |d: f64| {
+            let (pose, _, normal) = track.pose_and_normal(d - 1.2);
+            pose.position - 0.5 * normal
+        };
+        for (b, (bi, bj)) in local.iter().zip(&local_j).enumerate() {
+            let rel = relative_bound(&track, bi, bj);
+            assert!(rel <= bi.l + bj.l);
+            let (d_a, d_b) = (
+                (b * BLOCK) as f64 * h,
+                ((b + 1) * BLOCK).min(n - 1) as f64 * h,
+            );
+            for j in 0..=40 {
+                let d = d_a + (d_b - d_a) * j as f64 / 40.0;
+                let e = 1e-6;
+                let diff = |d: f64| at(d) - at_j(d);
+                let rate = (diff(d + e) - diff(d - e)).norm() / (2.0 * e);
+                assert!(
+                    rate <= rel * (1.0 + 1e-6) + 1e-6,
+                    "{rate} > {rel} at d = {d}"
+                );
+            }
+        }
+        assert_eq!(relative_bound(&track, &local[1], &local_j[1]), 0.0);
+        assert!(global > 1.5, "{global}");
     }
 
     /// A deeper zone whose drop-back cannot begin after the last transition: the two merge.
