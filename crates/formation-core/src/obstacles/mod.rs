@@ -86,6 +86,12 @@ pub struct ObstacleMap {
     /// Per cell, `square_dist2`'s distance rounded down to a one-byte code
     /// ([`distance_transform::RADIUS_OF_CODE`]): what the segment walk reads.
     radius_code: Vec<u8>,
+    /// Per cell, how many free cells start there going right (+x) along its row, 0 for an occupied
+    /// cell, capped at [`RUN_CAP`] ("at least that many"): the no-clearance segment test settles a
+    /// run of cells with one lookup.
+    run_x: Vec<u8>,
+    /// The same going up (+y) along the cell's column.
+    run_y: Vec<u8>,
     /// Unique per [`ObstacleMap::new`] call (a clone keeps it: same content), so a search index
     /// can tell which map it was prepared for without hashing the cells.
     id: u64,
@@ -98,10 +104,13 @@ impl ObstacleMap {
     pub fn new(grid: &OccupancyGrid) -> Self {
         let square_dist2 = square_distance_transform(grid);
         let radius_code = radius_codes(&square_dist2);
+        let (run_x, run_y) = free_runs(grid);
         ObstacleMap {
             grid: grid.clone(),
             square_dist2,
             radius_code,
+            run_x,
+            run_y,
             id: NEXT_MAP_ID.fetch_add(1, std::sync::atomic::Ordering::Relaxed),
         }
     }
@@ -151,6 +160,38 @@ impl ObstacleMap {
     }
 }
 
+/// Largest value of the free-run tables: a run of at least this many free cells.
+const RUN_CAP: u8 = u8::MAX;
+
+/// The free-run tables of `grid` (see [`ObstacleMap`]'s `run_x` and `run_y`), each one byte per
+/// cell, built from the far end of every row and column back (the map border ends every run).
+fn free_runs(grid: &OccupancyGrid) -> (Vec<u8>, Vec<u8>) {
+    let (w, h) = (grid.width(), grid.height());
+    let (mut run_x, mut run_y) = (vec![0u8; w * h], vec![0u8; w * h]);
+    let next = |occupied: bool, after: u8| {
+        if occupied {
+            0
+        } else {
+            after.saturating_add(1)
+        }
+    };
+    for iy in 0..h {
+        let mut after = 0;
+        for ix in (0..w).rev() {
+            after = next(grid.is_occupied(ix as i64, iy as i64), after);
+            run_x[iy * w + ix] = after;
+        }
+    }
+    for ix in 0..w {
+        let mut after = 0;
+        for iy in (0..h).rev() {
+            after = next(grid.is_occupied(ix as i64, iy as i64), after);
+            run_y[iy * w + ix] = after;
+        }
+    }
+    (run_x, run_y)
+}
+
 #[cfg(test)]
 mod tests {
     use super::geometry::Seg;
@@ -196,6 +237,51 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The run test answers as the cell-by-cell supercover walk does, on random maps and
+    /// segments (short and long, shallow and steep, some leaving the map, some axis-parallel),
+    /// with runs longer than the tables' cap.
+    #[test]
+    fn runs_agree_with_the_cell_walk() {
+        let mut next = crate::test_rng::xorshift(0x5eed_0007);
+        let mut unit = || (next() % 1_000_000) as f64 / 1_000_000.0;
+        let (mut free, mut blocked) = (0, 0);
+        for trial in 0..40 {
+            let (w, h) = if trial % 4 == 0 { (600, 9) } else { (37, 29) };
+            let density = [0.02, 0.1, 0.3][trial % 3];
+            let cells: Vec<bool> = (0..w * h).map(|_| unit() < density).collect();
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+            let map = ObstacleMap::new(&grid);
+            for k in 0..400 {
+                let (u0, v0) = (unit() * w as f64, unit() * h as f64);
+                let (mut u1, mut v1) = match k % 4 {
+                    0 => (u0 + (unit() - 0.5) * 8.0, v0 + (unit() - 0.5) * 8.0),
+                    1 => (u0, unit() * h as f64),
+                    2 => (unit() * w as f64, v0),
+                    _ => (
+                        unit() * (w as f64 + 4.0) - 2.0,
+                        unit() * (h as f64 + 4.0) - 2.0,
+                    ),
+                };
+                if k % 7 == 0 {
+                    // Through a grid point: the corner-touch case.
+                    (u1, v1) = (u1.round(), v1.round());
+                }
+                let seg = Seg { u0, v0, u1, v1 };
+                let walk = supercover(&seg, |ix, iy| !grid.is_occupied(ix, iy));
+                assert_eq!(map.runs_are_free(&seg), walk, "{seg:?} on trial {trial}");
+                if walk {
+                    free += 1;
+                } else {
+                    blocked += 1;
+                }
+            }
+        }
+        assert!(
+            free > 1000 && blocked > 1000,
+            "{free} free, {blocked} blocked"
+        );
     }
 
     #[test]

@@ -66,7 +66,7 @@ impl ObstacleMap {
     /// The exact supercover test of one segment (cell units, clearance `c` in cells).
     fn exact_segment_is_free(&self, seg: &Seg, c: f64) -> bool {
         if c == 0.0 {
-            supercover(seg, |ix, iy| !self.grid.is_occupied(ix, iy))
+            self.runs_are_free(seg)
         } else {
             // Both comparisons keep SLACK_CELLS on the blocked side, so a segment that touches
             // the inflated obstacle exactly (distance == clearance) stays blocked despite rounding.
@@ -86,6 +86,29 @@ impl ObstacleMap {
         }
     }
 
+    /// The exact test with no clearance, by runs: the supercover's cells grouped per line of the
+    /// minor axis (rows for a shallow segment, columns for a steep one), each group a run along
+    /// the major axis that the free-run tables settle in one lookup per [`RUN_CAP`] cells. A
+    /// segment along a wall costs a lookup per row it crosses, not one per cell.
+    pub(super) fn runs_are_free(&self, seg: &Seg) -> bool {
+        let (w, h) = (self.grid.width() as i64, self.grid.height() as i64);
+        let (du, dv) = (seg.u1 - seg.u0, seg.v1 - seg.v0);
+        if du.abs() >= dv.abs() {
+            lines(seg.u0, seg.v0, seg.u1, seg.v1, |iy, lo, hi| {
+                iy >= 0 && iy < h && lo >= 0 && hi < w && {
+                    let row = (iy * w) as usize;
+                    free_run(lo, hi, |ix| self.run_x[row + ix as usize])
+                }
+            })
+        } else {
+            lines(seg.v0, seg.u0, seg.v1, seg.u1, |ix, lo, hi| {
+                ix >= 0 && ix < w && lo >= 0 && hi < h && {
+                    free_run(lo, hi, |iy| self.run_y[(iy * w + ix) as usize])
+                }
+            })
+        }
+    }
+
     /// Exact test of the segment against every occupied square within `reach` cells of (ix, iy).
     fn narrow_phase_clear(&self, seg: &Seg, ix: i64, iy: i64, reach: i64, c2: f64) -> bool {
         for jy in iy - reach..=iy + reach {
@@ -99,6 +122,76 @@ impl ObstacleMap {
         }
         true
     }
+}
+
+/// Whether cells `lo..=hi` of one line are all free, given `run(k)`: the free run starting at
+/// cell `k` of the line (0 when occupied, [`RUN_CAP`] for "at least that many").
+#[inline]
+fn free_run(lo: i64, hi: i64, run: impl Fn(i64) -> u8) -> bool {
+    let mut k = lo;
+    loop {
+        let r = run(k);
+        if r == 0 {
+            return false;
+        }
+        k += i64::from(r);
+        if k > hi {
+            return true;
+        }
+        if r < RUN_CAP {
+            return false; // the cell after the run is occupied
+        }
+    }
+}
+
+/// The supercover of a segment grouped in lines across the major axis `a` (|da| >= |db|): for
+/// each unit line `j` of `b` that the segment's closed neighbourhood meets (from the start's side
+/// on), the range `lo..=hi` of `a` cells it covers in that line, given to `visit` until it
+/// returns `false`. Every cell whose closed square meets the segment is in some range (each range
+/// widened by [`SLACK_CELLS`] against rounding), so `true` means the supercover is all accepted.
+#[inline]
+fn lines(a0: f64, b0: f64, a1: f64, b1: f64, mut visit: impl FnMut(i64, i64, i64) -> bool) -> bool {
+    let (da, db) = (a1 - a0, b1 - b0);
+    let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
+    let (bmin, bmax) = if b0 <= b1 { (b0, b1) } else { (b1, b0) };
+    let first = ceil_i64(bmin - SLACK_CELLS) - 1;
+    let last = floor_i64(bmax + SLACK_CELLS);
+    // A segment that moves less than the slack across the lines covers its whole `a` range in
+    // each (a superset, and no division by a vanishing `db`).
+    let flat = db.abs() <= SLACK_CELLS;
+    let inv_slope = if flat { 0.0 } else { da / db };
+    let range = |j: i64| {
+        let (lo, hi) = if flat {
+            (amin, amax)
+        } else {
+            // Where the segment enters and leaves the line, widened by the slack.
+            let x = a0 + (j as f64 - SLACK_CELLS - b0) * inv_slope;
+            let y = a0 + ((j + 1) as f64 + SLACK_CELLS - b0) * inv_slope;
+            let (lo, hi) = if x <= y { (x, y) } else { (y, x) };
+            (lo.clamp(amin, amax), hi.clamp(amin, amax))
+        };
+        (ceil_i64(lo - SLACK_CELLS) - 1, floor_i64(hi + SLACK_CELLS))
+    };
+    if db >= 0.0 {
+        let mut j = first;
+        while j <= last {
+            let (lo, hi) = range(j);
+            if !visit(j, lo, hi) {
+                return false;
+            }
+            j += 1;
+        }
+    } else {
+        let mut j = last;
+        while j >= first {
+            let (lo, hi) = range(j);
+            if !visit(j, lo, hi) {
+                return false;
+            }
+            j -= 1;
+        }
+    }
+    true
 }
 
 /// Visits every cell `(ix, iy)` whose closed square meets the segment, from its start towards its
