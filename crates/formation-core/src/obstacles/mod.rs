@@ -37,6 +37,10 @@ const EXACT_STRETCH_CELLS: f64 = 2.0;
 /// Longest exact stretch (cells): consecutive exact stretches double up to it.
 const MAX_EXACT_STRETCH_CELLS: f64 = 32.0;
 
+/// With no clearance, a segment whose extent along its minor axis is at most this (cells) is
+/// tested by runs alone, without sphere tracing.
+const RUNS_ONLY_MINOR_CELLS: f64 = 6.0;
+
 /// `floor` for values well inside the i64 range, without a libm call.
 #[inline]
 fn floor_i64(x: f64) -> i64 {

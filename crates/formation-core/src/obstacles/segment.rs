@@ -21,6 +21,11 @@ impl ObstacleMap {
         let len = (du * du + dv * dv).sqrt();
         // Multiplying by the inverse keeps a division off the walk's dependency chain.
         let inv_len = 1.0 / len;
+        // With no clearance, a segment that crosses few lines of its minor axis costs a few run
+        // lookups whatever its length: cheaper than tracing it, most of all along a wall.
+        if c == 0.0 && du.abs().min(dv.abs()) <= RUNS_ONLY_MINOR_CELLS {
+            return self.runs_are_free(&Seg { u0, v0, u1, v1 });
+        }
         // Sphere tracing on the distance transform: every point within `D - c` of a point whose
         // cell is `D` from all obstacles is free, so skip that stretch without looking at cells.
         // Where the free radius is small, test the next stretch exactly cell by cell. `D` is read
