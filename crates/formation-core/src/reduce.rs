@@ -258,30 +258,46 @@ impl Tighten<'_> {
             return candidates;
         };
         let cost = |p: Point2<f64>| (p - a).norm() + (b - p).norm();
-        let current = cost(q);
-        for (k, (cx, cy)) in [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().enumerate() {
-            let (cx, cy) = (ix as i64 + cx, iy as i64 + cy);
-            let around = [(cx - 1, cy - 1), (cx, cy - 1), (cx - 1, cy), (cx, cy)];
-            let occupied = around.map(|(x, y)| grid.is_occupied(x, y));
-            if occupied.iter().filter(|&&o| o).count() != 1 {
+        // The 3 x 3 cells round `q`'s cell, read once: each corner of the cell sees four of them.
+        let (ix, iy) = (ix as i64, iy as i64);
+        let mut block = [[false; 3]; 3];
+        for (dy, row) in block.iter_mut().enumerate() {
+            for (dx, o) in row.iter_mut().enumerate() {
+                *o = grid.is_occupied(ix - 1 + dx as i64, iy - 1 + dy as i64);
+            }
+        }
+        let mut current = None;
+        for (k, (ox, oy)) in [(0, 0), (1, 0), (0, 1), (1, 1)].into_iter().enumerate() {
+            let (cx, cy) = (ix + ox as i64, iy + oy as i64);
+            // Below-left, below-right, above-left, above-right of the corner.
+            let around = [
+                block[oy][ox],
+                block[oy][ox + 1],
+                block[oy + 1][ox],
+                block[oy + 1][ox + 1],
+            ];
+            if around.iter().filter(|&&o| o).count() != 1 {
                 continue;
             }
-            let Some(j) = occupied.iter().position(|&o| o) else {
+            let Some(j) = around.iter().position(|&o| o) else {
                 continue;
             };
             // Away from the occupied cell: +1 where it lies below/left of the corner.
             let (sx, sy) = (
-                if around[j].0 < cx { 1.0 } else { -1.0 },
-                if around[j].1 < cy { 1.0 } else { -1.0 },
+                if j % 2 == 0 { 1.0 } else { -1.0 },
+                if j < 2 { 1.0 } else { -1.0 },
             );
             let corner = grid.origin() + nalgebra::Vector2::new(cx as f64 * res, cy as f64 * res);
             let p = corner + nalgebra::Vector2::new(sx * self.offset, sy * self.offset);
             let c = cost(p);
-            if c < current {
+            if c < *current.get_or_insert_with(|| cost(q)) {
                 candidates[k] = (c, p);
             }
         }
-        candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
+        // Unused slots are skipped by every reader, so one candidate needs no sort.
+        if candidates.iter().filter(|c| c.0.is_finite()).count() > 1 {
+            candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
+        }
         candidates
     }
 
