@@ -37,26 +37,83 @@ pub fn reduce_waypoints(
     path: &mut Vec<Point2<f64>>,
 ) -> Result<usize, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
+    Ok(sweep(map, clearance_m, path, None).0)
+}
+
+/// Where one pass of [`reduce_waypoints`] removed way-points, as positions of its output: the
+/// first and the last output position `m` with a removed way-point just before it. Another pass
+/// over that output (same map and clearance) then knows the result of every test at a position
+/// `m` with `m + 1 < first`, or `m > last` while the anchor is way-point `m - 1`: the three
+/// way-points were consecutive in the first pass too, which tested the same chord from the same
+/// anchor and found it blocked.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub(crate) struct Removed {
+    first: usize,
+    last: usize,
+}
+
+/// One pass of Algorithm 1 that is known to follow a pass which removed way-points at `after`
+/// (its output being `path`, for the same map and clearance): the same result as
+/// [`reduce_waypoints`], bit for bit, without the tests whose answer that pass already gave.
+/// Returns how many way-points were removed and, if any, where. Allocates nothing.
+pub(crate) fn reduce_waypoints_after(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    path: &mut Vec<Point2<f64>>,
+    after: Option<Removed>,
+) -> Result<(usize, Option<Removed>), PlanError> {
+    check_non_negative("clearance_m", clearance_m)?;
+    Ok(sweep(map, clearance_m, path, after))
+}
+
+/// The forward sweep of [`reduce_waypoints`], skipping the tests `known` answers (see [`Removed`]).
+fn sweep(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    path: &mut Vec<Point2<f64>>,
+    known: Option<Removed>,
+) -> (usize, Option<Removed>) {
     let n = path.len();
     if n <= 2 {
-        return Ok(0);
+        return (0, None);
     }
+    // Before the first removal every test was blocked: those way-points stay as they are.
+    let begin = known.map_or(1, |k| k.first.saturating_sub(1).clamp(1, n - 1));
     // Kept way-point number m goes to slot m <= its index, so reads (always ahead of the write
     // slot) never see an overwritten slot.
-    let mut write = 1;
-    let mut anchor = path[0];
-    for i in 1..n - 1 {
+    let mut write = begin;
+    let mut anchor_at = begin - 1;
+    let mut anchor = path[anchor_at];
+    let mut removed: Option<Removed> = None;
+    // Way-point `i` kept at slot `write` after the anchor at input index `anchor_at`.
+    let keep = |removed: &mut Option<Removed>, anchor_at: usize, i: usize, write: usize| {
+        if anchor_at + 1 < i {
+            let r = removed.get_or_insert(Removed {
+                first: write,
+                last: write,
+            });
+            r.last = write;
+        }
+    };
+    for i in begin..n - 1 {
         // Way-point i can be skipped if the anchor sees way-point i + 1 directly.
-        if !chord_is_free(map, clearance_m, anchor, path[i], path[i + 1]) {
+        let blocked = match known {
+            Some(k) if i > k.last && anchor_at + 1 == i => true,
+            _ => !chord_is_free(map, clearance_m, anchor, path[i], path[i + 1]),
+        };
+        if blocked {
+            keep(&mut removed, anchor_at, i, write);
             anchor = path[i];
+            anchor_at = i;
             path[write] = anchor;
             write += 1;
         }
     }
+    keep(&mut removed, anchor_at, n - 1, write);
     path[write] = path[n - 1];
     write += 1;
     path.truncate(write);
-    Ok(n - write)
+    (n - write, removed)
 }
 
 /// Whether the segment `a b`, which cuts the path's turn at `q`, is exactly free. A short stretch

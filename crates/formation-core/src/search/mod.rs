@@ -329,6 +329,9 @@ pub struct SearchWorkspace {
     /// The (map id, clearance bits) for which `path` is known to be left unchanged by Algorithm
     /// 1 (its last pass removed nothing), so [`SearchWorkspace::reduce_path`] need not re-run it.
     reduced: Option<(u64, u64)>,
+    /// The (map id, clearance bits) of the last Algorithm 1 pass that wrote `path`, and where it
+    /// removed way-points: a repeat pass skips the tests it answered.
+    removed_at: Option<(u64, u64, crate::reduce::Removed)>,
 }
 
 impl SearchWorkspace {
@@ -368,6 +371,7 @@ impl SearchWorkspace {
             offsets: Vec::new(),
             path: Vec::new(),
             reduced: None,
+            removed_at: None,
         })
     }
 
@@ -593,6 +597,8 @@ impl SearchWorkspace {
     /// The stored way-points, for a caller that adds some before smoothing (a formation's turn
     /// ahead of its start, `formation/reference.rs`).
     pub(crate) fn path_mut(&mut self) -> &mut Vec<Point2<f64>> {
+        // The caller may change the path: what the last pass left known no longer holds.
+        self.removed_at = None;
         &mut self.path
     }
 
@@ -603,7 +609,33 @@ impl SearchWorkspace {
         if self.reduced == Some((map.id(), clearance_m.to_bits())) {
             return Ok(0);
         }
-        crate::reduce::reduce_waypoints(map, clearance_m, &mut self.path)
+        let key = (map.id(), clearance_m.to_bits());
+        let after = self
+            .removed_at
+            .filter(|&(id, bits, _)| (id, bits) == key)
+            .map(|(_, _, r)| r);
+        let (removed, at) =
+            crate::reduce::reduce_waypoints_after(map, clearance_m, &mut self.path, after)?;
+        self.removed_at = at.map(|r| (key.0, key.1, r));
+        if removed == 0 {
+            self.reduced = Some(key);
+        }
+        Ok(removed)
+    }
+
+    /// Records what the Algorithm 1 pass that just wrote `path` left known: a fixed point when it
+    /// removed nothing (a later `reduce_path` has nothing to do), else where it removed.
+    fn note_pass(
+        &mut self,
+        map: &ObstacleMap,
+        clearance_m: f64,
+        removed: Option<crate::reduce::Removed>,
+    ) {
+        let (id, bits) = (map.id(), clearance_m.to_bits());
+        match removed {
+            None => self.reduced = Some((id, bits)),
+            Some(r) => self.removed_at = Some((id, bits, r)),
+        }
     }
 
     fn next_generation(&mut self) {
@@ -649,6 +681,7 @@ pub fn search(
     opts.validate()?;
     ws.check_size(map)?;
     ws.reduced = None;
+    ws.removed_at = None;
     if matches!(
         opts.children,
         Children::Jps | Children::Subgoal | Children::Auto
@@ -717,6 +750,7 @@ pub fn search_with_index(
     opts.validate()?;
     ws.check_size(map)?;
     ws.reduced = None;
+    ws.removed_at = None;
     if !matches!(
         opts.children,
         Children::Jps | Children::Subgoal | Children::Auto
@@ -786,10 +820,8 @@ fn search_subgoal(
             subgoal::SubgoalOutcome::Found => {
                 let cells = ws.jps_cells.iter();
                 if cell_path(&mut ws.path, map, start, cells, goal, clearance, &mut stats) {
-                    answer = Some(pull_taut(map, clearance, &mut ws.path).map(|fixed| {
-                        if fixed {
-                            ws.reduced = Some((map.id(), clearance.to_bits()));
-                        }
+                    answer = Some(pull_taut(map, clearance, &mut ws.path).map(|removed| {
+                        ws.note_pass(map, clearance, removed);
                     }));
                 }
             }
@@ -910,15 +942,16 @@ fn cell_path<'a>(
 
 /// String pulling, then the way-points onto the corners they round, then pulling again: what both
 /// grid policies do with their cell path (each step never lengthens and tests every new segment).
-/// `true` when the last pull removed nothing (the path is then a fixed point of Algorithm 1).
+/// Where the last pull removed way-points (`None` when it removed nothing: the path is then a
+/// fixed point of Algorithm 1).
 fn pull_taut(
     map: &ObstacleMap,
     clearance: f64,
     path: &mut Vec<Point2<f64>>,
-) -> Result<bool, PlanError> {
+) -> Result<Option<crate::reduce::Removed>, PlanError> {
     crate::reduce::reduce_waypoints(map, clearance, path)?;
     crate::reduce::tighten_to_corners(map, clearance, path)?;
-    Ok(crate::reduce::reduce_waypoints(map, clearance, path)? == 0)
+    Ok(crate::reduce::reduce_waypoints_after(map, clearance, path, None)?.1)
 }
 
 /// The default policy: direct segment, then the jump search, then the lattice fallback.
@@ -1000,10 +1033,9 @@ fn search_jps(
                     crate::reduce::reduce_runs_into(map, clearance, back[0], runs, &mut ws.path)?;
                     ws.path.reverse();
                     crate::reduce::tighten_to_corners(map, clearance, &mut ws.path)?;
-                    if crate::reduce::reduce_waypoints(map, clearance, &mut ws.path)? == 0 {
-                        // A fixed point of Algorithm 1: a later `reduce_path` has nothing to do.
-                        ws.reduced = Some((map.id(), clearance.to_bits()));
-                    }
+                    let (_, removed) =
+                        crate::reduce::reduce_waypoints_after(map, clearance, &mut ws.path, None)?;
+                    ws.note_pass(map, clearance, removed);
                     stats.k_succeeded = Some(1);
                     stats.length_m = crate::reduce::polyline_length(&ws.path);
                     return Ok(stats);
