@@ -455,6 +455,36 @@ mod tests {
         assert!(moved_total > 0);
     }
 
+    /// A second pass told where the first removed way-points gives what a plain second pass
+    /// gives, on random walks over random grids (with and without clearance).
+    #[test]
+    fn repeat_pass_equals_a_fresh_pass() {
+        let mut next = crate::test_rng::xorshift(0x2545_f491_4f6c_dd1d);
+        let mut skipped_some = false;
+        for round in 0..80 {
+            let (w, h) = (20, 20);
+            let cells: Vec<bool> = (0..w * h).map(|_| next() % 100 < 25).collect();
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+            let map = ObstacleMap::new(&grid);
+            let clearance = [0.0, 0.25][round % 2];
+            let free: Vec<usize> = (0..w * h).filter(|&c| !cells[c]).collect();
+            // Any points, not only a collision-free walk: the equality holds for every input.
+            let mut path: Vec<Point2<f64>> = (0..30)
+                .map(|_| {
+                    let c = free[(next() % free.len() as u64) as usize];
+                    grid.cell_center(c % w, c / w)
+                })
+                .collect();
+            let (_, at) = reduce_waypoints_after(&map, clearance, &mut path, None).unwrap();
+            let mut fresh = path.clone();
+            let removed = reduce_waypoints(&map, clearance, &mut fresh).unwrap();
+            let (again, _) = reduce_waypoints_after(&map, clearance, &mut path, at).unwrap();
+            assert_eq!((again, &path), (removed, &fresh), "{round}");
+            skipped_some |= at.is_some_and(|r| r.first > 2 || r.last + 2 < path.len());
+        }
+        assert!(skipped_some);
+    }
+
     /// A grid path that turns in open space is pulled off the turn; one that must round an
     /// obstacle keeps a way-point on the run, seen from the anchor; nothing gets longer and every
     /// segment is free.
