@@ -599,6 +599,7 @@ impl SearchWorkspace {
     pub(crate) fn path_mut(&mut self) -> &mut Vec<Point2<f64>> {
         // The caller may change the path: what the last pass left known no longer holds.
         self.removed_at = None;
+        self.reduced = None;
         &mut self.path
     }
 
