@@ -369,6 +369,7 @@ impl ReferencePath {
     }
 
     /// Pose and curvature at arc length `ds` into piece `i`.
+    #[inline]
     fn pose_and_curvature_in(&self, i: usize, ds: f64) -> (Pose, f64) {
         let piece = &self.pieces[i];
         let pose = match piece {

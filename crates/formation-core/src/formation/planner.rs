@@ -457,11 +457,12 @@ fn sample_robots(
     let mut samples: Vec<Vec<RobotSample>> =
         (0..n).map(|_| Vec::with_capacity(steps + 1)).collect();
     // Per robot: the piece of its track and the transitions of p and of q reached so far
-    // (hints only where both profiles' transitions are in order).
-    let mut walkers: Vec<(usize, usize, usize, bool)> = p
+    // (hints only where both profiles' transitions are in order), and the stretch of constant
+    // offsets it is on, if any.
+    let mut walkers: Vec<(usize, usize, usize, bool, Option<Constant>)> = p
         .iter()
         .zip(q)
-        .map(|(p, q)| (0, 0, 0, p.is_ordered() && q.is_ordered()))
+        .map(|(p, q)| (0, 0, 0, p.is_ordered() && q.is_ordered(), None))
         .collect();
     let duration = reference.duration_s();
     let mut segment = 0;
@@ -469,13 +470,23 @@ fn sample_robots(
         let t = k as f64 * dt;
         let (d, v_r) = reference.s_and_speed_at_from(t.min(duration), &mut segment);
         for (((out, walker), p), q) in samples.iter_mut().zip(&mut walkers).zip(p).zip(q) {
-            let (piece, p_hint, q_hint, ordered) = walker;
-            let ((pv, dp, _), (qv, dq, ddq)) = if *ordered {
-                let pe = p.eval_from(d, p_hint);
-                (pe, q.eval_from(d + pe.0, q_hint))
-            } else {
-                let pe = p.eval(d);
-                (pe, q.eval(d + pe.0))
+            let (piece, p_hint, q_hint, ordered, constant) = walker;
+            let ((pv, dp, _), (qv, dq, ddq)) = match constant {
+                // Still on the stretch: `eval_from` would return these very values.
+                Some(c) if *ordered && d >= c.from_d && d <= c.p_until && d + c.p <= c.q_until => {
+                    ((c.p, 0.0, 0.0), (c.q, 0.0, 0.0))
+                }
+                _ if *ordered => {
+                    let pe = p.eval_from(d, p_hint);
+                    let x = d + pe.0;
+                    let qe = q.eval_from(x, q_hint);
+                    *constant = Constant::after(p, *p_hint, d, pe.0, q, *q_hint, x, qe.0);
+                    (pe, qe)
+                }
+                _ => {
+                    let pe = p.eval(d);
+                    (pe, q.eval(d + pe.0))
+                }
             };
             out.push(RobotSample {
                 t_s: t,
@@ -484,6 +495,49 @@ fn sample_robots(
         }
     }
     samples
+}
+
+/// A stretch of reference distances `[from_d, p_until]` (with `d + p <= q_until`) on which
+/// [`OffsetProfile::eval_from`] returns the constants `(p, 0, 0)` and `(q, 0, 0)`: found once
+/// per stretch instead of two profile walks per sample (samples come in order of `d`).
+#[derive(Debug, Clone, Copy)]
+struct Constant {
+    from_d: f64,
+    p_until: f64,
+    q_until: f64,
+    p: f64,
+    q: f64,
+}
+
+impl Constant {
+    /// The stretch from `d`, where `p.eval_from` left its hint at `p_hint` with value `pv` and
+    /// `q.eval_from(x = d + pv)` at `q_hint` with `qv`; `None` if either is in a transition.
+    /// `eval_from` stops at transition `i` with `x` at or after the end of the one before, so
+    /// it returns the same constant for every `x' >= x` up to transition `i`'s start.
+    #[allow(clippy::too_many_arguments)]
+    fn after(
+        p: &OffsetProfile,
+        p_hint: usize,
+        d: f64,
+        pv: f64,
+        q: &OffsetProfile,
+        q_hint: usize,
+        x: f64,
+        qv: f64,
+    ) -> Option<Constant> {
+        let until = |pr: &OffsetProfile, hint: usize, x: f64| match pr.transitions.get(hint) {
+            None => Some(f64::INFINITY),
+            Some(t) if x <= t.start => Some(t.start),
+            Some(_) => None,
+        };
+        Some(Constant {
+            from_d: d,
+            p_until: until(p, p_hint, d)?,
+            q_until: until(q, q_hint, x)?,
+            p: pv,
+            q: qv,
+        })
+    }
 }
 
 /// The state of a robot at time `t`.
@@ -503,4 +557,77 @@ fn state_on(track: &Track, d: f64, v_r: f64, p: &OffsetProfile, q: &OffsetProfil
     let (pv, dp, _) = p.eval(d);
     let (qv, dq, ddq) = q.eval(d + pv);
     track.robot_state(d, v_r, pv, dp, qv, dq, ddq)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::formation::profile::Transition;
+    use crate::smooth::{Arc, Line, Piece};
+    use nalgebra::Point2;
+
+    /// `sample_robots` (hints and constant stretches) gives every sample the offsets of a
+    /// plain profile evaluation bit for bit and the state of `state_on` to rounding, through
+    /// transitions of `p` and `q` that overlap, touch and follow each other.
+    #[test]
+    fn sampling_walk_matches_plain_evaluation() {
+        let path = ReferencePath::from_pieces(&[
+            Piece::Line(Line {
+                start: Point2::new(0.0, 0.0),
+                end: Point2::new(6.0, 0.0),
+            }),
+            Piece::Arc(Arc {
+                center: Point2::new(6.0, 3.0),
+                radius_m: 3.0,
+                start_angle_rad: -std::f64::consts::FRAC_PI_2,
+                sweep_rad: std::f64::consts::FRAC_PI_2,
+            }),
+            Piece::Line(Line {
+                start: Point2::new(9.0, 3.0),
+                end: Point2::new(9.0, 12.0),
+            }),
+        ]);
+        let reference = ReferenceTrajectory::new(path, SpeedLaw::Constant { v_mps: 0.7 }).unwrap();
+        let track = Track::new(reference.path());
+        let mut p1 = OffsetProfile::constant(-0.5, Blend::Quintic);
+        for (a, b, to) in [(2.0, 3.0, -0.2), (3.0, 5.5, -0.8), (9.0, 9.5, -0.5)] {
+            p1.push(Transition {
+                start: a,
+                end: b,
+                to,
+            });
+        }
+        let mut q1 = OffsetProfile::constant(0.6, Blend::Quintic);
+        for (a, b, to) in [(1.0, 2.5, 0.3), (4.0, 8.0, -0.4), (8.0, 8.7, 0.0)] {
+            q1.push(Transition {
+                start: a,
+                end: b,
+                to,
+            });
+        }
+        let p = vec![OffsetProfile::constant(0.0, Blend::Cubic), p1];
+        let q = vec![OffsetProfile::constant(-0.6, Blend::Cubic), q1];
+        let dt = 0.05;
+        let steps = (reference.duration_s() / dt).ceil() as usize;
+        let samples = sample_robots(&track, &reference, &p, &q, steps, dt);
+        let mut constant = 0;
+        for (i, robot) in samples.iter().enumerate() {
+            assert_eq!(robot.len(), steps + 1);
+            for s in robot {
+                let (d, v_r) = reference.s_and_speed_at(s.t_s.min(reference.duration_s()));
+                let pe = p[i].eval(d);
+                let qe = q[i].eval(d + pe.0);
+                assert_eq!(s.state.p_m.to_bits(), pe.0.to_bits());
+                assert_eq!(s.state.q_m.to_bits(), qe.0.to_bits());
+                constant += usize::from(pe.1 == 0.0 && qe.1 == 0.0);
+                let want = state_on(&track, d, v_r, &p[i], &q[i]);
+                assert!((s.state.position - want.position).norm() < 1e-9);
+                assert!((s.state.heading_rad - want.heading_rad).abs() < 1e-9);
+                assert!((s.state.v_mps - want.v_mps).abs() < 1e-9);
+                assert!((s.state.omega_radps - want.omega_radps).abs() < 1e-9);
+            }
+        }
+        // Both kinds of stretch were sampled.
+        assert!(constant > steps && constant < 2 * (steps + 1));
+    }
 }

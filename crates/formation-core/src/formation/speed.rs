@@ -23,16 +23,21 @@ use crate::trajectory::ReferencePath;
 
 /// Splits lines and arcs into sub-pieces of at most `step` metres.
 pub(super) fn subdivide(path: &ReferencePath, step: f64) -> ReferencePath {
-    let mut out = Vec::new();
+    let parts = |len: f64| (len / step).ceil().max(1.0) as usize;
+    // The exact count first, then the parts straight into the path (no growing, no second copy).
+    let total = path.pieces().iter().map(|pc| parts(pc.length_m())).sum();
+    let mut out = ReferencePath::with_capacity(total);
+    let pieces = out.pieces_mut();
     for piece in path.pieces() {
         let len = piece.length_m();
-        let n = (len / step).ceil().max(1.0) as usize;
+        let n = parts(len);
         for k in 0..n {
             let (a, b) = (len * k as f64 / n as f64, len * (k + 1) as f64 / n as f64);
-            out.push(piece.part(a, b));
+            pieces.push(piece.part(a, b));
         }
     }
-    ReferencePath::from_pieces(&out)
+    out.recompute();
+    out
 }
 
 /// Largest reference speed on each piece of `fine` that keeps every robot within its speed and
