@@ -21,7 +21,8 @@
 //! Memory: 3.5 bits per cell (subgoal bit set and its rank, stop bits by rows and by columns)
 //! plus 4 bytes per subgoal (its column and row, packed), 4 per subgoal and per directed edge (CSR) and
 //! 2 per subgoal and landmark in the graph; 20 bytes per subgoal in the query state. Landmarks are
-//! added only while the whole (index, graph, query state) stays within 15 bytes per cell.
+//! added only while the whole (index, graph, query state) stays within 15 bytes per cell, and at
+//! most 2 on a small graph (`SMALL_GRAPH_SUBGOALS`).
 
 mod landmarks;
 mod query;
@@ -38,6 +39,15 @@ use sweep::{StopBits, Stops, DIAGONALS};
 /// Bytes per cell the policy's state may take in all (index, graph, query state), and the part
 /// of it the landmarks may fill: they are added only while the total stays within it.
 const BYTES_PER_CELL_BUDGET: f64 = 15.0;
+
+/// Graphs with at most this many subgoals keep at most 2 landmarks. Their queries expand a few
+/// dozen subgoals whatever the heuristic, so each landmark's cost in every relaxation (a load
+/// and two bounds) outweighs the expansions it saves: on den312d (179 subgoals) 2 landmarks take
+/// 9 % fewer instructions than 8 and 0 take 9 % more; on brc202d (2046) and the random 40 % maps
+/// (67 000) 8 expand clearly fewer than 2. The mean tightening of the octile bound over sampled
+/// pairs at prepare time did not predict this (it chose too few on the large maps), the subgoal
+/// count does.
+const SMALL_GRAPH_SUBGOALS: usize = 1024;
 
 /// The subgoal graph of one [`SearchIndex`] (one map and clearance).
 ///
@@ -252,8 +262,9 @@ impl SubgoalGraph {
         self.targets = targets;
     }
 
-    /// As many landmarks (up to 8) as fit the budget of [`BYTES_PER_CELL_BUDGET`] with the index,
-    /// the graph and the query state ([`SubgoalState::bytes_for`]).
+    /// As many landmarks (up to 8, up to 2 on a graph of at most [`SMALL_GRAPH_SUBGOALS`]) as fit
+    /// the budget of [`BYTES_PER_CELL_BUDGET`] with the index, the graph and the query state
+    /// ([`SubgoalState::bytes_for`]).
     fn landmarks_within_budget(&self, index: &SearchIndex, forced: Option<usize>) -> Landmarks {
         let n = self.subgoal_count();
         let cells = (index.width * index.height) as f64;
@@ -262,6 +273,7 @@ impl SubgoalGraph {
         let count = match forced {
             Some(count) => count,
             None if n == 0 || room <= 0.0 => 0,
+            None if n <= SMALL_GRAPH_SUBGOALS => ((room / (2.0 * n as f64)) as usize).min(2),
             None => (room / (2.0 * n as f64)) as usize,
         };
         let cost = |u: u32, v: u32| octile(self.coords(u), self.coords(v));
