@@ -22,9 +22,12 @@
 //!   straight stretch at constant offsets, where the route's `L_i` may be 3.
 //! - Conflicts are zones (runs of conflicting samples); each zone gets its own drop-back and return,
 //!   two zones whose transitions would overlap are one. A drop-back that would have to begin
-//!   before the start begins at the start if there is room for a steeper one (`1 + p' >= 1/4`),
-//!   else the robot starts dropped back; one whose return would end past the goal stays dropped
-//!   back to the goal (the robot stops behind its place: on the tested track).
+//!   before the start begins at the start with a steeper slope (the speed law bounds the
+//!   reference speed by `p''`), as deep as `1 + p' >= 1/16` reaches before the zone (a later
+//!   attempt adds what it still lacks): starting dropped back would put the start pose behind
+//!   the start, where it may not fit (issue 9). Only a conflict at the start itself starts the
+//!   robot dropped back. One whose return would end past the goal stays dropped back to the
+//!   goal (the robot stops behind its place: on the tested track).
 
 use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::Formation;
@@ -164,10 +167,14 @@ fn drop_back_profile(
     total: f64,
 ) -> Result<OffsetProfile, usize> {
     let len_of = |change: f64| (3.0 * change.abs()).max(chunk);
+    // The shortest drop-back from the start, per metre of depth: `1 + p' >= 1/16` (the robot
+    // keeps moving forward, however slowly, while the reference leaves).
+    let steepest = blend.max_first_derivative() / (1.0 - 1.0 / 16.0);
     let mut profile = OffsetProfile::constant(base, blend);
     // The level reached, where the last transition ends and where the last zone's hold ends.
     let (mut level, mut end, mut held) = (base, 0.0_f64, 0.0_f64);
     for (k, &(a, b, target)) in levels.iter().enumerate() {
+        let mut target = target;
         let hold = a - chunk;
         if level == base {
             let delta = base - target;
@@ -179,8 +186,21 @@ fn drop_back_profile(
                     to: target,
                 });
                 end = hold;
-            } else if k == 0 && hold >= (2.0 * delta).max(chunk) {
-                // Steeper, from the start.
+            } else if k == 0 && hold >= (steepest * delta).max(chunk) {
+                // Steeper, from the start (the speed law bounds the reference speed by `p''`
+                // there): starting dropped back would move the start pose behind the start,
+                // where it may not fit.
+                profile.push(Transition {
+                    start: 0.0,
+                    end: hold,
+                    to: target,
+                });
+                end = hold;
+            } else if k == 0 && hold >= chunk {
+                // Too close to the start for the full depth: as deep as the steepest drop-back
+                // from the start reaches (a later attempt finds what it still lacks), not
+                // dropped back at the start, where the start pose may not fit.
+                target = target.max(base - hold / steepest);
                 profile.push(Transition {
                     start: 0.0,
                     end: hold,
@@ -731,6 +751,41 @@ mod tests {
         }
         assert_eq!(relative_bound(&track, &local[1], &local_j[1]), 0.0);
         assert!(global > 1.5, "{global}");
+    }
+
+    /// A zone too close to the start for a drop-back of its full depth (issue 9: the diamond's
+    /// R4 on random512-10-0, 6 m from the start and 4.4 m deep): the robot still starts at its
+    /// place (the old profile started it dropped back, behind the start, where its start pose
+    /// did not fit) and drops back from the start as far as the steepest slope reaches, always
+    /// moving forward (`1 + p' >= 1/16`), then holds over the zone and returns.
+    #[test]
+    fn a_zone_near_the_start_does_not_move_the_start() {
+        let (base, chunk, total) = (-2.0, 0.125, 200.0);
+        for blend in [Blend::Cubic, Blend::Quintic] {
+            let levels = [(6.125, 85.0, -6.37), (130.0, 135.0, -6.37)];
+            let p = drop_back_profile(&levels, base, blend, chunk, total).unwrap();
+            assert_eq!(p.eval(0.0).0, base, "{blend:?}");
+            let hold = levels[0].0 - chunk;
+            let reached = p.eval(hold).0;
+            // At least half a metre back per metre to the zone (the cubic's and quintic's
+            // steepest slopes at `1 + p' = 1/16` are 1.6 and 2).
+            assert!(reached <= base - hold / 2.0 + 1e-9, "{blend:?}: {reached}");
+            let mut d = 0.0;
+            while d <= total {
+                let (v, d1) = (p.eval(d).0, p.eval(d).1);
+                assert!(1.0 + d1 >= 1.0 / 16.0 - 1e-9, "{blend:?}: p'({d}) = {d1}");
+                if (hold..=levels[0].1).contains(&d) {
+                    assert!((v - reached).abs() < 1e-9, "{blend:?}: p({d}) = {v}");
+                }
+                d += 0.01;
+            }
+            assert_eq!(p.eval(total).0, base);
+        }
+        // Room for the full depth at the steepest slope: the target itself, from the start.
+        let p = drop_back_profile(&[(6.125, 85.0, -5.5)], base, Blend::Cubic, chunk, total);
+        let p = p.unwrap();
+        assert_eq!(p.eval(0.0).0, base);
+        assert!((p.eval(6.0).0 + 5.5).abs() < 1e-9);
     }
 
     /// A deeper zone whose drop-back cannot begin after the last transition: the two merge.
