@@ -165,6 +165,7 @@ fn drop_back_profile(
     blend: Blend,
     chunk: f64,
     total: f64,
+    clamp_start: bool,
 ) -> Result<OffsetProfile, usize> {
     let len_of = |change: f64| (3.0 * change.abs()).max(chunk);
     // The shortest drop-back from the start, per metre of depth: `1 + p' >= 1/16` (the robot
@@ -196,7 +197,7 @@ fn drop_back_profile(
                     to: target,
                 });
                 end = hold;
-            } else if k == 0 && hold >= chunk {
+            } else if k == 0 && clamp_start && hold >= chunk {
                 // Too close to the start for the full depth: as deep as the steepest drop-back
                 // from the start reaches (a later attempt finds what it still lacks), not
                 // dropped back at the start, where the start pose may not fit.
@@ -547,7 +548,10 @@ pub(super) fn respace(
                 .map(|&(a, b, extra)| (a, b, target_of(behind_on(a - reach, b + reach), extra)))
                 .collect();
             let profile = loop {
-                match drop_back_profile(&levels, base, blend, chunk, total) {
+                // The later attempts drop back at the start where the clamped depth did not
+                // suffice (the start pose may then still fit).
+                let clamp = attempt <= ATTEMPTS / 2;
+                match drop_back_profile(&levels, base, blend, chunk, total, clamp) {
                     Ok(profile) => break profile,
                     Err(k) => {
                         let next = levels.remove(k + 1);
@@ -626,7 +630,7 @@ mod tests {
         let (base, chunk, total) = (-1.0, 0.125, 200.0);
         // Zone 1 asks for 0.5 m back, zone 2 (close after) for 8 m back, zone 3 again 0.5 m.
         let levels = [(20.0, 22.0, -1.5), (45.0, 46.0, -9.0), (60.0, 61.0, -1.5)];
-        let p = drop_back_profile(&levels, base, Blend::Cubic, chunk, total).unwrap();
+        let p = drop_back_profile(&levels, base, Blend::Cubic, chunk, total, true).unwrap();
         for &(a, b, target) in &levels {
             let (hold_a, hold_b) = (a - chunk, b + (base - target) + chunk);
             let mut d = hold_a;
@@ -763,7 +767,7 @@ mod tests {
         let (base, chunk, total) = (-2.0, 0.125, 200.0);
         for blend in [Blend::Cubic, Blend::Quintic] {
             let levels = [(6.125, 85.0, -6.37), (130.0, 135.0, -6.37)];
-            let p = drop_back_profile(&levels, base, blend, chunk, total).unwrap();
+            let p = drop_back_profile(&levels, base, blend, chunk, total, true).unwrap();
             assert_eq!(p.eval(0.0).0, base, "{blend:?}");
             let hold = levels[0].0 - chunk;
             let reached = p.eval(hold).0;
@@ -782,7 +786,14 @@ mod tests {
             assert_eq!(p.eval(total).0, base);
         }
         // Room for the full depth at the steepest slope: the target itself, from the start.
-        let p = drop_back_profile(&[(6.125, 85.0, -5.5)], base, Blend::Cubic, chunk, total);
+        let p = drop_back_profile(
+            &[(6.125, 85.0, -5.5)],
+            base,
+            Blend::Cubic,
+            chunk,
+            total,
+            true,
+        );
         let p = p.unwrap();
         assert_eq!(p.eval(0.0).0, base);
         assert!((p.eval(6.0).0 + 5.5).abs() < 1e-9);
@@ -793,7 +804,7 @@ mod tests {
     fn a_deeper_zone_without_room_merges() {
         let levels = [(20.0, 20.5, -1.5), (22.0, 23.0, -9.0)];
         assert_eq!(
-            drop_back_profile(&levels, -1.0, Blend::Cubic, 0.125, 200.0).err(),
+            drop_back_profile(&levels, -1.0, Blend::Cubic, 0.125, 200.0, true).err(),
             Some(0)
         );
     }
