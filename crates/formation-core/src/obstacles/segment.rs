@@ -159,7 +159,8 @@ fn lines(a0: f64, b0: f64, a1: f64, b1: f64, mut visit: impl FnMut(i64, i64, i64
     let (da, db) = (a1 - a0, b1 - b0);
     let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
     let (bmin, bmax) = if b0 <= b1 { (b0, b1) } else { (b1, b0) };
-    let first = ceil_i64(bmin - SLACK_CELLS) - 1;
+    // Saturating: a far-off end (1e300 cells) must not wrap round to a cell index.
+    let first = ceil_i64(bmin - SLACK_CELLS).saturating_sub(1);
     let last = floor_i64(bmax + SLACK_CELLS);
     // A segment that moves less than the slack across the lines covers its whole `a` range in
     // each (a superset, and no division by a vanishing `db`).
@@ -175,7 +176,10 @@ fn lines(a0: f64, b0: f64, a1: f64, b1: f64, mut visit: impl FnMut(i64, i64, i64
             let (lo, hi) = if x <= y { (x, y) } else { (y, x) };
             (lo.clamp(amin, amax), hi.clamp(amin, amax))
         };
-        (ceil_i64(lo - SLACK_CELLS) - 1, floor_i64(hi + SLACK_CELLS))
+        (
+            ceil_i64(lo - SLACK_CELLS).saturating_sub(1),
+            floor_i64(hi + SLACK_CELLS),
+        )
     };
     if db >= 0.0 {
         let mut j = first;
