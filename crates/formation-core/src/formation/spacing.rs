@@ -706,13 +706,17 @@ mod tests {
             let (pose, _, normal) = track.pose_and_normal(d + pv);
             pose.position + q.eval(d + pv).0 * normal
         };
+        // The reference distances of block `b`'s first and last samples.
+        let block_span = |b: usize| {
+            (
+                (b * BLOCK) as f64 * h,
+                ((b + 1) * BLOCK).min(n - 1) as f64 * h,
+            )
+        };
         for (b, bound) in local.iter().enumerate() {
             let l = bound.l;
             assert!(l <= global);
-            let (d_a, d_b) = (
-                (b * BLOCK) as f64 * h,
-                ((b + 1) * BLOCK).min(n - 1) as f64 * h,
-            );
+            let (d_a, d_b) = block_span(b);
             for j in 0..=40 {
                 let d = d_a + (d_b - d_a) * j as f64 / 40.0;
                 let e = 1e-6;
@@ -738,10 +742,7 @@ mod tests {
         for (b, (bi, bj)) in local.iter().zip(&local_j).enumerate() {
             let rel = relative_bound(&track, bi, bj);
             assert!(rel <= bi.l + bj.l);
-            let (d_a, d_b) = (
-                (b * BLOCK) as f64 * h,
-                ((b + 1) * BLOCK).min(n - 1) as f64 * h,
-            );
+            let (d_a, d_b) = block_span(b);
             for j in 0..=40 {
                 let d = d_a + (d_b - d_a) * j as f64 / 40.0;
                 let e = 1e-6;

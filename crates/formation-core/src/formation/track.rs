@@ -429,6 +429,26 @@ mod tests {
     /// The distance-transform accept never accepts a band the exact test rejects (lines and
     /// arcs, where the exact test is exact), and accepts a good share of the bands in open
     /// space.
+    /// A line, a half circle of radius 4 m and a last line from (12, 10) to `end`.
+    fn line_arc_line(end: Point2<f64>) -> ReferencePath {
+        ReferencePath::from_pieces(&[
+            Piece::Line(Line {
+                start: Point2::new(2.0, 2.0),
+                end: Point2::new(12.0, 2.0),
+            }),
+            Piece::Arc(Arc {
+                center: Point2::new(12.0, 6.0),
+                radius_m: 4.0,
+                start_angle_rad: -std::f64::consts::FRAC_PI_2,
+                sweep_rad: std::f64::consts::PI,
+            }),
+            Piece::Line(Line {
+                start: Point2::new(12.0, 10.0),
+                end,
+            }),
+        ])
+    }
+
     #[test]
     fn quick_accept_implies_the_exact_test() {
         // A 40 x 40 map of 0.5 m cells, about 8 % occupied (a fixed LCG, deterministic).
@@ -443,22 +463,7 @@ mod tests {
         let cells: Vec<bool> = (0..w * h).map(|_| rnd() < 0.08).collect();
         let grid = OccupancyGrid::new(w, h, 0.5, Point2::origin(), &cells).unwrap();
         let map = ObstacleMap::new(&grid);
-        let path = ReferencePath::from_pieces(&[
-            Piece::Line(Line {
-                start: Point2::new(2.0, 2.0),
-                end: Point2::new(12.0, 2.0),
-            }),
-            Piece::Arc(Arc {
-                center: Point2::new(12.0, 6.0),
-                radius_m: 4.0,
-                start_angle_rad: -std::f64::consts::FRAC_PI_2,
-                sweep_rad: std::f64::consts::PI,
-            }),
-            Piece::Line(Line {
-                start: Point2::new(12.0, 10.0),
-                end: Point2::new(4.0, 18.0),
-            }),
-        ]);
+        let path = line_arc_line(Point2::new(4.0, 18.0));
         let track = Track::new(&path);
         let (mut quick, mut exact_free) = (0, 0);
         for _ in 0..20_000 {
@@ -521,22 +526,7 @@ mod tests {
         // chunks first): every chunk's own band, with the same offsets, passes the exact test.
         // On a tangent-continuous path, as the smoothing makes them (the path above has a kink
         // at its last joint, where a line's offset would start from the arc's normal).
-        let path = ReferencePath::from_pieces(&[
-            Piece::Line(Line {
-                start: Point2::new(2.0, 2.0),
-                end: Point2::new(12.0, 2.0),
-            }),
-            Piece::Arc(Arc {
-                center: Point2::new(12.0, 6.0),
-                radius_m: 4.0,
-                start_angle_rad: -std::f64::consts::FRAC_PI_2,
-                sweep_rad: std::f64::consts::PI,
-            }),
-            Piece::Line(Line {
-                start: Point2::new(12.0, 10.0),
-                end: Point2::new(3.0, 10.0),
-            }),
-        ]);
+        let path = line_arc_line(Point2::new(3.0, 10.0));
         let (mut blocks, mut chunks_free) = (0, 0);
         for _ in 0..4000 {
             let track = Track::new(&path);
