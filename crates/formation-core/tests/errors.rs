@@ -352,6 +352,9 @@ fn segment_queries_never_panic_on_garbage() {
     let (_, map, _) = open_map(4, 4);
     for v in [f64::NAN, f64::INFINITY, -1e300, 1e300] {
         assert!(!map.segment_is_free(Point2::new(v, 0.5), Point2::new(0.5, 0.5), 0.0));
+        // With a clearance the far end goes through the exact stretches' strip walk.
+        assert!(!map.segment_is_free(Point2::new(v, 0.5), Point2::new(0.5, 0.5), 0.25));
+        assert!(!map.segment_is_free(Point2::new(0.5, v), Point2::new(0.5, 0.5), 0.25));
         assert!(!map.segment_is_free(Point2::new(0.5, 0.5), Point2::new(1.5, 0.5), v));
     }
 }

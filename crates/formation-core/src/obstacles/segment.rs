@@ -227,7 +227,8 @@ pub(super) fn strips(
 ) -> bool {
     let (da, db) = (a1 - a0, b1 - b0);
     let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
-    let first = ceil_i64(amin - SLACK_CELLS) - 1;
+    // Saturating, as in `lines`: a far-off end must not wrap round to a cell index.
+    let first = ceil_i64(amin - SLACK_CELLS).saturating_sub(1);
     let last = floor_i64(amax + SLACK_CELLS);
     // One division per segment, not two per strip; SLACK_CELLS covers the different rounding.
     let slope = if da == 0.0 { 0.0 } else { db / da };
@@ -268,7 +269,7 @@ fn column(
     let hi = ((i + 1) as f64).clamp(amin, amax);
     let (bl, bh) = (b_at(lo), b_at(hi));
     let (bmin, bmax) = if bl <= bh { (bl, bh) } else { (bh, bl) };
-    let jfirst = ceil_i64(bmin - SLACK_CELLS) - 1;
+    let jfirst = ceil_i64(bmin - SLACK_CELLS).saturating_sub(1);
     let jlast = floor_i64(bmax + SLACK_CELLS);
     if up {
         let mut j = jfirst;
