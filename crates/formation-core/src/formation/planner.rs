@@ -511,9 +511,8 @@ struct Constant {
 
 impl Constant {
     /// The stretch from `d`, where `p.eval_from` left its hint at `p_hint` with value `pv` and
-    /// `q.eval_from(x = d + pv)` at `q_hint` with `qv`; `None` if either is in a transition.
-    /// `eval_from` stops at transition `i` with `x` at or after the end of the one before, so
-    /// it returns the same constant for every `x' >= x` up to transition `i`'s start.
+    /// `q.eval_from(x = d + pv)` at `q_hint` with `qv`; `None` if either is in a transition
+    /// ([`OffsetProfile::constant_until`]).
     #[allow(clippy::too_many_arguments)]
     fn after(
         p: &OffsetProfile,
@@ -525,15 +524,10 @@ impl Constant {
         x: f64,
         qv: f64,
     ) -> Option<Constant> {
-        let until = |pr: &OffsetProfile, hint: usize, x: f64| match pr.transitions.get(hint) {
-            None => Some(f64::INFINITY),
-            Some(t) if x <= t.start => Some(t.start),
-            Some(_) => None,
-        };
         Some(Constant {
             from_d: d,
-            p_until: until(p, p_hint, d)?,
-            q_until: until(q, q_hint, x)?,
+            p_until: p.constant_until(p_hint, d)?,
+            q_until: q.constant_until(q_hint, x)?,
             p: pv,
             q: qv,
         })

@@ -176,6 +176,18 @@ impl OffsetProfile {
         (ts.last().map_or(self.base, |t| t.to), 0.0, 0.0)
     }
 
+    /// Where the constant stretch that [`OffsetProfile::eval_from`] found `x` on ends: `hint`
+    /// as that call left it, so the same constant comes back for every `x' >= x` up to the
+    /// returned start of transition `hint` (infinity after the last); `None` when `x` is inside
+    /// that transition.
+    pub(crate) fn constant_until(&self, hint: usize, x: f64) -> Option<f64> {
+        match self.transitions.get(hint) {
+            None => Some(f64::INFINITY),
+            Some(t) if x <= t.start => Some(t.start),
+            Some(_) => None,
+        }
+    }
+
     /// The smallest and largest value over `[a, b]`: each transition is monotone, so the
     /// extremes are at `a`, `b` or a transition boundary between them.
     pub fn range(&self, a: f64, b: f64) -> (f64, f64) {

@@ -69,11 +69,6 @@ fn speed_bound_with(p_slope: f64, q: &OffsetProfile, k_max: f64) -> f64 {
 /// Samples per block of the local speed bounds ([`local_bounds`]).
 const BLOCK: usize = 32;
 
-/// `L_i` over each block `b` of samples `[b BLOCK, (b + 1) BLOCK]` (closed: a block's last
-/// sample is the next one's first), never above `global` (the route's): the module docs' bound
-/// from the ranges of `p` and `p'` over the block's reference distances and of `q`, `q'` and `K`
-/// over the track arc lengths `d + p(d)` reaches there (within `[d_a + min p, d_b + max p]`). On
-/// straight stretches at constant offsets it is 1, so the scans skip further than with `global`.
 /// What [`local_bounds`] finds for one robot over one block of samples.
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct BlockBound {
@@ -104,6 +99,11 @@ fn relative_bound(track: &Track, bi: &BlockBound, bj: &BlockBound) -> f64 {
     rel.min(bi.l + bj.l)
 }
 
+/// [`BlockBound`]s (with `L_i`) of each block `b` of samples `[b BLOCK, (b + 1) BLOCK]` (closed: a block's last
+/// sample is the next one's first), never above `global` (the route's): the module docs' bound
+/// from the ranges of `p` and `p'` over the block's reference distances and of `q`, `q'` and `K`
+/// over the track arc lengths `d + p(d)` reaches there (within `[d_a + min p, d_b + max p]`). On
+/// straight stretches at constant offsets it is 1, so the scans skip further than with `global`.
 #[allow(clippy::too_many_arguments)]
 fn local_bounds(
     track: &Track,

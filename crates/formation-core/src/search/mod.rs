@@ -326,12 +326,11 @@ pub struct SearchWorkspace {
     heap: IndexedHeap,
     offsets: Vec<(i32, i32)>,
     path: Vec<Point2<f64>>,
-    /// The (map id, clearance bits) for which `path` is known to be left unchanged by Algorithm
-    /// 1 (its last pass removed nothing), so [`SearchWorkspace::reduce_path`] need not re-run it.
-    reduced: Option<(u64, u64)>,
     /// The (map id, clearance bits) of the last Algorithm 1 pass that wrote `path`, and where it
-    /// removed way-points: a repeat pass skips the tests it answered.
-    removed_at: Option<(u64, u64, crate::reduce::Removed)>,
+    /// removed way-points: `None` there when it removed nothing (`path` is a fixed point, so
+    /// [`SearchWorkspace::reduce_path`] need not re-run it), else a repeat pass skips the tests
+    /// it answered.
+    last_pass: Option<(u64, u64, Option<crate::reduce::Removed>)>,
 }
 
 impl SearchWorkspace {
@@ -370,8 +369,7 @@ impl SearchWorkspace {
             heap: IndexedHeap::with_nodes(0),
             offsets: Vec::new(),
             path: Vec::new(),
-            reduced: None,
-            removed_at: None,
+            last_pass: None,
         })
     }
 
@@ -598,29 +596,23 @@ impl SearchWorkspace {
     /// ahead of its start, `formation/reference.rs`).
     pub(crate) fn path_mut(&mut self) -> &mut Vec<Point2<f64>> {
         // The caller may change the path: what the last pass left known no longer holds.
-        self.removed_at = None;
-        self.reduced = None;
+        self.last_pass = None;
         &mut self.path
     }
 
     /// Applies Algorithm 1 ([`crate::reduce::reduce_waypoints`]) to the stored path in place.
     pub fn reduce_path(&mut self, map: &ObstacleMap, clearance_m: f64) -> Result<usize, PlanError> {
-        // A pass that removed nothing left the path as it was: the same pass again would make the
-        // same tests and remove nothing again.
-        if self.reduced == Some((map.id(), clearance_m.to_bits())) {
-            return Ok(0);
-        }
-        let key = (map.id(), clearance_m.to_bits());
-        let after = self
-            .removed_at
-            .filter(|&(id, bits, _)| (id, bits) == key)
-            .map(|(_, _, r)| r);
+        let (id, bits) = (map.id(), clearance_m.to_bits());
+        let after = match self.last_pass {
+            // A pass that removed nothing left the path as it was: the same pass again would
+            // make the same tests and remove nothing again.
+            Some((i, b, None)) if (i, b) == (id, bits) => return Ok(0),
+            Some((i, b, at)) if (i, b) == (id, bits) => at,
+            _ => None,
+        };
         let (removed, at) =
             crate::reduce::reduce_waypoints_after(map, clearance_m, &mut self.path, after)?;
-        self.removed_at = at.map(|r| (key.0, key.1, r));
-        if removed == 0 {
-            self.reduced = Some(key);
-        }
+        self.note_pass(map, clearance_m, at);
         Ok(removed)
     }
 
@@ -632,11 +624,7 @@ impl SearchWorkspace {
         clearance_m: f64,
         removed: Option<crate::reduce::Removed>,
     ) {
-        let (id, bits) = (map.id(), clearance_m.to_bits());
-        match removed {
-            None => self.reduced = Some((id, bits)),
-            Some(r) => self.removed_at = Some((id, bits, r)),
-        }
+        self.last_pass = Some((map.id(), clearance_m.to_bits(), removed));
     }
 
     fn next_generation(&mut self) {
@@ -681,8 +669,7 @@ pub fn search(
 ) -> Result<SearchStats, PlanError> {
     opts.validate()?;
     ws.check_size(map)?;
-    ws.reduced = None;
-    ws.removed_at = None;
+    ws.last_pass = None;
     if matches!(
         opts.children,
         Children::Jps | Children::Subgoal | Children::Auto
@@ -750,8 +737,7 @@ pub fn search_with_index(
 ) -> Result<SearchStats, PlanError> {
     opts.validate()?;
     ws.check_size(map)?;
-    ws.reduced = None;
-    ws.removed_at = None;
+    ws.last_pass = None;
     if !matches!(
         opts.children,
         Children::Jps | Children::Subgoal | Children::Auto
