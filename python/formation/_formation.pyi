@@ -173,6 +173,7 @@ class FormationPlan:
         shapes: List[str],
         adjusted: List[str],
         duration_s: float,
+        start_turn_s: float,
         reference_length_m: float,
     ) -> "FormationPlan": ...
 
@@ -191,6 +192,9 @@ class FormationPlan:
     @property
     def duration_s(self) -> float:
         """Duration, seconds."""
+    @property
+    def start_turn_s(self) -> float:
+        """How long the formation first turns on the spot at the start, seconds (0 unless needed)."""
     @property
     def reference_length_m(self) -> float:
         """Length of the reference path, metres."""

@@ -92,6 +92,36 @@ def test_formations_round_trip():
     assert [r["name"] for r in h.robots] == ["R1", "R2"]
 
 
+def test_a_start_facing_a_wall_turns_on_the_spot_first():
+    """A formation parked 1-2 m in front of a wall, the goal behind it: no plan along the start
+    heading fits, so it turns on the spot about the reference point first. The turn is reported,
+    counted in the duration, survives pickling, and its samples stand still and rotate rigidly."""
+    import pickle
+
+    occ = np.zeros((20, 20), dtype=bool)
+    occ[0, :] = occ[-1, :] = occ[:, 0] = occ[:, -1] = True
+    occ[4:16, 7] = True  # the wall at x in [7, 8] m
+    m = formation.map_from_array(occ, resolution_m=1.0)
+    for shape, n, spacing, radius, start in (("wedge", 3, 0.6, 0.15, (6.0, 8.5, -0.5)),
+                                             ("diamond", 4, 1.0, 0.25, (5.0, 8.5, 0.0))):
+        f = formation.Formation.preset(shape, n=n, spacing_m=spacing, robot_radius_m=radius)
+        plan = formation.plan_formation(m, f, start, (2.5, 10.5, math.pi))
+        assert 0.0 < plan.start_turn_s < plan.duration_s
+        assert pickle.loads(pickle.dumps(plan)).start_turn_s == plan.start_turn_s
+        r = formation.replay(m, plan)
+        assert r["contacts"] == [] and r["limit_violations"] == 0
+        s = plan.samples
+        turning = [s[name][s[name][:, 0] <= plan.start_turn_s] for name in plan.names]
+        # Rigid: every pair of robots keeps its distance through the turn.
+        for i in range(n):
+            for j in range(i + 1, n):
+                d = np.hypot(*(turning[i][:, 1:3] - turning[j][:, 1:3]).T)
+                assert np.ptp(d) < 1e-6
+        # The formation faces the goal side afterwards: the heading turned by more than 90 degrees.
+        lead = turning[0]
+        assert abs(math.remainder(lead[-1, 3] - lead[0, 3], math.tau)) > math.pi / 2
+
+
 def test_threads_plan_in_parallel_with_the_same_answers():
     m, f, start, goal = formation.paper_scenario("A")
     one = formation.plan_formation(m, f, start, goal).samples

@@ -164,6 +164,7 @@ pub(crate) struct PyFormationPlan {
     shapes: Vec<String>,
     adjusted: Vec<String>,
     duration_s: f64,
+    start_turn_s: f64,
     reference_length_m: f64,
 }
 
@@ -202,6 +203,7 @@ impl PyFormationPlan {
             shapes: plan.shape_names().iter().map(|s| s.to_string()).collect(),
             adjusted,
             duration_s: plan.duration_s(),
+            start_turn_s: plan.start_turn_s,
             reference_length_m: plan.reference.path().length_m(),
         }
     }
@@ -276,6 +278,14 @@ impl PyFormationPlan {
         self.duration_s
     }
 
+    /// How long the formation first turns on the spot at the start, seconds (0 unless no plan
+    /// along the given start heading fits; the samples of that turn come first, and
+    /// `duration_s` includes it).
+    #[getter]
+    fn start_turn_s(&self) -> f64 {
+        self.start_turn_s
+    }
+
     /// Length of the reference path, metres.
     #[getter]
     fn reference_length_m(&self) -> f64 {
@@ -298,6 +308,7 @@ impl PyFormationPlan {
             self.shapes.clone(),
             self.adjusted.clone(),
             self.duration_s,
+            self.start_turn_s,
             self.reference_length_m,
         )
             .into_pyobject(py)?;
@@ -307,6 +318,7 @@ impl PyFormationPlan {
 
     /// The inverse of `__reduce__`.
     #[staticmethod]
+    #[allow(clippy::too_many_arguments)]
     fn _restore(
         py: Python<'_>,
         formation: &PyFormation,
@@ -314,6 +326,7 @@ impl PyFormationPlan {
         shapes: Vec<String>,
         adjusted: Vec<String>,
         duration_s: f64,
+        start_turn_s: f64,
         reference_length_m: f64,
     ) -> PyResult<Self> {
         let robots = formation.inner.robots().len();
@@ -337,6 +350,7 @@ impl PyFormationPlan {
             shapes,
             adjusted,
             duration_s,
+            start_turn_s,
             reference_length_m,
         })
     }
