@@ -309,3 +309,88 @@ fn lattice_fallback_can_be_turned_off() {
         }
     }
 }
+
+/// With no clearance the jump search's "no path" is final (the lattice's moves are the mask's):
+/// on random grids dense enough that many pairs lie in different components, every default
+/// policy finds a path exactly when an independent breadth-first search over the free cells
+/// (8-connected, no corner cutting) joins start and goal, and never runs the lattice fallback.
+#[test]
+fn no_path_without_clearance_is_settled_without_the_lattice() {
+    let mut rng = Rng(0x005e_ed0f_0bad);
+    let (mut apart, mut joined) = (0, 0);
+    for round in 0..40 {
+        let (w, h) = (24 + rng.below(20), 18 + rng.below(20));
+        let grid = random_grid(&mut rng, w, h, 0.40 + 0.05 * (round % 2) as f64, 1.0);
+        let map = ObstacleMap::new(&grid);
+        let free: Vec<(usize, usize)> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x, y)))
+            .filter(|&(x, y)| !grid.is_occupied(x as i64, y as i64))
+            .collect();
+        if free.len() < 2 {
+            continue;
+        }
+        // The oracle: components of the free cells.
+        let mut label = vec![usize::MAX; w * h];
+        for &(x0, y0) in &free {
+            if label[y0 * w + x0] != usize::MAX {
+                continue;
+            }
+            let id = y0 * w + x0;
+            let mut stack = vec![(x0 as i64, y0 as i64)];
+            label[y0 * w + x0] = id;
+            while let Some((x, y)) = stack.pop() {
+                for (dx, dy) in [
+                    (1, 0),
+                    (-1, 0),
+                    (0, 1),
+                    (0, -1),
+                    (1, 1),
+                    (1, -1),
+                    (-1, 1),
+                    (-1, -1),
+                ] {
+                    let (nx, ny) = (x + dx, y + dy);
+                    let free_at = |a: i64, b: i64| !grid.is_occupied(a, b);
+                    if !(free_at(nx, ny) && free_at(x + dx, y) && free_at(x, y + dy)) {
+                        continue;
+                    }
+                    let n = ny as usize * w + nx as usize;
+                    if label[n] == usize::MAX {
+                        label[n] = id;
+                        stack.push((nx, ny));
+                    }
+                }
+            }
+        }
+        let mut ws = SearchWorkspace::new(w, h).unwrap();
+        for _ in 0..6 {
+            let (a, b) = (free[rng.below(free.len())], free[rng.below(free.len())]);
+            let connected = label[a.1 * w + a.0] == label[b.1 * w + b.0];
+            let (s, g) = (grid.cell_center(a.0, a.1), grid.cell_center(b.0, b.1));
+            for children in [Children::Auto, Children::Subgoal, Children::Jps] {
+                let opts = SearchOptions {
+                    children,
+                    ..SearchOptions::default()
+                };
+                match search(&mut ws, &map, s, g, &opts) {
+                    Ok(stats) => {
+                        assert!(connected, "{round} {children:?}: a path across components");
+                        assert!(!stats.fallback, "{round} {children:?}");
+                        assert!(path_is_oracle_free(&grid, ws.path(), 0.0));
+                    }
+                    Err(PlanError::NoPath { stats }) => {
+                        assert!(!connected, "{round} {children:?}: {a:?} -> {b:?} missed");
+                        assert!(!stats.fallback, "{round} {children:?}: the lattice ran");
+                    }
+                    Err(e) => panic!("{round} {children:?}: {e}"),
+                }
+            }
+            if connected {
+                joined += 1;
+            } else {
+                apart += 1;
+            }
+        }
+    }
+    assert!(apart > 30 && joined > 30, "{apart} apart, {joined} joined");
+}

@@ -128,7 +128,9 @@ pub struct SearchOptions {
     pub block_pruning: bool,
     /// Where the jump search or the subgoal graph cannot answer (no path on the clearance mask,
     /// or a start or goal off it), run the exact 8-connected lattice search, which is complete
-    /// for cell-centre paths whose diagonals may pass a corner the mask excludes. Default
+    /// for cell-centre paths whose diagonals may pass a corner the mask excludes. With
+    /// `clearance_m = 0` the lattice's moves are the mask's, so the jump search's "no path"
+    /// (start and goal on the mask) is final and no lattice search runs. Default
     /// `true`. `false` answers [`PlanError::NoPath`] there instead: for searches whose failure
     /// has a cheaper fallback of the caller's (a formation's wide reference, a search with an
     /// extra margin), since a failing lattice search sweeps the whole free space.
@@ -1027,6 +1029,16 @@ fn search_jps(
                     stats.length_m = crate::reduce::polyline_length(&ws.path);
                     return Ok(stats);
                 }
+            }
+            // With no clearance the lattice's moves are exactly the mask's (a move between
+            // cell centres is free just when every cell its closed segment touches is free:
+            // the cells themselves and, for a diagonal, both cells beside it, which is the
+            // mask's no-corner-cutting rule), so the jump search, which is complete on the mask,
+            // has settled it: no lattice search that would sweep the whole component again.
+            jps::JpsOutcome::NoPath if clearance == 0.0 => {
+                return Err(PlanError::NoPath {
+                    stats: Box::new(stats),
+                })
             }
             jps::JpsOutcome::NoPath => {}
         }
