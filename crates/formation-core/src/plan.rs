@@ -8,7 +8,7 @@ pub(crate) use reach::pack_bits;
 
 use crate::error::PlanError;
 use crate::obstacles::ObstacleMap;
-use crate::search::{search, SearchOptions, SearchStats, SearchWorkspace};
+use crate::search::{search, Children, SearchOptions, SearchStats, SearchWorkspace};
 use crate::smooth::{smooth_waypoints, smooth_waypoints_cc, Pose, SmoothOptions, SmoothStats};
 use crate::trajectory::{ReferenceTrajectory, SpeedLaw};
 
@@ -61,16 +61,23 @@ pub struct PlanWorkspace {
 }
 
 impl PlanWorkspace {
-    /// Whether a path with `clearance_m` may join `a` and `b` (false only when a flood fill of
-    /// the clearance mask proves it cannot): a cheap test before a search that would fail.
+    /// Whether a path with `clearance_m` may join `a` and `b` for a search with `children`
+    /// (false only when a flood fill of the clearance mask proves it cannot): a cheap test before
+    /// a search that would fail. Only where that failure costs more than the flood: the lattice
+    /// policies sweep the whole free space per `k`, and `Auto` and `Subgoal` would build a
+    /// subgoal graph at that clearance first. A failing jump search costs less than the flood
+    /// (its jump tables skip what the flood visits row by row; callgrind on a 512 x 512 map split
+    /// by a 2 m door, a 4-robot diamond whose wide reference cannot pass: -11 % per plan without
+    /// the flood), so for [`Children::Jps`] the search answers itself and this is `true`.
     pub(crate) fn may_connect(
         &mut self,
         map: &ObstacleMap,
         a: nalgebra::Point2<f64>,
         b: nalgebra::Point2<f64>,
         clearance_m: f64,
+        children: Children,
     ) -> bool {
-        self.reach.may_connect(map, a, b, clearance_m)
+        children == Children::Jps || self.reach.may_connect(map, a, b, clearance_m)
     }
 
     /// Keeps the current trajectory aside (no copy: the buffers are swapped) so that another plan
@@ -295,11 +302,8 @@ pub(crate) fn search_between(
     let mut extra = route.extra_search_margin_m;
     // A failed search costs a sweep of the whole free space per `k`: skip the one with the extra
     // margin where a flood fill proves it would fail (the outcome is the same, see `reach`).
-    if extra > 0.0
-        && !ws
-            .reach
-            .may_connect(map, start.position(), goal.position(), clearance + extra)
-    {
+    let (a, b) = (start.position(), goal.position());
+    if extra > 0.0 && !ws.may_connect(map, a, b, clearance + extra, opts.search.children) {
         extra = 0.0;
     }
     let search_stats = loop {

@@ -76,10 +76,11 @@ pub(super) fn plan_reference_for(
     // workspace remembers it and every smaller clearance below needs no flood of its own.
     let try_wide = opts.wide_reference && wide > ref_clearance + 1e-9;
     let with_extra = wide + REFERENCE_SLACK_M + route.extra_search_margin_m;
+    let children = opts.reference.search.children;
     if try_wide && route.extra_search_margin_m > 0.0 {
-        ws.may_connect(map, a, b, with_extra);
+        ws.may_connect(map, a, b, with_extra, children);
     }
-    if try_wide && ws.may_connect(map, a, b, wide) {
+    if try_wide && ws.may_connect(map, a, b, wide, children) {
         let mut wide_attempt = Attempt::new(formation, opts, wide);
         // Where the fast search finds no wide path the narrow reference is the fallback, not a
         // lattice sweep of the whole free space.
