@@ -14,7 +14,7 @@ use super::profile::{Blend, OffsetProfile};
 use super::reference::plan_reference_for;
 use super::report::{shape_sequence, LimitCheck, ShapeStage};
 use super::shape::Formation;
-use super::spacing::{respace, SpacingScratch};
+use super::spacing::{respace, SpacingScratch, FINE_SAMPLES_PER_CHUNK, SAMPLES_PER_CHUNK};
 use super::speed::{speed_caps, subdivide};
 use super::track::{RobotState, Track};
 use super::turn::prepend_start_turn;
@@ -205,7 +205,12 @@ pub fn plan_formation(
 /// formation still cannot follow (a robot blocked or too close to another, a limit exceeded;
 /// e.g. no room for that turn), the reference is searched once more with the ring policy, which
 /// honours the start heading, as a last resort (it costs seconds on long routes); counted in
-/// [`PlanStats::ring_retries`] of `reference_stats`.
+/// [`PlanStats::ring_retries`] of `reference_stats`. Where every one of those fails because the
+/// formation cannot follow its reference, the given heading and then the turn on the spot are
+/// tried once more with re-spacing's separation samples four times denser (`formation/spacing.rs`,
+/// fine samples: a quarter of the allowance between samples, which takes the route's sharpest
+/// turn, so the robots of a column forming at a crowded start need less room behind it); the
+/// error is the one before if that fails too. A plan found before that step is never changed by it.
 ///
 /// [`PlanStats::ring_retries`]: crate::plan::PlanStats::ring_retries
 pub fn plan_formation_in(
@@ -217,7 +222,8 @@ pub fn plan_formation_in(
     opts: &FormationOptions,
 ) -> Result<FormationPlan, PlanError> {
     let (start, goal) = (start.into(), goal.into());
-    let first = plan_once(ws, map, formation, start, goal, opts);
+    let coarse = SAMPLES_PER_CHUNK;
+    let first = plan_once(ws, map, formation, start, goal, opts, coarse);
     let retry = matches!(
         first,
         Err(PlanError::RobotsTooClose { .. }
@@ -226,25 +232,38 @@ pub fn plan_formation_in(
             | PlanError::LimitExceeded { .. }
             | PlanError::OffsetAtTurnCentre { .. })
     );
-    if !retry {
-        return first;
-    }
-    if let Some(plan) = plan_with_start_turn(ws, map, formation, start, goal, opts) {
+    let first = match first {
+        Err(e) if retry => e,
+        _ => return first,
+    };
+    if let Some(plan) = plan_with_start_turn(ws, map, formation, start, goal, opts, coarse) {
         return Ok(plan);
     }
-    if opts.reference.search.children == Children::Ring {
-        return first;
+    let err = if opts.reference.search.children == Children::Ring {
+        first
+    } else {
+        let mut ring = *opts;
+        ring.reference.search.children = Children::Ring;
+        match plan_once(ws, map, formation, start, goal, &ring, coarse) {
+            Ok(mut plan) => {
+                plan.reference_stats.ring_retries += 1;
+                return Ok(plan);
+            }
+            Err(e) => e,
+        }
+    };
+    // The last resort: denser separation samples (spacing.rs), along the given heading, then
+    // behind the turn on the spot.
+    let fine = FINE_SAMPLES_PER_CHUNK;
+    if let Ok(plan) = plan_once(ws, map, formation, start, goal, opts, fine) {
+        return Ok(plan);
     }
-    let mut ring = *opts;
-    ring.reference.search.children = Children::Ring;
-    let mut plan = plan_once(ws, map, formation, start, goal, &ring)?;
-    plan.reference_stats.ring_retries += 1;
-    Ok(plan)
+    plan_with_start_turn(ws, map, formation, start, goal, opts, fine).ok_or(err)
 }
 
 /// The route planned with a free start heading, behind a turn on the spot from the given one
 /// (`formation/turn.rs`), if the start has a heading, that plan succeeds and starts along
-/// another heading, and the turn is free.
+/// another heading, and the turn is free. `samples_per_chunk`: as [`plan_once`].
 fn plan_with_start_turn(
     ws: &mut FormationWorkspace,
     map: &ObstacleMap,
@@ -252,13 +271,14 @@ fn plan_with_start_turn(
     start: RouteEnd,
     goal: RouteEnd,
     opts: &FormationOptions,
+    samples_per_chunk: f64,
 ) -> Option<FormationPlan> {
     let heading = start.heading_rad?;
     let free = RouteEnd {
         heading_rad: None,
         ..start
     };
-    let mut plan = plan_once(ws, map, formation, free, goal, opts).ok()?;
+    let mut plan = plan_once(ws, map, formation, free, goal, opts, samples_per_chunk).ok()?;
     let reference_heading = plan.reference.path().heading_at(0.0);
     plan.start_turn_s = prepend_start_turn(
         map,
@@ -283,7 +303,8 @@ fn plan_with_start_turn(
     Some(plan)
 }
 
-/// One attempt of [`plan_formation_in`] with the reference policy of `opts`.
+/// One attempt of [`plan_formation_in`] with the reference policy of `opts` and re-spacing's
+/// separation samples `chunk / samples_per_chunk` apart (`formation/spacing.rs`).
 fn plan_once(
     ws: &mut FormationWorkspace,
     map: &ObstacleMap,
@@ -291,6 +312,7 @@ fn plan_once(
     start: RouteEnd,
     goal: RouteEnd,
     opts: &FormationOptions,
+    samples_per_chunk: f64,
 ) -> Result<FormationPlan, PlanError> {
     check_non_negative("margin_m", opts.margin_m)?;
     check_positive("dt_s", opts.dt_s)?;
@@ -345,7 +367,16 @@ fn plan_once(
     let order = formation.priority_order();
     let mut offsets = |order: &[usize], steep_ends: bool| {
         plan_offsets(
-            map, formation, &track, order, chunk, margin, opts, total, steep_ends, spacing,
+            map,
+            formation,
+            &track,
+            order,
+            (chunk, samples_per_chunk),
+            margin,
+            opts,
+            total,
+            steep_ends,
+            spacing,
         )
     };
     let retry = |e: &PlanError| {
@@ -480,7 +511,7 @@ fn plan_offsets(
     formation: &Formation,
     track: &Track,
     order: &[usize],
-    chunk: f64,
+    (chunk, samples_per_chunk): (f64, f64),
     margin: f64,
     opts: &FormationOptions,
     total: f64,
@@ -512,6 +543,7 @@ fn plan_offsets(
         &q_profiles,
         &mut p_profiles,
         chunk,
+        samples_per_chunk,
         margin,
         total,
         order,

@@ -3,7 +3,9 @@
 //!
 //! Decisions where the design is silent:
 //! - Separation is checked on the reference distance `d` (positions depend only on `d`) at samples
-//!   `h = chunk_m / 4` apart, with an allowance so that it holds between the samples too. A robot's
+//!   `h = chunk_m / 4` apart ([`SAMPLES_PER_CHUNK`]; `chunk_m / 16`, [`FINE_SAMPLES_PER_CHUNK`],
+//!   in the planner's last resort, below), with an allowance so that it holds between the samples
+//!   too. A robot's
 //!   position `x_i(d) = c(s) + q(s) N(s)` with `s = d + p(d)` moves by
 //!   `|dx_i/dd| = |1 + p'| Q`, `Q = sqrt(q'^2 + (1 - qK)^2)` (section 7), so the distance of two
 //!   robots changes by at most `(L_i + L_j)` per metre of `d`, with the bound per route and robot
@@ -28,6 +30,15 @@
 //!   the start, where it may not fit (issue 9). Only a conflict at the start itself starts the
 //!   robot dropped back. One whose return would end past the goal stays dropped back to the
 //!   goal (the robot stops behind its place: on the tested track).
+//! - Fine samples (the planner's last resort, planner.rs): the allowance `(L_i + L_j) h / 2`
+//!   takes `L_i` from the route's sharpest turn, so one tight turn anywhere (a door taken at a
+//!   radius of 0.2 m: `L` near 12) asks every pair everywhere for 0.2 m more than
+//!   `rho_i + rho_j + margin`, and each robot of a column that forms at a crowded start drops
+//!   back that much further behind the one ahead (issue 9: the diamond's rear robots pushed
+//!   through the wall behind a 7 x 7 m room). Where no plan fits with samples `chunk_m / 4`
+//!   apart, the planner re-spaces once more with samples four times denser: the same rule, a
+//!   quarter of the allowance (the guarantee between samples is the same bound), at four times
+//!   the samples. Plans that fit at the coarse step never reach it and do not change.
 
 use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::Formation;
@@ -39,6 +50,13 @@ type Conflict = (usize, usize, f64);
 
 /// Most drop-back attempts per robot, each further back.
 const ATTEMPTS: usize = 6;
+
+/// Separation samples per chunk of track (module docs): `h = chunk / SAMPLES_PER_CHUNK`.
+pub(super) const SAMPLES_PER_CHUNK: f64 = 4.0;
+
+/// Separation samples per chunk in the planner's last resort (module docs, planner.rs): a
+/// quarter of [`SAMPLES_PER_CHUNK`]'s allowance between samples.
+pub(super) const FINE_SAMPLES_PER_CHUNK: f64 = 16.0;
 
 /// The steepest slope `|p'|` or `|q'|` of a profile's transitions.
 fn max_slope(profile: &OffsetProfile) -> f64 {
@@ -312,8 +330,9 @@ pub(super) struct TooClose {
 
 /// Re-spaces `p` of lower-priority robots that would come closer than `rho_i + rho_j + margin`
 /// to a higher-priority one: the lower one drops back smoothly before each conflict zone and
-/// returns after, further on each attempt. Returns the first pair still too close, if any
-/// remains.
+/// returns after, further on each attempt, with separation samples `chunk / samples_per_chunk`
+/// apart ([`SAMPLES_PER_CHUNK`], [`FINE_SAMPLES_PER_CHUNK`]). Returns the first pair still too
+/// close, if any remains.
 #[allow(clippy::too_many_arguments)]
 pub(super) fn respace(
     formation: &Formation,
@@ -321,13 +340,14 @@ pub(super) fn respace(
     q: &[OffsetProfile],
     p: &mut [OffsetProfile],
     chunk: f64,
+    samples_per_chunk: f64,
     margin: f64,
     total: f64,
     order: &[usize],
     scratch: &mut SpacingScratch,
 ) -> Option<TooClose> {
     let robots = formation.robots();
-    let h = chunk / 4.0;
+    let h = chunk / samples_per_chunk;
     let k_max = track.path.max_abs_curvature();
     // Whether each robot's `q` is ordered (then evaluated from a hint, the same values).
     let q_ordered: Vec<bool> = q.iter().map(OffsetProfile::is_ordered).collect();

@@ -1,0 +1,240 @@
+//! A crowded start (issue 9): a 4-robot diamond (radius 0.25 m, spacing 1 m) starts in the middle
+//! of a 7 x 7 m room whose way out, a door one cell wide, is 3-4 m ahead, and the route leaves
+//! through it with a turn of about 0.2 m radius in the door. The side robots must be in column
+//! before the door, the rear ones behind them, with 2.5 m of free track behind the start. The
+//! map is built here (a 36 x 40 cut of the 8room_000 map of `examples/gen_maps` around the
+//! route of issue 9, walls all round), so the test needs neither `../shared` nor the extra maps.
+//!
+//! Before the fine-sample re-spacing (formation/spacing.rs, planner.rs) every route here failed:
+//! re-spacing's allowance between samples takes the route's sharpest turn (the door's), so every
+//! robot of the column dropped back 0.2 m further than its neighbour needs, and the rear ones
+//! were pushed behind the start into the wall ("robot R3 cannot pass the constriction ... s =
+//! -4.375 m", "does not fit at its start even as a column: robot R4 ..."). Each plan is held to
+//! the rapier replay (no contact, no limit violation) and to this file's own checks: clearance
+//! of every step's swept disc against the cells (parry2d-f64, tests/common), separation of every
+//! pair at every sample, speed, turn rate and acceleration by finite differences, and the
+//! duration bound of the route check (1.5 x the longest robot path / v_max + 10 s).
+mod common;
+use formation_core::formation::{plan_formation, Formation, FormationPlan, Shape};
+use formation_core::grid::OccupancyGrid;
+use formation_core::obstacles::ObstacleMap;
+use formation_core::plan::RouteEnd;
+use formation_core::replay::replay_plan;
+use formation_core::scenarios::{paper_limits, paper_scenario, PaperScenario};
+use formation_core::smooth::Pose;
+use nalgebra::Point2;
+use std::f64::consts::PI;
+
+/// The map, text rows from the top (Moving AI: `@` occupied, `.` free), 1 m cells; the start room
+/// is cells x 17-23, y 16-22 (world metres from the lower-left corner), its doors at (16, 20)
+/// to the left, (17, 23) up and (20, 15) down.
+const ROWS: [&str; 40] = [
+    "@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@",
+    "@.......@.......@.......@..........@",
+    "@.......@.......@.......@..........@",
+    "@.......@.......@.......@.......@..@",
+    "@.......@.......@.......@.......@..@",
+    "@.......@.......@.......@.......@..@",
+    "@.......@.......@.......@.......@..@",
+    "@.......@.......@.......@.......@..@",
+    "@@.@@@@@@@@@@.@@@@@@@@.@@@@@@@.@@@@@",
+    "@.......@.......@...............@..@",
+    "@.......@.......@...............@..@",
+    "@...............@...............@..@",
+    "@...............@...............@..@",
+    "@.......@.......@...............@..@",
+    "@.......@.......@...............@..@",
+    "@.......@.......@...............@..@",
+    "@.......@@@@..@@@.@@@@@@@@@@@@..@@.@",
+    "@.......@.......@.......@.......@..@",
+    "@...............@.......@.......@..@",
+    "@.......................@.......@..@",
+    "@...............@...............@..@",
+    "@.......@.......@.......@..........@",
+    "@.......@.......@.......@.......@..@",
+    "@.......@.......@.......@.......@..@",
+    "@@...@@@@@@@@@@@@@@@.@@@@@@..@@@@..@",
+    "@.......@..........................@",
+    "@.......@..........................@",
+    "@.......@..........................@",
+    "@.......@...............@..........@",
+    "@.......................@..........@",
+    "@.......................@..........@",
+    "@.......@...............@..........@",
+    "@@.@@@@@@@@@@@@@@@@...@@@..@@@@@@..@",
+    "@...............@.......@.......@..@",
+    "@...............@.......@.......@..@",
+    "@...............@.......@.......@..@",
+    "@...............@...............@..@",
+    "@...............@...............@..@",
+    "@...............................@..@",
+    "@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@",
+];
+
+fn grid() -> OccupancyGrid {
+    let (w, h) = (ROWS[0].len(), ROWS.len());
+    let mut cells = vec![false; w * h];
+    for (r, row) in ROWS.iter().enumerate() {
+        assert_eq!(row.len(), w);
+        let iy = h - 1 - r;
+        for (ix, c) in row.bytes().enumerate() {
+            cells[iy * w + ix] = c == b'@';
+        }
+    }
+    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+}
+
+fn diamond() -> Formation {
+    Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).unwrap()
+}
+
+/// The start of issue 9's route (8room_000, 243.5, 178.5 there), heading along it.
+const START: (f64, f64, f64) = (19.5, 18.5, 2.0430);
+
+fn wrap(a: f64) -> f64 {
+    (a + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// This file's own checks of a plan (module docs); the first problem found.
+fn check(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> Result<(), String> {
+    let robots = f.robots();
+    let n = plan.samples[0].len();
+    let mut longest: f64 = 0.0;
+    for (i, (r, s)) in robots.iter().zip(&plan.samples).enumerate() {
+        if s.len() != n {
+            return Err(format!("{} has {} samples, R1 {n}", r.name, s.len()));
+        }
+        let lim = &r.limits;
+        let tol = |l: f64| l * (1.0 + 1e-6) + 1e-9;
+        let mut last_v: Option<f64> = None;
+        let mut length = 0.0;
+        for (k, x) in s.iter().enumerate() {
+            let a = x.state.position;
+            for (j, o) in robots.iter().enumerate().skip(i + 1) {
+                let b = plan.samples[j][k].state.position;
+                if (a - b).norm() <= r.radius_m + o.radius_m {
+                    return Err(format!(
+                        "{} and {} touch at t = {:.3} s",
+                        r.name, o.name, x.t_s
+                    ));
+                }
+            }
+            let Some(y) = s.get(k + 1) else {
+                let d = common::oracle_distance(grid, a, a, r.radius_m + 1.0);
+                if d <= r.radius_m {
+                    return Err(format!("{} ends {d:.4} m from a cell", r.name));
+                }
+                continue;
+            };
+            let b = y.state.position;
+            // The disc swept from this sample to the next.
+            let d = common::oracle_distance(grid, a, b, r.radius_m + 1.0);
+            if d <= r.radius_m {
+                return Err(format!(
+                    "{} at t = {:.3} s ({:.3}, {:.3}) is {d:.4} m from a cell",
+                    r.name, x.t_s, a.x, a.y
+                ));
+            }
+            let dt = y.t_s - x.t_s;
+            let v = (b - a).norm() / dt;
+            length += (b - a).norm();
+            let w = wrap(y.state.heading_rad - x.state.heading_rad) / dt;
+            if v > tol(lim.v_max_mps) || w.abs() > tol(lim.omega_max_radps) {
+                return Err(format!(
+                    "{} at t = {:.3} s: v = {v:.4}, omega = {w:.4}",
+                    r.name, x.t_s
+                ));
+            }
+            if let Some(v0) = last_v {
+                let acc = (v - v0) / dt;
+                if acc.abs() > tol(lim.a_max_mps2) {
+                    return Err(format!("{} at t = {:.3} s: a = {acc:.4}", r.name, x.t_s));
+                }
+            }
+            last_v = Some(v);
+        }
+        longest = longest.max(length);
+    }
+    let bound = 1.5 * longest / robots[0].limits.v_max_mps + 10.0;
+    if plan.duration_s() > bound {
+        return Err(format!(
+            "duration {:.1} s > bound {bound:.1} s",
+            plan.duration_s()
+        ));
+    }
+    Ok(())
+}
+
+/// Plans the diamond from [`START`] to `goal` and holds the plan to the replay and the checks.
+fn plan_and_check(grid: &OccupancyGrid, goal: (f64, f64)) -> FormationPlan {
+    let f = diamond();
+    let map = ObstacleMap::new(grid);
+    let opts = paper_scenario(PaperScenario::A).options;
+    let start = RouteEnd::from(Pose::new(START.0, START.1, START.2));
+    let goal = RouteEnd::from(Pose::new(goal.0, goal.1, START.2));
+    let plan = plan_formation(&map, &f, start, goal, &opts)
+        .unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
+    let report = replay_plan(grid, &f, &plan);
+    assert!(
+        report.contacts.is_empty() && report.limit_violations == 0,
+        "goal {goal:?}: contacts {} (first {:?}), limit violations {}",
+        report.contacts.len(),
+        report.contacts.first(),
+        report.limit_violations
+    );
+    check(grid, &f, &plan).unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
+    plan
+}
+
+/// Out through the left door and up to the far corner of the map (the direction of issue 9's
+/// route): the side robots start in column, R3 behind R4; it used to be pushed 4.4 m behind the
+/// start, through the wall.
+#[test]
+fn a_diamond_leaves_a_crowded_room_through_the_door_ahead() {
+    let grid = grid();
+    let plan = plan_and_check(&grid, (2.5, 37.5));
+    // R1 starts at the start; every robot starts in the start room (the column forms there).
+    let p0 = plan.samples[0][0].state.position;
+    assert!((p0 - Point2::new(START.0, START.1)).norm() < 1e-9, "{p0}");
+    for (i, s) in plan.samples.iter().enumerate() {
+        let p = s[0].state.position;
+        assert!(
+            (17.0..24.0).contains(&p.x) && (16.0..23.0).contains(&p.y),
+            "R{} starts at {p}",
+            i + 1
+        );
+    }
+}
+
+/// Out through the left door into the next room: the formation did not fit at its start ("R4
+/// ... touches an obstacle") for any goal there.
+#[test]
+fn a_diamond_leaves_a_crowded_room_into_the_next_one() {
+    let grid = grid();
+    for goal in [(2.5, 20.5), (6.5, 20.5), (10.5, 20.5)] {
+        plan_and_check(&grid, goal);
+    }
+}
+
+/// Issue 9's route itself, on the 8room_000 map of `examples/gen_maps` (not in the repository,
+/// so ignored by default): run with `FORMATION_EXTRA_MAPS=DIR cargo test --release --test
+/// crowded_start -- --ignored`.
+#[test]
+#[ignore = "needs FORMATION_EXTRA_MAPS (the maps of examples/gen_maps)"]
+fn the_crowded_start_of_issue_9_plans_where_the_map_exists() {
+    let dir = std::env::var("FORMATION_EXTRA_MAPS")
+        .expect("set FORMATION_EXTRA_MAPS to the output folder of examples/gen_maps");
+    let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
+    let grid = formation_core::io::load_map(path.as_path()).unwrap();
+    let f = diamond();
+    let map = ObstacleMap::new(&grid);
+    let opts = paper_scenario(PaperScenario::A).options;
+    let (start, goal) = (
+        Pose::new(243.5, 178.5, 2.0430),
+        Pose::new(124.5, 411.5, 2.0430),
+    );
+    let plan = plan_formation(&map, &f, start, goal, &opts).unwrap_or_else(|e| panic!("{e}"));
+    let report = replay_plan(&grid, &f, &plan);
+    assert!(report.contacts.is_empty() && report.limit_violations == 0);
+    check(&grid, &f, &plan).unwrap();
+}
