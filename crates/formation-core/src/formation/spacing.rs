@@ -32,13 +32,17 @@
 //!   goal (the robot stops behind its place: on the tested track).
 //! - Fine samples (the planner's last resort, planner.rs): the allowance `(L_i + L_j) h / 2`
 //!   takes `L_i` from the route's sharpest turn, so one tight turn anywhere (a door taken at a
-//!   radius of 0.2 m: `L` near 12) asks every pair everywhere for 0.2 m more than
+//!   radius of 0.18 m: `L_i + L_j` near 13) asks every pair everywhere for 0.2 m more than
 //!   `rho_i + rho_j + margin`, and each robot of a column that forms at a crowded start drops
 //!   back that much further behind the one ahead (issue 9: the diamond's rear robots pushed
 //!   through the wall behind a 7 x 7 m room). Where no plan fits with samples `chunk_m / 4`
 //!   apart, the planner re-spaces once more with samples four times denser: the same rule, a
 //!   quarter of the allowance (the guarantee between samples is the same bound), at four times
-//!   the samples. Plans that fit at the coarse step never reach it and do not change.
+//!   the samples. Plans that fit at the coarse step never reach it and do not change. (A
+//!   follower allowed to wait, `1 + p' = 0`, instead of the floor `1/16` above would shorten the
+//!   steepest drop-back only from 1.6 to 1.5 m per metre of depth with the cubic blend; at that
+//!   start the side robots both hold the column level from the start (lateral.rs), so the
+//!   conflict is at the start itself and what does not fit is the depth behind it, not a slope.)
 
 use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::Formation;
