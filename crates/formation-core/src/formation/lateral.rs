@@ -156,6 +156,9 @@ pub(super) fn plan_lateral(
     let (mut block_end, mut block_free) = (0, false);
     // The track's piece where the last chunk end was looked up (chunks come in order).
     let mut hint = 0;
+    // The chunks before `run_end` (in the current block) and the level one test over their
+    // union proved free (`LEVELS.len()`: none).
+    let (mut run_end, mut run_level) = (0, LEVELS.len());
     for (c, lv) in level.iter_mut().enumerate() {
         let (a, b) = bounds(c);
         if c >= block_end {
@@ -168,6 +171,7 @@ pub(super) fn plan_lateral(
             // Free at the nominal level (0).
             continue;
         }
+        let known = if c < run_end { run_level } else { LEVELS.len() };
         // The robot's place at the chunk's ends at offset 0 and the normal there, for a witness
         // that a level is blocked (on the track, not on the straight extensions).
         let ends = (a >= 0.0 && b <= track.length()).then(|| {
@@ -175,7 +179,7 @@ pub(super) fn plan_lateral(
             let (pb, _, nb) = track.pose_and_normal_from(b, &mut hint);
             [(pa.position, na), (pb.position, nb)]
         });
-        match LEVELS.iter().position(|&f| {
+        match LEVELS.iter().enumerate().position(|(l, &f)| {
             let q = f * r.q_m;
             // A level whose robot surely overlaps an occupied cell at an end of the chunk is one
             // the band test rejects: skipped without it (a rejected band test changes nothing
@@ -186,9 +190,33 @@ pub(super) fn plan_lateral(
             }) {
                 return false;
             }
-            track.band_is_free(map, a, b, q, q, clearance, margin)
+            // Inside a run proven free at this level: the chunk's band is part of the run's.
+            l == known || track.band_is_free(map, a, b, q, q, clearance, margin)
         }) {
-            Some(l) => *lv = l,
+            Some(l) => {
+                *lv = l;
+                // A narrower level found by its own test: the rest of the block most likely
+                // needs the same one, so one test over their union first (where it is free,
+                // each of those chunks is at that level, as in the block test at nominal; the
+                // wider levels are still tried first chunk by chunk).
+                if l > 0 && l != known && c + 1 < block_end {
+                    let (a1, _) = bounds(c + 1);
+                    let q = LEVELS[l] * r.q_m;
+                    if c + 2 < block_end
+                        && track.band_is_free(
+                            map,
+                            a1,
+                            bounds(block_end - 1).1,
+                            q,
+                            q,
+                            clearance,
+                            margin,
+                        )
+                    {
+                        (run_end, run_level) = (block_end, l);
+                    }
+                }
+            }
             None if c == 0 || c + 1 == n => {
                 return Err(does_not_fit(
                     track,

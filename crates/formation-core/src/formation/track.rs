@@ -2,7 +2,7 @@
 //! start behind the reference point and stop behind it), the Barfoot-Clark robot kinematics on it
 //! (DESIGN.md section 7, eqs. 4-8), and exact clearance tests of offset tracks.
 
-use crate::obstacles::{ObstacleMap, SLACK_CELLS};
+use crate::obstacles::{floor_i64, ObstacleMap, SLACK_CELLS};
 use crate::smooth::{Clothoid, Piece, Pose};
 use crate::trajectory::ReferencePath;
 use nalgebra::{Point2, Vector2};
@@ -30,6 +30,54 @@ pub(crate) struct Track<'a> {
     curvature_table: OnceCell<CurvatureTable>,
     /// The first piece of the last [`Track::curvature_bounds`] range (a hint for the next).
     curvature_hint: Cell<usize>,
+    /// Whether the path's heading is continuous at every joint (to [`TANGENT_TOLERANCE_RAD`]),
+    /// found on the first band test that asks ([`clear_near_offset`] needs it).
+    tangent_continuous: OnceCell<bool>,
+}
+
+/// Largest heading jump at a joint that counts as none, radians: at the robots' offsets it moves
+/// them by far less than [`POINT_ACCEPT_MARGIN_M`].
+const TANGENT_TOLERANCE_RAD: f64 = 1e-6;
+
+/// The heading at the start and at the end of a piece (as the piece's geometry gives it).
+fn end_headings(piece: &Piece) -> (f64, f64) {
+    match piece {
+        Piece::Line(l) => {
+            let d = l.end - l.start;
+            let h = d.y.atan2(d.x);
+            (h, h)
+        }
+        Piece::Arc(a) => {
+            let turn = if a.sweep_rad >= 0.0 { 1.0 } else { -1.0 };
+            let h0 = a.start_angle_rad + turn * std::f64::consts::FRAC_PI_2;
+            (h0, h0 + a.sweep_rad)
+        }
+        Piece::Clothoid(c) => (
+            c.start.heading_rad,
+            c.start.heading_rad
+                + c.curvature_start * c.length_m
+                + 0.5 * c.sharpness * c.length_m * c.length_m,
+        ),
+    }
+}
+
+/// Whether each piece of `path` starts with the heading the one before it ends with (to
+/// [`TANGENT_TOLERANCE_RAD`], modulo a full turn).
+fn is_tangent_continuous(path: &ReferencePath) -> bool {
+    let tau = std::f64::consts::TAU;
+    let mut prev: Option<f64> = None;
+    for piece in path.pieces() {
+        let (h0, h1) = end_headings(piece);
+        if let Some(p) = prev {
+            let d = (h0 - p).rem_euclid(tau);
+            let jump = d.min(tau - d);
+            if jump.is_nan() || jump > TANGENT_TOLERANCE_RAD {
+                return false;
+            }
+        }
+        prev = Some(h1);
+    }
+    true
 }
 
 /// Sparse table of the curvature extremes of runs of whole pieces: level `j` holds, for every
@@ -109,6 +157,90 @@ fn merge(a: [f64; 3], b: [f64; 3]) -> [f64; 3] {
     [a[0].min(b[0]), a[1].max(b[1]), a[2].max(b[2])]
 }
 
+/// A quick accept around a band's own middle offset point `P = r(m) + q_mid n(m)` (`m` the
+/// middle of `[s_a, s_b]`, `centre` and `normal` the pose and left normal there), before the
+/// exact test: a robot at `s` with offset `q` within `half` of `q_mid` is within
+/// `|s - m| + half + |q_mid| |n(s) - n(m)|` of `P` (unit speed), and on a path whose heading is
+/// continuous (the caller's condition: [`is_tangent_continuous`], the smoothing's paths are)
+/// `|n(s) - n(m)| <= |theta(s) - theta(m)| <= |s - m| k_max` (`k_max` at least the largest `|K|`
+/// of the pieces met; the extensions are straight). So where every occupied square (and the
+/// map border) is farther from `P` than `(s_b - s_a) / 2 (1 + |q_mid| k_max) + clearance`
+/// (`clearance` already widened by `half`) plus [`POINT_ACCEPT_MARGIN_M`], every robot of the
+/// band clears by more than the exact tests' own allowances: they accept it too, so the answer
+/// is theirs. Exact (the distance from `P` to the squares near it, the distance transform
+/// farther out), never sampled: a `false` only means "test exactly".
+#[allow(clippy::too_many_arguments)]
+fn clear_near_offset(
+    map: &ObstacleMap,
+    s_a: f64,
+    s_b: f64,
+    q_mid: f64,
+    clearance: f64,
+    k_max: f64,
+    centre: Pose,
+    normal: Vector2<f64>,
+) -> bool {
+    let radius = 0.5 * (s_b - s_a) * (1.0 + q_mid.abs() * k_max) + clearance;
+    point_clears(
+        map,
+        centre.position + q_mid * normal,
+        radius + POINT_ACCEPT_MARGIN_M,
+    )
+}
+
+/// What [`clear_near_offset`] keeps beyond the band's reach, metres: more than twice the
+/// 2 mm by which the exact clothoid test's covering arcs may deviate (smooth/clothoid.rs), so
+/// that a band it accepts is one every exact test accepts.
+const POINT_ACCEPT_MARGIN_M: f64 = 0.01;
+
+/// Largest radius (cells) [`point_clears`] searches cell by cell; beyond it only the distance
+/// transform answers.
+const POINT_SCAN_CELLS: f64 = 2.0;
+
+/// Whether every occupied square and the map border are farther than `radius_m` from `p`
+/// (with a rounding allowance of twice [`SLACK_CELLS`] on the safe side): the distance
+/// transform at `p`'s cell, else (for a radius up to [`POINT_SCAN_CELLS`]) the exact distance
+/// from `p` to every occupied square near it (cells outside the map count as occupied).
+/// `false` says nothing.
+fn point_clears(map: &ObstacleMap, p: Point2<f64>, radius_m: f64) -> bool {
+    let grid = map.grid();
+    let res = grid.resolution_m();
+    let limit = radius_m / res + 2.0 * SLACK_CELLS;
+    let (u, v) = grid.to_cell_units(p);
+    // Inside the map (NaN fails), so the casts below are floors.
+    if !(u >= 0.0
+        && v >= 0.0
+        && u < grid.width() as f64
+        && v < grid.height() as f64
+        && limit.is_finite()
+        && limit >= 0.0)
+    {
+        return false;
+    }
+    if map.cell_clearance_m(u as usize, v as usize) / res > limit {
+        return true;
+    }
+    if limit > POINT_SCAN_CELLS {
+        return false;
+    }
+    // Squares outside these cells are at least `limit` away along an axis.
+    let (x0, x1) = (floor_i64(u - limit), floor_i64(u + limit));
+    let (y0, y1) = (floor_i64(v - limit), floor_i64(v + limit));
+    for jy in y0..=y1 {
+        for jx in x0..=x1 {
+            if grid.is_occupied(jx, jy) {
+                let (sx, sy) = (jx as f64, jy as f64);
+                let dx = (sx - u).max(0.0).max(u - (sx + 1.0));
+                let dy = (sy - v).max(0.0).max(v - (sy + 1.0));
+                if dx * dx + dy * dy <= limit * limit {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
+
 /// No stretch proven free yet.
 const NO_STRETCH: (u64, f64, f64, f64) = (0, 1.0, 0.0, f64::NEG_INFINITY);
 
@@ -158,6 +290,7 @@ impl<'a> Track<'a> {
             free: Cell::new(NO_STRETCH),
             curvature_table: OnceCell::new(),
             curvature_hint: Cell::new(0),
+            tangent_continuous: OnceCell::new(),
         }
     }
 
@@ -334,10 +467,33 @@ impl<'a> Track<'a> {
                 })
             }),
         };
-        if !self.all_parts(lo, hi, |piece, _, _, _| !too_tight(piece)) {
+        // The largest |K| of the pieces met (for the quick accept around the offset point).
+        let mut k_max = 0.0_f64;
+        if !self.all_parts(lo, hi, |piece, _, _, _| {
+            k_max = k_max.max(match piece {
+                Piece::Line(_) => 0.0,
+                Piece::Arc(a) => 1.0 / a.radius_m,
+                Piece::Clothoid(c) => c.curvature_start.abs().max(c.curvature_end().abs()),
+            });
+            !too_tight(piece)
+        }) {
             return false;
         }
-        if self.clear_by_distance(map, s_a, s_b, q_lo.abs().max(q_hi.abs()) + clearance_m) {
+        let reach = q_lo.abs().max(q_hi.abs()) + clearance_m;
+        if self.remembered_free(map, s_a, s_b, reach) {
+            return true;
+        }
+        // The middle pose once for both quick accepts (`pose_and_normal`'s pose is `pose`'s).
+        let mid = 0.5 * (s_a + s_b);
+        let (centre, _, normal) = self.pose_and_normal(mid);
+        if self.clear_around(map, s_a, s_b, reach, centre) {
+            return true;
+        }
+        if *self
+            .tangent_continuous
+            .get_or_init(|| is_tangent_continuous(self.path))
+            && clear_near_offset(map, s_a, s_b, q_mid, clearance, k_max, centre, normal)
+        {
             return true;
         }
         self.band_is_free_exactly(map, s_a, s_b, q_mid, clearance)
@@ -479,13 +635,30 @@ impl<'a> Track<'a> {
     /// within `reach_m` of those) is clear, so the stretch `mid +- delta` (shrunk by 0.1 % against
     /// rounding) is remembered and later bands inside it with no larger reach on the same map are
     /// accepted without a pose or a look-up (the chunks of one robot's track come in order).
+    #[cfg(test)]
     fn clear_by_distance(&self, map: &ObstacleMap, s_a: f64, s_b: f64, reach_m: f64) -> bool {
+        self.remembered_free(map, s_a, s_b, reach_m)
+            || self.clear_around(map, s_a, s_b, reach_m, self.pose(0.5 * (s_a + s_b)).0)
+    }
+
+    /// The memo part of [`Track::clear_by_distance`]: `[s_a, s_b]` inside the stretch last
+    /// proven free, with no larger reach, on the same map.
+    fn remembered_free(&self, map: &ObstacleMap, s_a: f64, s_b: f64, reach_m: f64) -> bool {
         let (id, lo, hi, reach) = self.free.get();
-        if id == map.id() && lo <= s_a && s_b <= hi && reach_m <= reach {
-            return true;
-        }
+        id == map.id() && lo <= s_a && s_b <= hi && reach_m <= reach
+    }
+
+    /// The distance-transform part of [`Track::clear_by_distance`], with `centre` the pose at
+    /// the middle of `[s_a, s_b]` (what `pose` gives there); remembers the stretch it proves.
+    fn clear_around(
+        &self,
+        map: &ObstacleMap,
+        s_a: f64,
+        s_b: f64,
+        reach_m: f64,
+        centre: Pose,
+    ) -> bool {
         let mid = 0.5 * (s_a + s_b);
-        let (centre, _) = self.pose(mid);
         let radius = 0.5 * (s_b - s_a) + reach_m;
         let grid = map.grid();
         match grid.cell_at(centre.position) {
@@ -699,6 +872,82 @@ mod tests {
             blocks > 200,
             "only {blocks} free blocks ({chunks_free} chunks)"
         );
+    }
+
+    /// The quick accept around the band's middle offset point never accepts a band the exact
+    /// test rejects (lines, arcs, clothoids and the extensions; bands of one offset and ranges
+    /// of offsets), and accepts a good share of the free ones: what `band_is_free` answers is
+    /// the exact test's answer.
+    #[test]
+    fn offset_point_accept_implies_the_exact_test() {
+        let (w, h) = (40, 40);
+        let mut rnd = crate::test_rng::unit_lcg(777);
+        let cells: Vec<bool> = (0..w * h).map(|_| rnd() < 0.12).collect();
+        let grid = OccupancyGrid::new(w, h, 0.5, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let turn = crate::smooth::cc_turn(Pose::new(12.0, 4.0, 0.0), 2.0, 0.6, 0.4);
+        let mut pieces = vec![Piece::Line(Line {
+            start: Point2::new(2.0, 4.0),
+            end: Point2::new(12.0, 4.0),
+        })];
+        pieces.extend(turn.pieces.iter().flatten().copied());
+        let end = turn.end.position + 8.0 * turn.end.direction();
+        pieces.push(Piece::Line(Line {
+            start: turn.end.position,
+            end,
+        }));
+        let (mut quick, mut exact_free) = (0, 0);
+        for path in [
+            line_arc_line(Point2::new(3.0, 10.0)),
+            ReferencePath::from_pieces(&pieces),
+        ] {
+            let track = Track::new(&path);
+            assert!(is_tangent_continuous(&path));
+            for _ in 0..20_000 {
+                let s_a = -1.0 + rnd() * (track.length() + 2.0);
+                let s_b = s_a + 0.02 + rnd() * [0.1, 0.6][usize::from(rnd() < 0.5)];
+                let q_lo = -0.8 + rnd() * 1.6;
+                let q_hi = q_lo + if rnd() < 0.5 { 0.0 } else { rnd() * 0.3 };
+                let clearance = 0.05 + rnd() * 0.3;
+                let (q_mid, half) = ((q_lo + q_hi) / 2.0, (q_hi - q_lo) / 2.0);
+                let (lo, hi) = (s_a.max(0.0), s_b.min(track.length()));
+                let mut k_max = 0.0_f64;
+                track.all_parts(lo, hi, |piece, _, _, _| {
+                    k_max = k_max.max(match piece {
+                        Piece::Line(_) => 0.0,
+                        Piece::Arc(a) => 1.0 / a.radius_m,
+                        Piece::Clothoid(c) => c.curvature_start.abs().max(c.curvature_end().abs()),
+                    });
+                    true
+                });
+                let (centre, _, normal) = track.pose_and_normal(0.5 * (s_a + s_b));
+                let accept = clear_near_offset(
+                    &map,
+                    s_a,
+                    s_b,
+                    q_mid,
+                    clearance + half,
+                    k_max,
+                    centre,
+                    normal,
+                );
+                let exact = track.band_is_free_exactly(&map, s_a, s_b, q_mid, clearance + half);
+                assert!(
+                    !accept || exact,
+                    "accepted a blocked band at s = [{s_a}, {s_b}], q = [{q_lo}, {q_hi}]"
+                );
+                quick += usize::from(accept);
+                exact_free += usize::from(exact);
+            }
+        }
+        assert!(
+            quick * 4 > exact_free,
+            "only {quick} offset point accepts of {exact_free} free bands"
+        );
+        // A kink (the line after the half circle leaves at 45 degrees): no such accept there.
+        assert!(!is_tangent_continuous(&line_arc_line(Point2::new(
+            4.0, 18.0
+        ))));
     }
 
     /// The walk over every piece that [`Track::curvature_bounds`]' table replaces: the part of
