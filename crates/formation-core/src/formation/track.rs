@@ -2,8 +2,8 @@
 //! start behind the reference point and stop behind it), the Barfoot-Clark robot kinematics on it
 //! (DESIGN.md section 7, eqs. 4-8), and exact clearance tests of offset tracks.
 
-use crate::obstacles::{floor_i64, ObstacleMap, SLACK_CELLS};
-use crate::smooth::{Clothoid, Piece, Pose};
+use crate::obstacles::{ObstacleMap, SLACK_CELLS};
+use crate::smooth::{point_clears, Clothoid, Piece, Pose};
 use crate::trajectory::ReferencePath;
 use nalgebra::{Point2, Vector2};
 use std::cell::{Cell, OnceCell};
@@ -192,54 +192,6 @@ fn clear_near_offset(
 /// 2 mm by which the exact clothoid test's covering arcs may deviate (smooth/clothoid.rs), so
 /// that a band it accepts is one every exact test accepts.
 const POINT_ACCEPT_MARGIN_M: f64 = 0.01;
-
-/// Largest radius (cells) [`point_clears`] searches cell by cell; beyond it only the distance
-/// transform answers.
-const POINT_SCAN_CELLS: f64 = 2.0;
-
-/// Whether every occupied square and the map border are farther than `radius_m` from `p`
-/// (with a rounding allowance of twice [`SLACK_CELLS`] on the safe side): the distance
-/// transform at `p`'s cell, else (for a radius up to [`POINT_SCAN_CELLS`]) the exact distance
-/// from `p` to every occupied square near it (cells outside the map count as occupied).
-/// `false` says nothing.
-fn point_clears(map: &ObstacleMap, p: Point2<f64>, radius_m: f64) -> bool {
-    let grid = map.grid();
-    let res = grid.resolution_m();
-    let limit = radius_m / res + 2.0 * SLACK_CELLS;
-    let (u, v) = grid.to_cell_units(p);
-    // Inside the map (NaN fails), so the casts below are floors.
-    if !(u >= 0.0
-        && v >= 0.0
-        && u < grid.width() as f64
-        && v < grid.height() as f64
-        && limit.is_finite()
-        && limit >= 0.0)
-    {
-        return false;
-    }
-    if map.cell_clearance_m(u as usize, v as usize) / res > limit {
-        return true;
-    }
-    if limit > POINT_SCAN_CELLS {
-        return false;
-    }
-    // Squares outside these cells are at least `limit` away along an axis.
-    let (x0, x1) = (floor_i64(u - limit), floor_i64(u + limit));
-    let (y0, y1) = (floor_i64(v - limit), floor_i64(v + limit));
-    for jy in y0..=y1 {
-        for jx in x0..=x1 {
-            if grid.is_occupied(jx, jy) {
-                let (sx, sy) = (jx as f64, jy as f64);
-                let dx = (sx - u).max(0.0).max(u - (sx + 1.0));
-                let dy = (sy - v).max(0.0).max(v - (sy + 1.0));
-                if dx * dx + dy * dy <= limit * limit {
-                    return false;
-                }
-            }
-        }
-    }
-    true
-}
 
 /// No stretch proven free yet.
 const NO_STRETCH: (u64, f64, f64, f64) = (0, 1.0, 0.0, f64::NEG_INFINITY);

@@ -21,7 +21,7 @@
 //! offset curve, clear on the distance transform.
 
 use super::piece::Pose;
-use crate::obstacles::ObstacleMap;
+use crate::obstacles::{floor_i64, ObstacleMap, SLACK_CELLS};
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::FRAC_PI_2;
 
@@ -53,6 +53,60 @@ pub(crate) const GL_WEIGHTS: [f64; 4] = [
 
 /// Largest deviation allowed between a clothoid and its covering arcs, metres.
 const COVER_DEVIATION_M: f64 = 0.002;
+
+/// What the exact quick accept of [`Clothoid::offset_is_free`] keeps beyond the disc's radius,
+/// metres: more than the covering arcs may give away (twice [`COVER_DEVIATION_M`] and a
+/// little; checked per clothoid), so that a clothoid it accepts is one they accept too (the
+/// answer is theirs).
+const POINT_ACCEPT_MARGIN_M: f64 = 0.01;
+
+/// Largest radius (cells) [`point_clears`] searches cell by cell; beyond it only the distance
+/// transform answers.
+const POINT_SCAN_CELLS: f64 = 2.0;
+
+/// Whether every occupied square and the map border are farther than `radius_m` from `p`
+/// (with a rounding allowance of twice [`SLACK_CELLS`] on the safe side): the distance
+/// transform at `p`'s cell, else (for a radius up to [`POINT_SCAN_CELLS`]) the exact distance
+/// from `p` to every occupied square near it (cells outside the map count as occupied).
+/// `false` says nothing.
+pub(crate) fn point_clears(map: &ObstacleMap, p: Point2<f64>, radius_m: f64) -> bool {
+    let grid = map.grid();
+    let res = grid.resolution_m();
+    let limit = radius_m / res + 2.0 * SLACK_CELLS;
+    let (u, v) = grid.to_cell_units(p);
+    // Inside the map (NaN fails), so the casts below are floors.
+    if !(u >= 0.0
+        && v >= 0.0
+        && u < grid.width() as f64
+        && v < grid.height() as f64
+        && limit.is_finite()
+        && limit >= 0.0)
+    {
+        return false;
+    }
+    if map.cell_clearance_m(u as usize, v as usize) / res > limit {
+        return true;
+    }
+    if limit > POINT_SCAN_CELLS {
+        return false;
+    }
+    // Squares outside these cells are at least `limit` away along an axis.
+    let (x0, x1) = (floor_i64(u - limit), floor_i64(u + limit));
+    let (y0, y1) = (floor_i64(v - limit), floor_i64(v + limit));
+    for jy in y0..=y1 {
+        for jx in x0..=x1 {
+            if grid.is_occupied(jx, jy) {
+                let (sx, sy) = (jx as f64, jy as f64);
+                let dx = (sx - u).max(0.0).max(u - (sx + 1.0));
+                let dy = (sy - v).max(0.0).max(v - (sy + 1.0));
+                if dx * dx + dy * dy <= limit * limit {
+                    return false;
+                }
+            }
+        }
+    }
+    true
+}
 
 /// `integral_0^s (cos, sin)(k0 u + sigma u^2 / 2) du`: the clothoid's displacement in the frame of
 /// its start heading.
@@ -199,7 +253,6 @@ impl Clothoid {
         clearance_m: f64,
         min_inner_m: f64,
     ) -> bool {
-        let sigma = self.sharpness.abs();
         // |K| is largest at an end; on the inner side (q and K of one sign) the offset radius is
         // smallest there.
         for k in [self.curvature_start, self.curvature_end()] {
@@ -213,16 +266,26 @@ impl Clothoid {
         if !(self.length_m.is_finite() && q_m.is_finite()) {
             return false;
         }
-        if map.disc_is_clear(self.start.position, self.length_m + q_m.abs(), clearance_m)
-            || map.disc_is_clear(
-                self.pose_at(0.5 * self.length_m).position,
-                0.5 * self.length_m + q_m.abs(),
-                clearance_m,
-            )
-        {
+        if map.disc_is_clear(self.start.position, self.length_m + q_m.abs(), clearance_m) {
             return true;
         }
-        // Sub-pieces short enough for the deviation bound.
+        let middle = self.pose_at(0.5 * self.length_m).position;
+        let reach = 0.5 * self.length_m + q_m.abs();
+        if map.disc_is_clear(middle, reach, clearance_m) {
+            return true;
+        }
+        let cover = self.cover(q_m);
+        if self.middle_point_accepts(map, middle, q_m, clearance_m, cover) {
+            return true;
+        }
+        self.covering_arcs_are_free(map, q_m, clearance_m, cover)
+    }
+
+    /// The covering arcs of [`Clothoid::offset_is_free`] at offset `q_m`: the number of
+    /// sub-pieces (short enough for the deviation bound), their length and the deviation
+    /// allowance.
+    fn cover(&self, q_m: f64) -> (usize, f64, f64) {
+        let sigma = self.sharpness.abs();
         let mut n = 1usize;
         loop {
             let l = self.length_m / n as f64;
@@ -234,6 +297,53 @@ impl Clothoid {
         }
         let l = self.length_m / n as f64;
         let dev = sigma * l * l * l / 12.0 + q_m.abs() * sigma * l * l / 8.0 + 1e-9;
+        (n, l, dev)
+    }
+
+    /// The exact quick accept of [`Clothoid::offset_is_free`] around `middle` (the pose at half
+    /// the length) for the covering arcs `cover` ([`Clothoid::cover`]).
+    fn middle_point_accepts(
+        &self,
+        map: &ObstacleMap,
+        middle: Point2<f64>,
+        q_m: f64,
+        clearance_m: f64,
+        (_, l, dev): (usize, f64, f64),
+    ) -> bool {
+        let sigma = self.sharpness.abs();
+        let reach = 0.5 * self.length_m + q_m.abs();
+        // The exact distance from the middle point to the squares near it, with a margin beyond
+        // what the covering arcs below may give away (twice the deviation, and where a sub-piece
+        // may be straight to rounding, its widening, at most `(1e-9 + sigma l^2) (l + |q|)`): a
+        // clothoid accepted here is one they accept too. `K` is linear: its values at the
+        // sub-pieces' middles lie between the first and the last one's.
+        let (k_first, k_last) = (
+            self.curvature_at(0.5 * l),
+            self.curvature_at(self.length_m - 0.5 * l),
+        );
+        let straight = !(k_first * k_last > 0.0 && k_first.abs().min(k_last.abs()) * l >= 1e-9);
+        let allowance = 2.0 * dev
+            + if straight {
+                (1e-9 + sigma * l * l) * (l + q_m.abs())
+            } else {
+                0.0
+            };
+        // Every sub-arc's offset radius positive (else the covering arcs refuse it).
+        let k_max = self.curvature_start.abs().max(self.curvature_end().abs());
+        allowance < POINT_ACCEPT_MARGIN_M
+            && q_m.abs() * k_max < 1.0
+            && point_clears(map, middle, reach + clearance_m + POINT_ACCEPT_MARGIN_M)
+    }
+
+    /// The covering arcs' test of [`Clothoid::offset_is_free`] (after its inner-radius check).
+    fn covering_arcs_are_free(
+        &self,
+        map: &ObstacleMap,
+        q_m: f64,
+        clearance_m: f64,
+        (n, l, dev): (usize, f64, f64),
+    ) -> bool {
+        let sigma = self.sharpness.abs();
         // Each sub-piece's start from the previous one's: the quadrature covers `l` per step, not
         // the whole length up to it (rounding differences are inside the `1e-9` allowance).
         let mut p = self.start;
@@ -273,5 +383,46 @@ impl Clothoid {
             }
         }
         true
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::grid::OccupancyGrid;
+
+    /// The exact quick accept around the middle point never accepts a clothoid (at an offset)
+    /// that the covering arcs refuse, and accepts a good share of the ones they accept (random
+    /// clothoids of both turns and inflections on a random map, the clearances of the band
+    /// tests and the smoothing).
+    #[test]
+    fn middle_point_accept_implies_the_covering_arcs() {
+        let (w, h) = (40, 40);
+        let mut rnd = crate::test_rng::unit_lcg(31337);
+        let cells: Vec<bool> = (0..w * h).map(|_| rnd() < 0.08).collect();
+        let grid = OccupancyGrid::new(w, h, 0.5, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let (mut accepted, mut free) = (0, 0);
+        for _ in 0..20_000 {
+            let c = Clothoid {
+                start: Pose::new(2.0 + rnd() * 16.0, 2.0 + rnd() * 16.0, rnd() * 6.3),
+                curvature_start: -2.0 + 4.0 * rnd(),
+                sharpness: -4.0 + 8.0 * rnd(),
+                length_m: 0.05 + rnd() * 1.5,
+            };
+            let q = if rnd() < 0.3 { 0.0 } else { -0.6 + 1.2 * rnd() };
+            let clearance = 0.05 + 0.3 * rnd();
+            let cover = c.cover(q);
+            let middle = c.pose_at(0.5 * c.length_m).position;
+            let quick = c.middle_point_accepts(&map, middle, q, clearance, cover);
+            let arcs = c.covering_arcs_are_free(&map, q, clearance, cover);
+            assert!(!quick || arcs, "{c:?} q = {q}, clearance = {clearance}");
+            accepted += usize::from(quick);
+            free += usize::from(arcs);
+        }
+        assert!(
+            accepted * 5 > free,
+            "only {accepted} accepts of {free} free clothoids"
+        );
     }
 }
