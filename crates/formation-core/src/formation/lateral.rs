@@ -29,6 +29,7 @@ use super::shape::{Formation, RobotSpec};
 use super::track::Track;
 use crate::error::{Endpoint, PlanError};
 use crate::obstacles::{floor_i64, ObstacleMap};
+use nalgebra::{Point2, Vector2};
 
 /// The fractions of its nominal offset a robot tries, widest first.
 const LEVELS: [f64; 5] = [1.0, 0.75, 0.5, 0.25, 0.0];
@@ -159,6 +160,10 @@ pub(super) fn plan_lateral(
     // The chunks before `run_end` (in the current block) and the level one test over their
     // union proved free (`LEVELS.len()`: none).
     let (mut run_end, mut run_level) = (0, LEVELS.len());
+    // The last chunk end looked at: its arc length, the robot's place at offset 0 and the
+    // normal there, and the witnesses found there per level.
+    type End = (Point2<f64>, Vector2<f64>, [Option<bool>; LEVELS.len()]);
+    let mut last_end: Option<(f64, End)> = None;
     for (c, lv) in level.iter_mut().enumerate() {
         let (a, b) = bounds(c);
         if c >= block_end {
@@ -174,25 +179,36 @@ pub(super) fn plan_lateral(
         let known = if c < run_end { run_level } else { LEVELS.len() };
         // The robot's place at the chunk's ends at offset 0 and the normal there, for a witness
         // that a level is blocked (on the track, not on the straight extensions).
-        let ends = (a >= 0.0 && b <= track.length()).then(|| {
-            let (pa, _, na) = track.pose_and_normal_from(a, &mut hint);
+        // With the witnesses found there per level (asked lazily); the chunk's start is the
+        // previous chunk's end (the same arc length), whose place and witnesses are kept.
+        let mut ends = (a >= 0.0 && b <= track.length()).then(|| {
+            let start = match last_end {
+                Some(e) if e.0.to_bits() == a.to_bits() => e.1,
+                _ => {
+                    let (pa, _, na) = track.pose_and_normal_from(a, &mut hint);
+                    (pa.position, na, [None; LEVELS.len()])
+                }
+            };
             let (pb, _, nb) = track.pose_and_normal_from(b, &mut hint);
-            [(pa.position, na), (pb.position, nb)]
+            [start, (pb.position, nb, [None; LEVELS.len()])]
         });
-        match LEVELS.iter().enumerate().position(|(l, &f)| {
+        let found = LEVELS.iter().enumerate().position(|(l, &f)| {
             let q = f * r.q_m;
             // A level whose robot surely overlaps an occupied cell at an end of the chunk is one
             // the band test rejects: skipped without it (a rejected band test changes nothing
             // later, so the levels found are the same).
-            if ends.is_some_and(|e| {
-                e.iter()
-                    .any(|&(p, n)| surely_blocked(map, p + q * n, clearance))
+            if ends.as_mut().is_some_and(|e| {
+                e.iter_mut().any(|(p, n, witness)| {
+                    *witness[l].get_or_insert_with(|| surely_blocked(map, *p + q * *n, clearance))
+                })
             }) {
                 return false;
             }
             // Inside a run proven free at this level: the chunk's band is part of the run's.
             l == known || track.band_is_free(map, a, b, q, q, clearance, margin)
-        }) {
+        });
+        last_end = ends.map(|e| (b, e[1]));
+        match found {
             Some(l) => {
                 *lv = l;
                 // A narrower level found by its own test: the rest of the block most likely
