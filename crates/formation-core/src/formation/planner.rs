@@ -23,6 +23,8 @@ use crate::obstacles::ObstacleMap;
 use crate::plan::{PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions, Smoothing};
 use crate::search::Children;
 use crate::trajectory::{ReferenceTrajectory, SpeedLaw, SpeedLimits};
+use nalgebra::{Point2, Vector2};
+use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Options of [`plan_formation`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -210,7 +212,10 @@ pub fn plan_formation(
 /// tried once more with re-spacing's separation samples four times denser (`formation/spacing.rs`,
 /// fine samples: a quarter of the allowance between samples, which takes the route's sharpest
 /// turn, so the robots of a column forming at a crowded start need less room behind it); the
-/// error is the one before if that fails too. A plan found before that step is never changed by it.
+/// error is the one before if that fails too. Last, the turn on the spot about the formation's
+/// centre rather than its reference point (`formation/turn.rs`; the reference point then moves
+/// on a circle to a turned start before the route), by half a turn, then a quarter turn either
+/// way. A plan found before those steps is never changed by them.
 ///
 /// [`PlanStats::ring_retries`]: crate::plan::PlanStats::ring_retries
 pub fn plan_formation_in(
@@ -258,7 +263,107 @@ pub fn plan_formation_in(
     if let Ok(plan) = plan_once(ws, map, formation, start, goal, opts, fine) {
         return Ok(plan);
     }
-    plan_with_start_turn(ws, map, formation, start, goal, opts, fine).ok_or(err)
+    if let Some(plan) = plan_with_start_turn(ws, map, formation, start, goal, opts, fine) {
+        return Ok(plan);
+    }
+    // Then the turn on the spot about the formation's centre (turn.rs): the reference point moves.
+    plan_with_centred_turn(ws, map, formation, start, goal, opts).ok_or(err)
+}
+
+/// The turn on the spot of [`plan_with_start_turn`] about the formation's centre (the mean of
+/// the robots' nominal positions at the given start) instead of the reference point, for a start
+/// where the formation's rear would swing through an obstacle about the reference point (a
+/// formation parked facing a wall with its way out behind it): the whole formation turns by half
+/// a turn, then a quarter turn either way, the reference point moving on its circle about the
+/// centre to the turned start, from which the route is planned with the turned heading (coarse
+/// separation samples, then fine). `None` when the formation's centre is its reference point
+/// (that turn was tried), the start has no heading, or no plan and free turn are found.
+fn plan_with_centred_turn(
+    ws: &mut FormationWorkspace,
+    map: &ObstacleMap,
+    formation: &Formation,
+    start: RouteEnd,
+    goal: RouteEnd,
+    opts: &FormationOptions,
+) -> Option<FormationPlan> {
+    let heading = start.heading_rad?;
+    let robots = formation.robots();
+    let n = robots.len() as f64;
+    let (p_sum, q_sum) = robots
+        .iter()
+        .fold((0.0, 0.0), |(p, q), r| (p + r.p_m, q + r.q_m));
+    let (p_m, q_m) = (p_sum / n, q_sum / n);
+    let arm_m = p_m.hypot(q_m);
+    if arm_m.is_nan() || arm_m <= CENTRED_TURN_MIN_ARM_M {
+        return None;
+    }
+    let rotate = |v: Vector2<f64>, angle: f64| {
+        let (sin, cos) = angle.sin_cos();
+        Vector2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y)
+    };
+    let origin = start.position();
+    let centre = origin + rotate(Vector2::new(p_m, q_m), heading);
+    for samples_per_chunk in [SAMPLES_PER_CHUNK, FINE_SAMPLES_PER_CHUNK] {
+        for sweep in [PI, FRAC_PI_2, -FRAC_PI_2] {
+            let moved = centre + rotate(origin - centre, sweep);
+            let turned = RouteEnd {
+                x_m: moved.x,
+                y_m: moved.y,
+                heading_rad: Some(heading + sweep),
+            };
+            let Ok(mut plan) = plan_once(ws, map, formation, turned, goal, opts, samples_per_chunk)
+            else {
+                continue;
+            };
+            if with_turn(map, formation, &mut plan, centre, heading, opts) {
+                return Some(plan);
+            }
+        }
+    }
+    None
+}
+
+/// A reference point closer than this (metres) to the formation's centre turns about itself.
+const CENTRED_TURN_MIN_ARM_M: f64 = 1e-6;
+
+/// Prepends to `plan` the turn on the spot about `centre` from `heading_rad` to the plan's start
+/// (turn.rs) and checks it within the limits; `false` (the plan then unusable) if either fails.
+fn with_turn(
+    map: &ObstacleMap,
+    formation: &Formation,
+    plan: &mut FormationPlan,
+    centre: Point2<f64>,
+    heading_rad: f64,
+    opts: &FormationOptions,
+) -> bool {
+    let reference_heading = plan.reference.path().heading_at(0.0);
+    let Some(turn_s) = prepend_start_turn(
+        map,
+        formation,
+        &mut plan.samples,
+        centre,
+        heading_rad,
+        reference_heading,
+        opts.margin_m,
+        opts.dt_s,
+    ) else {
+        return false;
+    };
+    plan.start_turn_s = turn_s;
+    // The planner's own limit check over the turn and its join with the plan (built within the
+    // limits; checked as every returned sample is).
+    let turn_steps = (turn_s / opts.dt_s).round() as usize;
+    formation
+        .robots()
+        .iter()
+        .zip(&plan.samples)
+        .all(|(r, samples)| {
+            let mut check = LimitCheck::new(r, opts.dt_s);
+            for w in samples[..=turn_steps.min(samples.len() - 1)].windows(2) {
+                check.step(&w[0].state, &w[1].state, w[1].t_s);
+            }
+            check.result(r).is_ok()
+        })
 }
 
 /// The route planned with a free start heading, behind a turn on the spot from the given one
@@ -279,28 +384,7 @@ fn plan_with_start_turn(
         ..start
     };
     let mut plan = plan_once(ws, map, formation, free, goal, opts, samples_per_chunk).ok()?;
-    let reference_heading = plan.reference.path().heading_at(0.0);
-    plan.start_turn_s = prepend_start_turn(
-        map,
-        formation,
-        &mut plan.samples,
-        start.position(),
-        heading,
-        reference_heading,
-        opts.margin_m,
-        opts.dt_s,
-    )?;
-    // The planner's own limit check over the turn and its join with the plan (built within the
-    // limits; checked as every returned sample is).
-    let turn_steps = (plan.start_turn_s / opts.dt_s).round() as usize;
-    for (r, samples) in formation.robots().iter().zip(&plan.samples) {
-        let mut check = LimitCheck::new(r, opts.dt_s);
-        for w in samples[..=turn_steps.min(samples.len() - 1)].windows(2) {
-            check.step(&w[0].state, &w[1].state, w[1].t_s);
-        }
-        check.result(r).ok()?;
-    }
-    Some(plan)
+    with_turn(map, formation, &mut plan, start.position(), heading, opts).then_some(plan)
 }
 
 /// One attempt of [`plan_formation_in`] with the reference policy of `opts` and re-spacing's

@@ -21,6 +21,15 @@
 //! then within the `v_max omega_max` every limit check allows. The phases' total is rounded up
 //! to whole sample steps by slowing all three alike.
 //!
+//! The centre: the reference point first (the route then starts where it was asked to). Where
+//! that fails (the formation's rear, on the largest circle about the front robot, would swing
+//! through an obstacle: a formation parked facing a wall with its way out behind it), the planner
+//! turns the formation about its centre, the mean of the robots' nominal positions at the start,
+//! by half a turn, then a quarter turn either way; the reference point then moves on its own
+//! circle about that centre to a turned start, from which the route is planned with the turned
+//! heading (planner.rs, the last attempt). Both are rigid rotations about a fixed point; the
+//! code here takes any centre.
+//!
 //! Collision: each robot's circle arc (with its radius plus the margin) is tested exactly
 //! ([`ObstacleMap::arc_is_free`]); its positions in phases 1 and 3 are the arc's ends. The
 //! shorter way round is tried first, then the longer.

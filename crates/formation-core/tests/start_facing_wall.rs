@@ -1,0 +1,204 @@
+//! A formation parked facing a wall with its goal behind it (issue 9): the planner turns it on
+//! the spot first (formation/turn.rs, planner.rs) instead of failing. The map is built here: a
+//! 20 x 20 m room of 1 m cells with a border and a wall at x = 7 for y in 4..=15 (the cells
+//! `x` in 7..8), the starts just left of the wall facing it (heading about 0), the goal at
+//! (2.5, 10.5) facing away from it.
+//!
+//! Before the turn about the formation's centre (planner.rs) the diamond's starts here failed:
+//! about the reference point (the diamond's front robot) the rear robot's circle reaches 2 m past
+//! the start, into the wall, and along the given heading the reference had to turn round ahead
+//! of the start through its followers ("robots R1 and R2 would come too close ..."). A 4 m
+//! corridor facing its dead end is tested too. Each plan is held to the rapier replay (no
+//! contact, no limit violation) and to this file's own checks: clearance of every step's swept
+//! disc against the cells (parry2d-f64, tests/common), separation of every pair at every
+//! sample, speed, turn rate and acceleration by finite differences, and the first sample of
+//! the reference robot at the given start pose.
+mod common;
+use formation_core::formation::{plan_formation, Formation, FormationPlan, Shape};
+use formation_core::grid::OccupancyGrid;
+use formation_core::obstacles::ObstacleMap;
+use formation_core::replay::replay_plan;
+use formation_core::scenarios::{paper_limits, paper_scenario, PaperScenario};
+use formation_core::smooth::Pose;
+use nalgebra::Point2;
+use std::f64::consts::PI;
+
+/// A `w` x `h` map of 1 m cells with a border and the cells `blocked(ix, iy)` occupied.
+fn grid_with(w: usize, h: usize, blocked: impl Fn(usize, usize) -> bool) -> OccupancyGrid {
+    let mut cells = vec![false; w * h];
+    for iy in 0..h {
+        for ix in 0..w {
+            cells[iy * w + ix] =
+                ix == 0 || iy == 0 || ix + 1 == w || iy + 1 == h || blocked(ix, iy);
+        }
+    }
+    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+}
+
+/// The wall map (module docs).
+fn wall() -> OccupancyGrid {
+    grid_with(20, 20, |ix, iy| ix == 7 && (4..=15).contains(&iy))
+}
+
+/// A 30 x 6 m map: a corridor 4 m wide (y in 1..5) between its dead ends at x = 1 and 29.
+fn dead_end() -> OccupancyGrid {
+    grid_with(30, 6, |_, _| false)
+}
+
+fn diamond() -> Formation {
+    Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).unwrap()
+}
+
+/// The corridor example's default formation: a 3-robot wedge, spacing 0.6 m, radius 0.15 m.
+fn wedge() -> Formation {
+    Formation::preset(Shape::Wedge, 3, 0.6, 0.15, paper_limits()).unwrap()
+}
+
+fn wrap(a: f64) -> f64 {
+    (a + PI).rem_euclid(2.0 * PI) - PI
+}
+
+/// This file's own checks of a plan (module docs); the first problem found.
+fn check(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> Result<(), String> {
+    let robots = f.robots();
+    let n = plan.samples[0].len();
+    for (i, (r, s)) in robots.iter().zip(&plan.samples).enumerate() {
+        if s.len() != n {
+            return Err(format!("{} has {} samples, R1 {n}", r.name, s.len()));
+        }
+        let lim = &r.limits;
+        let tol = |l: f64| l * (1.0 + 1e-6) + 1e-9;
+        let mut last_v: Option<f64> = None;
+        for (k, x) in s.iter().enumerate() {
+            let a = x.state.position;
+            for (j, o) in robots.iter().enumerate().skip(i + 1) {
+                let b = plan.samples[j][k].state.position;
+                if (a - b).norm() <= r.radius_m + o.radius_m {
+                    return Err(format!(
+                        "{} and {} touch at t = {:.3} s",
+                        r.name, o.name, x.t_s
+                    ));
+                }
+            }
+            let Some(y) = s.get(k + 1) else {
+                let d = common::oracle_distance(grid, a, a, r.radius_m + 1.0);
+                if d <= r.radius_m {
+                    return Err(format!("{} ends {d:.4} m from a cell", r.name));
+                }
+                continue;
+            };
+            let b = y.state.position;
+            // The disc swept from this sample to the next.
+            let d = common::oracle_distance(grid, a, b, r.radius_m + 1.0);
+            if d <= r.radius_m {
+                return Err(format!(
+                    "{} at t = {:.3} s ({:.3}, {:.3}) is {d:.4} m from a cell",
+                    r.name, x.t_s, a.x, a.y
+                ));
+            }
+            let dt = y.t_s - x.t_s;
+            let v = (b - a).norm() / dt;
+            let w = wrap(y.state.heading_rad - x.state.heading_rad) / dt;
+            if v > tol(lim.v_max_mps) || w.abs() > tol(lim.omega_max_radps) {
+                return Err(format!(
+                    "{} at t = {:.3} s: v = {v:.4}, omega = {w:.4}",
+                    r.name, x.t_s
+                ));
+            }
+            if let Some(v0) = last_v {
+                let acc = (v - v0) / dt;
+                if acc.abs() > tol(lim.a_max_mps2) {
+                    return Err(format!("{} at t = {:.3} s: a = {acc:.4}", r.name, x.t_s));
+                }
+            }
+            last_v = Some(v);
+        }
+    }
+    Ok(())
+}
+
+/// Plans `f` from `start` to `goal` on `grid` and holds the plan to the replay and the checks;
+/// the plan's start turn in seconds.
+fn plan_and_check(grid: &OccupancyGrid, f: &Formation, start: Pose, goal: Pose) -> f64 {
+    let map = ObstacleMap::new(grid);
+    let opts = paper_scenario(PaperScenario::A).options;
+    let what = format!("{} from {start:?} to {goal:?}", f.shape_name());
+    let plan =
+        plan_formation(&map, f, start, goal, &opts).unwrap_or_else(|e| panic!("{what}: {e}"));
+    let report = replay_plan(grid, f, &plan);
+    assert!(
+        report.contacts.is_empty() && report.limit_violations == 0,
+        "{what}: contacts {} (first {:?}), limit violations {}",
+        report.contacts.len(),
+        report.contacts.first(),
+        report.limit_violations
+    );
+    check(grid, f, &plan).unwrap_or_else(|e| panic!("{what}: {e}"));
+    // The reference robot starts at the given pose, whatever the turn.
+    let (i, _) = f
+        .robots()
+        .iter()
+        .enumerate()
+        .find(|(_, r)| r.p_m == 0.0 && r.q_m == 0.0)
+        .expect("a reference robot");
+    let first = plan.samples[i][0].state;
+    assert!(
+        (first.position - start.position).norm() < 1e-9
+            && wrap(first.heading_rad - start.heading_rad).abs() < 1e-9,
+        "{what}: the reference robot starts at {} heading {}",
+        first.position,
+        first.heading_rad
+    );
+    plan.start_turn_s
+}
+
+/// The diamond facing the wall, its goal behind it: every start plans, the ones closest to the
+/// wall (whose rear robot would swing into it about the front robot) with a turn on the spot.
+#[test]
+fn a_diamond_facing_a_wall_turns_and_plans() {
+    let grid = wall();
+    let f = diamond();
+    let goal = Pose::new(2.5, 10.5, PI);
+    let mut turned = 0;
+    for (x, y, heading) in [
+        (5.4, 10.0, 0.0),
+        (5.2, 10.0, 0.0),
+        (5.5, 10.0, 0.0),
+        (5.5, 8.5, -0.5),
+        (5.5, 11.5, 0.0),
+        (5.5, 11.5, 0.5),
+        (5.0, 8.5, 0.5),
+    ] {
+        if plan_and_check(&grid, &f, Pose::new(x, y, heading), goal) > 0.0 {
+            turned += 1;
+        }
+    }
+    assert!(turned >= 4, "{turned} starts turned on the spot");
+}
+
+/// The default wedge facing the wall, its goal behind it.
+#[test]
+fn a_wedge_facing_a_wall_plans() {
+    let grid = wall();
+    let f = wedge();
+    let goal = Pose::new(2.5, 10.5, PI);
+    for (x, y, heading) in [
+        (6.0, 10.0, 0.0),
+        (6.0, 8.5, 0.5),
+        (5.5, 11.5, -0.5),
+        (5.0, 10.0, 0.0),
+    ] {
+        plan_and_check(&grid, &f, Pose::new(x, y, heading), goal);
+    }
+}
+
+/// The diamond in a 4 m corridor facing its dead end, its goal down the corridor behind it.
+#[test]
+fn a_diamond_facing_a_dead_end_turns_and_plans() {
+    let grid = dead_end();
+    let f = diamond();
+    let goal = Pose::new(25.0, 3.0, 0.0);
+    for (x, y) in [(3.0, 3.0), (3.0, 2.5), (5.0, 3.0)] {
+        plan_and_check(&grid, &f, Pose::new(x, y, PI), goal);
+    }
+}
