@@ -198,7 +198,7 @@ fn a_diamond_facing_a_dead_end_turns_and_plans() {
     let grid = dead_end();
     let f = diamond();
     let goal = Pose::new(25.0, 3.0, 0.0);
-    for (x, y) in [(3.0, 3.0), (3.0, 2.5), (5.0, 3.0)] {
+    for (x, y) in [(2.5, 3.5), (3.0, 3.0), (3.0, 2.5), (4.0, 3.0), (5.0, 3.0)] {
         plan_and_check(&grid, &f, Pose::new(x, y, PI), goal);
     }
 }
