@@ -121,7 +121,9 @@ pub struct FormationPlan {
     pub reference_stats: PlanStats,
     /// How long the formation turns on the spot at the start before the reference drives,
     /// seconds (0 without such a turn; `formation/turn.rs`): the reference's own times start
-    /// there, the samples' at the turn.
+    /// there, the samples' at the turn. After a turn about the formation's centre (the
+    /// planner's last attempt) the reference starts where the turn has moved the reference
+    /// point, not at the given start; the reference robot's first sample is the given start.
     pub start_turn_s: f64,
 }
 
