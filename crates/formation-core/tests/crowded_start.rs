@@ -23,7 +23,6 @@ use formation_core::replay::replay_plan;
 use formation_core::scenarios::{paper_limits, paper_scenario, PaperScenario};
 use formation_core::smooth::Pose;
 use nalgebra::Point2;
-use std::f64::consts::PI;
 
 /// The map, text rows from the top (Moving AI: `@` occupied, `.` free), 1 m cells; the start room
 /// is cells x 17-23, y 16-22 (world metres from the lower-left corner), its doors at (16, 20)
@@ -91,80 +90,6 @@ fn diamond() -> Formation {
 /// The start of issue 9's route (8room_000, 243.5, 178.5 there), heading along it.
 const START: (f64, f64, f64) = (19.5, 18.5, 2.0430);
 
-fn wrap(a: f64) -> f64 {
-    (a + PI).rem_euclid(2.0 * PI) - PI
-}
-
-/// This file's own checks of a plan (module docs); the first problem found.
-fn check(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> Result<(), String> {
-    let robots = f.robots();
-    let n = plan.samples[0].len();
-    let mut longest: f64 = 0.0;
-    for (i, (r, s)) in robots.iter().zip(&plan.samples).enumerate() {
-        if s.len() != n {
-            return Err(format!("{} has {} samples, R1 {n}", r.name, s.len()));
-        }
-        let lim = &r.limits;
-        let tol = |l: f64| l * (1.0 + 1e-6) + 1e-9;
-        let mut last_v: Option<f64> = None;
-        let mut length = 0.0;
-        for (k, x) in s.iter().enumerate() {
-            let a = x.state.position;
-            for (j, o) in robots.iter().enumerate().skip(i + 1) {
-                let b = plan.samples[j][k].state.position;
-                if (a - b).norm() <= r.radius_m + o.radius_m {
-                    return Err(format!(
-                        "{} and {} touch at t = {:.3} s",
-                        r.name, o.name, x.t_s
-                    ));
-                }
-            }
-            let Some(y) = s.get(k + 1) else {
-                let d = common::oracle_distance(grid, a, a, r.radius_m + 1.0);
-                if d <= r.radius_m {
-                    return Err(format!("{} ends {d:.4} m from a cell", r.name));
-                }
-                continue;
-            };
-            let b = y.state.position;
-            // The disc swept from this sample to the next.
-            let d = common::oracle_distance(grid, a, b, r.radius_m + 1.0);
-            if d <= r.radius_m {
-                return Err(format!(
-                    "{} at t = {:.3} s ({:.3}, {:.3}) is {d:.4} m from a cell",
-                    r.name, x.t_s, a.x, a.y
-                ));
-            }
-            let dt = y.t_s - x.t_s;
-            let v = (b - a).norm() / dt;
-            length += (b - a).norm();
-            let w = wrap(y.state.heading_rad - x.state.heading_rad) / dt;
-            if v > tol(lim.v_max_mps) || w.abs() > tol(lim.omega_max_radps) {
-                return Err(format!(
-                    "{} at t = {:.3} s: v = {v:.4}, omega = {w:.4}",
-                    r.name, x.t_s
-                ));
-            }
-            if let Some(v0) = last_v {
-                let acc = (v - v0) / dt;
-                if acc.abs() > tol(lim.a_max_mps2) {
-                    return Err(format!("{} at t = {:.3} s: a = {acc:.4}", r.name, x.t_s));
-                }
-            }
-            last_v = Some(v);
-        }
-        longest = longest.max(length);
-    }
-    let bound = 1.5 * longest / robots[0].limits.v_max_mps + 10.0;
-    if plan.duration_s() > bound {
-        return Err(format!(
-            "duration {:.1} s > bound {bound:.1} s",
-            plan.duration_s()
-        ));
-    }
-    Ok(())
-}
-
 /// Plans the diamond from [`START`] to `goal` and holds the plan to the replay and the checks.
 fn plan_and_check(grid: &OccupancyGrid, goal: (f64, f64)) -> FormationPlan {
     let f = diamond();
@@ -182,7 +107,8 @@ fn plan_and_check(grid: &OccupancyGrid, goal: (f64, f64)) -> FormationPlan {
         report.contacts.first(),
         report.limit_violations
     );
-    check(grid, &f, &plan).unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
+    common::plan_checks::check_formation_plan(grid, &f, &plan, true)
+        .unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
     plan
 }
 
@@ -236,5 +162,5 @@ fn the_crowded_start_of_issue_9_plans_where_the_map_exists() {
     let plan = plan_formation(&map, &f, start, goal, &opts).unwrap_or_else(|e| panic!("{e}"));
     let report = replay_plan(&grid, &f, &plan);
     assert!(report.contacts.is_empty() && report.limit_violations == 0);
-    check(&grid, &f, &plan).unwrap();
+    common::plan_checks::check_formation_plan(&grid, &f, &plan, true).unwrap();
 }

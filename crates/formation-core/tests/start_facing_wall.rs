@@ -14,7 +14,7 @@
 //! sample, speed, turn rate and acceleration by finite differences, and the first sample of
 //! the reference robot at the given start pose.
 mod common;
-use formation_core::formation::{plan_formation, Formation, FormationPlan, Shape};
+use formation_core::formation::{plan_formation, Formation, Shape};
 use formation_core::grid::OccupancyGrid;
 use formation_core::obstacles::ObstacleMap;
 use formation_core::replay::replay_plan;
@@ -54,69 +54,6 @@ fn wedge() -> Formation {
     Formation::preset(Shape::Wedge, 3, 0.6, 0.15, paper_limits()).unwrap()
 }
 
-fn wrap(a: f64) -> f64 {
-    (a + PI).rem_euclid(2.0 * PI) - PI
-}
-
-/// This file's own checks of a plan (module docs); the first problem found.
-fn check(grid: &OccupancyGrid, f: &Formation, plan: &FormationPlan) -> Result<(), String> {
-    let robots = f.robots();
-    let n = plan.samples[0].len();
-    for (i, (r, s)) in robots.iter().zip(&plan.samples).enumerate() {
-        if s.len() != n {
-            return Err(format!("{} has {} samples, R1 {n}", r.name, s.len()));
-        }
-        let lim = &r.limits;
-        let tol = |l: f64| l * (1.0 + 1e-6) + 1e-9;
-        let mut last_v: Option<f64> = None;
-        for (k, x) in s.iter().enumerate() {
-            let a = x.state.position;
-            for (j, o) in robots.iter().enumerate().skip(i + 1) {
-                let b = plan.samples[j][k].state.position;
-                if (a - b).norm() <= r.radius_m + o.radius_m {
-                    return Err(format!(
-                        "{} and {} touch at t = {:.3} s",
-                        r.name, o.name, x.t_s
-                    ));
-                }
-            }
-            let Some(y) = s.get(k + 1) else {
-                let d = common::oracle_distance(grid, a, a, r.radius_m + 1.0);
-                if d <= r.radius_m {
-                    return Err(format!("{} ends {d:.4} m from a cell", r.name));
-                }
-                continue;
-            };
-            let b = y.state.position;
-            // The disc swept from this sample to the next.
-            let d = common::oracle_distance(grid, a, b, r.radius_m + 1.0);
-            if d <= r.radius_m {
-                return Err(format!(
-                    "{} at t = {:.3} s ({:.3}, {:.3}) is {d:.4} m from a cell",
-                    r.name, x.t_s, a.x, a.y
-                ));
-            }
-            let dt = y.t_s - x.t_s;
-            let v = (b - a).norm() / dt;
-            let w = wrap(y.state.heading_rad - x.state.heading_rad) / dt;
-            if v > tol(lim.v_max_mps) || w.abs() > tol(lim.omega_max_radps) {
-                return Err(format!(
-                    "{} at t = {:.3} s: v = {v:.4}, omega = {w:.4}",
-                    r.name, x.t_s
-                ));
-            }
-            if let Some(v0) = last_v {
-                let acc = (v - v0) / dt;
-                if acc.abs() > tol(lim.a_max_mps2) {
-                    return Err(format!("{} at t = {:.3} s: a = {acc:.4}", r.name, x.t_s));
-                }
-            }
-            last_v = Some(v);
-        }
-    }
-    Ok(())
-}
-
 /// Plans `f` from `start` to `goal` on `grid` and holds the plan to the replay and the checks;
 /// the plan's start turn in seconds.
 fn plan_and_check(grid: &OccupancyGrid, f: &Formation, start: Pose, goal: Pose) -> f64 {
@@ -133,7 +70,8 @@ fn plan_and_check(grid: &OccupancyGrid, f: &Formation, start: Pose, goal: Pose) 
         report.contacts.first(),
         report.limit_violations
     );
-    check(grid, f, &plan).unwrap_or_else(|e| panic!("{what}: {e}"));
+    common::plan_checks::check_formation_plan(grid, f, &plan, false)
+        .unwrap_or_else(|e| panic!("{what}: {e}"));
     // The reference robot starts at the given pose, whatever the turn.
     let (i, _) = f
         .robots()
@@ -144,7 +82,7 @@ fn plan_and_check(grid: &OccupancyGrid, f: &Formation, start: Pose, goal: Pose) 
     let first = plan.samples[i][0].state;
     assert!(
         (first.position - start.position).norm() < 1e-9
-            && wrap(first.heading_rad - start.heading_rad).abs() < 1e-9,
+            && common::plan_checks::wrap(first.heading_rad - start.heading_rad).abs() < 1e-9,
         "{what}: the reference robot starts at {} heading {}",
         first.position,
         first.heading_rad

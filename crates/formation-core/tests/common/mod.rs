@@ -2,6 +2,8 @@
 //! collision oracle that shares no code with the planner (it asks parry2d-f64).
 #![allow(dead_code)]
 
+pub mod plan_checks;
+
 use formation_core::grid::OccupancyGrid;
 use nalgebra::Point2;
 use parry2d_f64::math::{Pose, Vector};
