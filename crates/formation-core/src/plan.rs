@@ -300,8 +300,9 @@ pub(crate) fn search_between(
     }
     let clearance = opts.smooth.clearance_m;
     let mut extra = route.extra_search_margin_m;
-    // A failed search costs a sweep of the whole free space per `k`: skip the one with the extra
-    // margin where a flood fill proves it would fail (the outcome is the same, see `reach`).
+    // A failed lattice search costs a sweep of the whole free space per `k`: skip the one with
+    // the extra margin where a flood fill proves it would fail (the outcome is the same, see
+    // `reach`; `may_connect` says which policies it pays for).
     let (a, b) = (start.position(), goal.position());
     if extra > 0.0 && !ws.may_connect(map, a, b, clearance + extra, opts.search.children) {
         extra = 0.0;

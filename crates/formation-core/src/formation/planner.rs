@@ -23,7 +23,7 @@ use crate::obstacles::ObstacleMap;
 use crate::plan::{PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions, Smoothing};
 use crate::search::Children;
 use crate::trajectory::{ReferenceTrajectory, SpeedLaw, SpeedLimits};
-use nalgebra::{Point2, Vector2};
+use nalgebra::{Point2, Rotation2, Vector2};
 use std::f64::consts::{FRAC_PI_2, PI};
 
 /// Options of [`plan_formation`].
@@ -299,10 +299,7 @@ fn plan_with_centred_turn(
     if arm_m.is_nan() || arm_m <= CENTRED_TURN_MIN_ARM_M {
         return None;
     }
-    let rotate = |v: Vector2<f64>, angle: f64| {
-        let (sin, cos) = angle.sin_cos();
-        Vector2::new(cos * v.x - sin * v.y, sin * v.x + cos * v.y)
-    };
+    let rotate = |v: Vector2<f64>, angle: f64| Rotation2::new(angle) * v;
     let origin = start.position();
     let centre = origin + rotate(Vector2::new(p_m, q_m), heading);
     for samples_per_chunk in [SAMPLES_PER_CHUNK, FINE_SAMPLES_PER_CHUNK] {

@@ -73,7 +73,8 @@ pub(super) fn plan_reference_for(
     let narrow = Attempt::new(formation, opts, ref_clearance);
     let (a, b) = (start.position(), goal.position());
     // The wide search's own flood fill (with the extra margin) first: where it connects, the
-    // workspace remembers it and every smaller clearance below needs no flood of its own.
+    // workspace remembers it and every smaller clearance below needs no flood of its own (for
+    // the policies that flood at all: `PlanWorkspace::may_connect`).
     let try_wide = opts.wide_reference && wide > ref_clearance + 1e-9;
     let with_extra = wide + REFERENCE_SLACK_M + route.extra_search_margin_m;
     let children = opts.reference.search.children;

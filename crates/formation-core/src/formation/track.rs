@@ -3,7 +3,7 @@
 //! (DESIGN.md section 7, eqs. 4-8), and exact clearance tests of offset tracks.
 
 use crate::obstacles::{ObstacleMap, SLACK_CELLS};
-use crate::smooth::{point_clears, Clothoid, Piece, Pose};
+use crate::smooth::{Clothoid, Piece, Pose};
 use crate::trajectory::ReferencePath;
 use nalgebra::{Point2, Vector2};
 use std::cell::{Cell, OnceCell};
@@ -181,8 +181,7 @@ fn clear_near_offset(
     normal: Vector2<f64>,
 ) -> bool {
     let radius = 0.5 * (s_b - s_a) * (1.0 + q_mid.abs() * k_max) + clearance;
-    point_clears(
-        map,
+    map.point_clears(
         centre.position + q_mid * normal,
         radius + POINT_ACCEPT_MARGIN_M,
     )

@@ -3,6 +3,10 @@
 use super::geometry::point_box_dist2;
 use super::*;
 
+/// Largest radius (cells) [`ObstacleMap::point_clears`] searches cell by cell; beyond it only the
+/// distance transform answers.
+const POINT_SCAN_CELLS: f64 = 2.0;
+
 impl ObstacleMap {
     /// Whether a disc of radius `clearance_m` swept along a circular arc stays clear of every
     /// occupied square; exact up to [`SLACK_CELLS`], in the conservative direction.
@@ -121,6 +125,50 @@ impl ObstacleMap {
             Some(d2) => (d2 as f64).sqrt() > (radius_m + clearance_m) / res + SKIP_MARGIN_CELLS,
             None => false,
         }
+    }
+
+    /// Whether every occupied square and the map border are farther than `radius_m` from `p`
+    /// (with a rounding allowance of twice [`SLACK_CELLS`] on the safe side): the distance
+    /// transform at `p`'s cell, else (for a radius up to [`POINT_SCAN_CELLS`]) the exact distance
+    /// from `p` to every occupied square near it (cells outside the map count as occupied).
+    /// `false` says nothing. The exact sibling of [`ObstacleMap::disc_is_clear`], whose distance
+    /// transform test it starts with (with its own rounding allowance), for quick accepts that
+    /// must hold the exact tests' answers (the band and clothoid tests).
+    pub(crate) fn point_clears(&self, p: Point2<f64>, radius_m: f64) -> bool {
+        let grid = &self.grid;
+        let res = grid.resolution_m();
+        let limit = radius_m / res + 2.0 * SLACK_CELLS;
+        let (u, v) = grid.to_cell_units(p);
+        // Inside the map (NaN fails), so the casts below are floors.
+        if !(u >= 0.0
+            && v >= 0.0
+            && u < grid.width() as f64
+            && v < grid.height() as f64
+            && limit.is_finite()
+            && limit >= 0.0)
+        {
+            return false;
+        }
+        if self.cell_clearance_m(u as usize, v as usize) / res > limit {
+            return true;
+        }
+        if limit > POINT_SCAN_CELLS {
+            return false;
+        }
+        // Squares outside these cells are at least `limit` away along an axis.
+        let (x0, x1) = (floor_i64(u - limit), floor_i64(u + limit));
+        let (y0, y1) = (floor_i64(v - limit), floor_i64(v + limit));
+        for jy in y0..=y1 {
+            for jx in x0..=x1 {
+                let (sx, sy) = (jx as f64, jy as f64);
+                if grid.is_occupied(jx, jy)
+                    && point_box_dist2(u, v, sx, sy, sx + 1.0, sy + 1.0) <= limit * limit
+                {
+                    return false;
+                }
+            }
+        }
+        true
     }
 
     /// Exact test of a short arc (cell units) against every occupied square near its bounding box.

@@ -21,7 +21,7 @@
 //! offset curve, clear on the distance transform.
 
 use super::piece::Pose;
-use crate::obstacles::{floor_i64, ObstacleMap, SLACK_CELLS};
+use crate::obstacles::ObstacleMap;
 use nalgebra::{Point2, Vector2};
 use std::f64::consts::FRAC_PI_2;
 
@@ -59,54 +59,6 @@ const COVER_DEVIATION_M: f64 = 0.002;
 /// little; checked per clothoid), so that a clothoid it accepts is one they accept too (the
 /// answer is theirs).
 const POINT_ACCEPT_MARGIN_M: f64 = 0.01;
-
-/// Largest radius (cells) [`point_clears`] searches cell by cell; beyond it only the distance
-/// transform answers.
-const POINT_SCAN_CELLS: f64 = 2.0;
-
-/// Whether every occupied square and the map border are farther than `radius_m` from `p`
-/// (with a rounding allowance of twice [`SLACK_CELLS`] on the safe side): the distance
-/// transform at `p`'s cell, else (for a radius up to [`POINT_SCAN_CELLS`]) the exact distance
-/// from `p` to every occupied square near it (cells outside the map count as occupied).
-/// `false` says nothing.
-pub(crate) fn point_clears(map: &ObstacleMap, p: Point2<f64>, radius_m: f64) -> bool {
-    let grid = map.grid();
-    let res = grid.resolution_m();
-    let limit = radius_m / res + 2.0 * SLACK_CELLS;
-    let (u, v) = grid.to_cell_units(p);
-    // Inside the map (NaN fails), so the casts below are floors.
-    if !(u >= 0.0
-        && v >= 0.0
-        && u < grid.width() as f64
-        && v < grid.height() as f64
-        && limit.is_finite()
-        && limit >= 0.0)
-    {
-        return false;
-    }
-    if map.cell_clearance_m(u as usize, v as usize) / res > limit {
-        return true;
-    }
-    if limit > POINT_SCAN_CELLS {
-        return false;
-    }
-    // Squares outside these cells are at least `limit` away along an axis.
-    let (x0, x1) = (floor_i64(u - limit), floor_i64(u + limit));
-    let (y0, y1) = (floor_i64(v - limit), floor_i64(v + limit));
-    for jy in y0..=y1 {
-        for jx in x0..=x1 {
-            if grid.is_occupied(jx, jy) {
-                let (sx, sy) = (jx as f64, jy as f64);
-                let dx = (sx - u).max(0.0).max(u - (sx + 1.0));
-                let dy = (sy - v).max(0.0).max(v - (sy + 1.0));
-                if dx * dx + dy * dy <= limit * limit {
-                    return false;
-                }
-            }
-        }
-    }
-    true
-}
 
 /// `integral_0^s (cos, sin)(k0 u + sigma u^2 / 2) du`: the clothoid's displacement in the frame of
 /// its start heading.
@@ -332,7 +284,7 @@ impl Clothoid {
         let k_max = self.curvature_start.abs().max(self.curvature_end().abs());
         allowance < POINT_ACCEPT_MARGIN_M
             && q_m.abs() * k_max < 1.0
-            && point_clears(map, middle, reach + clearance_m + POINT_ACCEPT_MARGIN_M)
+            && map.point_clears(middle, reach + clearance_m + POINT_ACCEPT_MARGIN_M)
     }
 
     /// The covering arcs' test of [`Clothoid::offset_is_free`] (after its inner-radius check).

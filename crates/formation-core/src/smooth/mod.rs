@@ -10,7 +10,7 @@ pub(crate) mod primitives;
 pub use algorithm2::{formation_radius_floor, smooth_waypoints, SmoothOptions, SmoothStats};
 pub use cc::{cc_case1, cc_csc, cc_turn, smooth_waypoints_cc, CcCsc, CcTurn};
 pub use clothoid::{fresnel_cs, Clothoid};
-pub(crate) use clothoid::{point_clears, GL_NODES, GL_WEIGHTS};
+pub(crate) use clothoid::{GL_NODES, GL_WEIGHTS};
 pub use piece::{Arc, Line, Piece, Pose};
 pub use primitives::{
     case1, case1_shortest, csc, csc_lengths, csc_shortest, Case1Path, CscPath, CscWord, Turn,
