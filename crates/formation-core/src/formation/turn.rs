@@ -38,7 +38,7 @@ use super::planner::RobotSample;
 use super::shape::Formation;
 use super::track::RobotState;
 use crate::obstacles::ObstacleMap;
-use nalgebra::{Point2, Vector2};
+use nalgebra::{Point2, Rotation2, Vector2};
 use std::f64::consts::{PI, TAU};
 
 /// The share of each limit (turn rate, speed, acceleration) the turn uses: the planner's and the
@@ -199,13 +199,7 @@ impl RobotTurn {
             curvature: 0.0,
             ..self.first
         };
-        let rotated = |angle: f64| {
-            let (sin, cos) = angle.sin_cos();
-            Vector2::new(
-                cos * self.offset.x - sin * self.offset.y,
-                sin * self.offset.x + cos * self.offset.y,
-            )
-        };
+        let rotated = |angle: f64| Rotation2::new(angle) * self.offset;
         let centre = self.first.position.coords - self.offset;
         if time < t[0] {
             let (s, ds) = cycloid(time / t[0]);
