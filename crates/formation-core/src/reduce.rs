@@ -408,15 +408,28 @@ impl Tighten<'_> {
         let cost = |p: Point2<f64>| (p - a).norm() + (b - p).norm();
         // The 3 x 3 cells round `q`'s cell, read once, as bit `3 dy + dx`: each corner of the cell
         // sees four of them.
-        let (ix, iy) = (ix as i64, iy as i64);
+        let w = grid.width();
         let mut block = 0u32;
-        for dy in 0..3 {
-            for dx in 0..3 {
-                if grid.is_occupied(ix - 1 + dx, iy - 1 + dy) {
-                    block |= 1 << (3 * dy + dx);
+        if ix >= 1 && iy >= 1 && ix + 1 < w && iy + 1 < grid.height() {
+            // Inside the map: three rows of three cells, read straight from the grid.
+            let cells = grid.cells();
+            for dy in 0..3 {
+                let row = &cells[(iy - 1 + dy) * w + ix - 1..][..3];
+                let bits = u32::from(row[0]) | u32::from(row[1]) << 1 | u32::from(row[2]) << 2;
+                block |= bits << (3 * dy);
+            }
+        } else {
+            // At the border: cells outside the map count as occupied.
+            let (ix, iy) = (ix as i64, iy as i64);
+            for dy in 0..3 {
+                for dx in 0..3 {
+                    if grid.is_occupied(ix - 1 + dx, iy - 1 + dy) {
+                        block |= 1 << (3 * dy + dx);
+                    }
                 }
             }
         }
+        let (ix, iy) = (ix as i64, iy as i64);
         if block == 0 {
             return candidates;
         }
@@ -444,7 +457,14 @@ impl Tighten<'_> {
         }
         // Unused slots are skipped by every reader, so one candidate needs no sort.
         if candidates.iter().filter(|c| c.0.is_finite()).count() > 1 {
-            candidates.sort_by(|x, y| x.0.total_cmp(&y.0));
+            // Insertion sort of four (stable, as `sort_by`: equal costs keep their order).
+            for k in 1..4 {
+                let mut j = k;
+                while j > 0 && candidates[j - 1].0.total_cmp(&candidates[j].0).is_gt() {
+                    candidates.swap(j - 1, j);
+                    j -= 1;
+                }
+            }
         }
         candidates
     }
