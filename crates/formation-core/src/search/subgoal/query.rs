@@ -218,12 +218,17 @@ impl SubgoalState {
         let gen = self.generation;
         let lm = &graph.landmarks;
         let count = lm.count;
-        // The bounds lowered by the rounding margin once, not per evaluation.
-        let (mut lo, mut hi) = (self.lo, self.hi);
+        // The landmarks that reach the goal (both bounds finite; the others bound nothing), with
+        // their bounds lowered by the rounding margin: once, not per evaluation.
+        let mut active = [(0usize, 0.0f64, 0.0f64); MAX_LANDMARKS];
+        let mut active_count = 0;
         for l in 0..count {
-            lo[l] -= lm.margin;
-            hi[l] += lm.margin;
+            if self.lo[l].is_finite() && self.hi[l].is_finite() {
+                active[active_count] = (l, self.lo[l] - lm.margin, self.hi[l] + lm.margin);
+                active_count += 1;
+            }
         }
+        let active = &active[..active_count];
         // The table's entries and scale, loaded once (not per goal subgoal in the loop below).
         let (dist, quantum, margin) = graph
             .table
@@ -254,13 +259,23 @@ impl SubgoalState {
                 }
                 return h.max(best - margin);
             }
-            // Branch-free, the same values: an unreached `v` (d infinite) of a landmark that
-            // reaches the goal gives `+inf`; a landmark that does not (lo -inf, hi +inf) gives
-            // `-inf` or NaN, which `max` ignores.
+            // Over the landmarks that reach the goal (those that do not raise nothing): `v`
+            // unreached from one of them cannot reach the goal (infinite). Both bounds finite and
+            // `d` finite, so no NaN and a plain comparison is `max`.
             let mut h = h;
-            for (l, (&lo, &hi)) in lo[..count].iter().zip(&hi[..count]).enumerate() {
-                let d = lm.decode(stored(row, l));
-                h = h.max(lo - d).max(d - hi);
+            for &(l, lo, hi) in active {
+                let q = stored(row, l);
+                if q == UNREACHED {
+                    return f64::INFINITY;
+                }
+                let d = f64::from(q) * lm.quantum;
+                let (below, above) = (lo - d, d - hi);
+                if below > h {
+                    h = below;
+                }
+                if above > h {
+                    h = above;
+                }
             }
             h
         };
