@@ -253,11 +253,14 @@ impl SubgoalState {
                         tri_c as usize + v as usize
                     };
                     let q = dist[at];
-                    if q != UNREACHED {
-                        best = best.min(f64::from(q) * quantum + to_goal);
+                    // Finite terms and an infinite start: no NaN, so a plain comparison is `min`.
+                    let through = f64::from(q) * quantum + to_goal;
+                    if q != UNREACHED && through < best {
+                        best = through;
                     }
                 }
-                return h.max(best - margin);
+                let bound = best - margin;
+                return if bound > h { bound } else { h };
             }
             // Over the landmarks that reach the goal (those that do not raise nothing): `v`
             // unreached from one of them cannot reach the goal (infinite). Both bounds finite and
