@@ -138,11 +138,26 @@ pub enum PlanError {
         clearance_m: f64,
     },
 
-    /// The search emptied its open list at every step size it tried.
+    /// The search emptied its open list at every step size it tried: no path keeps `clearance_m`
+    /// from every occupied cell between the two points.
     ///
-    /// Fix: the goal is unreachable with this clearance; lower `clearance_m` or check the map.
-    #[error("no path: {stats}")]
+    /// Fix: check that start and goal are in the same free region of the map (a closed door, a
+    /// wall drawn across a corridor), or lower the clearance (for a formation it is the robot
+    /// radius plus the safety margin: a smaller robot radius or margin).
+    #[error(
+        "no path from ({start_x_m}, {start_y_m}) m to ({goal_x_m}, {goal_y_m}) m with clearance {clearance_m} m: {stats}"
+    )]
     NoPath {
+        /// Start x in metres, rounded to millimetres.
+        start_x_m: f64,
+        /// Start y in metres, rounded to millimetres.
+        start_y_m: f64,
+        /// Goal x in metres, rounded to millimetres.
+        goal_x_m: f64,
+        /// Goal y in metres, rounded to millimetres.
+        goal_y_m: f64,
+        /// The clearance the path had to keep, metres (rounded to micrometres).
+        clearance_m: f64,
         /// What each attempt tried and cost (boxed to keep `Result`s small; only failures allocate).
         stats: Box<SearchStats>,
     },

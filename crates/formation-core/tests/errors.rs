@@ -275,13 +275,19 @@ fn no_path_reports_every_k_tried() {
         },
     )
     .unwrap_err();
-    let PlanError::NoPath { stats } = &e else {
+    let PlanError::NoPath { stats, .. } = &e else {
         panic!("{e}")
     };
     let ks: Vec<u32> = stats.attempts().iter().map(|a| a.k).collect();
     assert_eq!(ks, vec![4, 2, 1]);
     assert!(stats.attempts().iter().all(|a| a.expansions > 0));
-    assert!(e.to_string().starts_with("no path: tried k = 4 ("), "{e}");
+    // It names the two points and the clearance, then what each attempt tried.
+    assert!(
+        e.to_string().starts_with(
+            "no path from (1.5, 1.5) m to (8.5, 8.5) m with clearance 0 m: tried k = 4 ("
+        ),
+        "{e}"
+    );
     // Without k reduction only one attempt is made.
     let e = search(
         &mut ws,
@@ -295,7 +301,7 @@ fn no_path_reports_every_k_tried() {
         },
     )
     .unwrap_err();
-    let PlanError::NoPath { stats } = e else {
+    let PlanError::NoPath { stats, .. } = e else {
         panic!()
     };
     assert_eq!(stats.attempts().len(), 1);

@@ -459,6 +459,45 @@ fn route_ends_and_typed_errors_of_issue_9() {
     assert_eq!(a.samples, b.samples);
 }
 
+/// Issue 9 item 5: a route with no path for the formation's reference names its two points and
+/// the clearance the reference had to keep (the robots' radius plus the margin), not only the
+/// search's attempts.
+#[test]
+fn formation_without_a_path_names_the_route_and_its_clearance() {
+    let s = paper_scenario(PaperScenario::A);
+    let (w, h) = (s.grid.width(), s.grid.height());
+    // The scenario's map with a full wall across it halfway between start and goal.
+    let wall_x = ((s.start.position.x + s.goal.position.x) / 2.0 / s.grid.resolution_m()) as i64;
+    let cells: Vec<bool> = (0..w * h)
+        .map(|i| s.grid.is_occupied((i % w) as i64, (i / w) as i64) || (i % w) as i64 == wall_x)
+        .collect();
+    let grid = OccupancyGrid::new(w, h, s.grid.resolution_m(), s.grid.origin(), &cells).unwrap();
+    let e = plan_formation(
+        &ObstacleMap::new(&grid),
+        &s.formation,
+        s.start,
+        s.goal,
+        &s.options,
+    )
+    .unwrap_err();
+    let PlanError::NoPath {
+        start_x_m,
+        goal_x_m,
+        clearance_m,
+        ..
+    } = e
+    else {
+        panic!("{e}")
+    };
+    let widest = s.formation.robots().iter().map(|r| r.radius_m).fold(0.0, f64::max);
+    assert_eq!((start_x_m, goal_x_m), (s.start.position.x, s.goal.position.x));
+    assert!(clearance_m >= widest + s.options.margin_m, "{clearance_m}");
+    let text = e.to_string();
+    let from = format!("no path from ({}, {}) m", s.start.position.x, s.start.position.y);
+    assert!(text.starts_with(&from), "{text}");
+    assert!(text.contains(&format!("with clearance {clearance_m} m")), "{text}");
+}
+
 /// Issue 9: a formation that does not fit at its start even as a column is a typed error that
 /// names the robot, the end and what to do.
 #[test]

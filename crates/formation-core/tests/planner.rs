@@ -304,7 +304,7 @@ fn lattice_fallback_can_be_turned_off() {
             ..opts
         };
         match search(&mut ws, &map, s, g, &off) {
-            Err(PlanError::NoPath { stats }) => assert!(!stats.fallback, "{children:?}"),
+            Err(PlanError::NoPath { stats, .. }) => assert!(!stats.fallback, "{children:?}"),
             other => panic!("{children:?}: expected NoPath, got {other:?}"),
         }
     }
@@ -378,7 +378,7 @@ fn no_path_without_clearance_is_settled_without_the_lattice() {
                         assert!(!stats.fallback, "{round} {children:?}");
                         assert!(path_is_oracle_free(&grid, ws.path(), 0.0));
                     }
-                    Err(PlanError::NoPath { stats }) => {
+                    Err(PlanError::NoPath { stats, .. }) => {
                         assert!(!connected, "{round} {children:?}: {a:?} -> {b:?} missed");
                         assert!(!stats.fallback, "{round} {children:?}: the lattice ran");
                     }

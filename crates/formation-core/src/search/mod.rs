@@ -835,9 +835,7 @@ fn search_subgoal(
     };
     match search_jps(ws, map, index, start, start_cell, goal, goal_cell, opts) {
         Ok(jps) => Ok(add(jps)),
-        Err(PlanError::NoPath { stats: j }) => Err(PlanError::NoPath {
-            stats: Box::new(add(*j)),
-        }),
+        Err(PlanError::NoPath { stats: j, .. }) => Err(no_path(start, goal, opts, add(*j))),
         Err(PlanError::ExpansionBudget {
             max_expansions,
             stats: j,
@@ -846,6 +844,25 @@ fn search_subgoal(
             stats: Box::new(add(*j)),
         }),
         Err(e) => Err(e),
+    }
+}
+
+/// [`PlanError::NoPath`] between `start` and `goal` at the clearance of `opts`, the points rounded
+/// to millimetres as messages give them.
+fn no_path(
+    start: Point2<f64>,
+    goal: Point2<f64>,
+    opts: &SearchOptions,
+    stats: SearchStats,
+) -> PlanError {
+    let mm = |x: f64| (x * 1e3).round() / 1e3;
+    PlanError::NoPath {
+        start_x_m: mm(start.x),
+        start_y_m: mm(start.y),
+        goal_x_m: mm(goal.x),
+        goal_y_m: mm(goal.y),
+        clearance_m: (opts.clearance_m * 1e6).round() / 1e6,
+        stats: Box::new(stats),
     }
 }
 
@@ -1036,17 +1053,13 @@ fn search_jps(
             // mask's no-corner-cutting rule), so the jump search, which is complete on the mask,
             // has settled it: no lattice search that would sweep the whole component again.
             jps::JpsOutcome::NoPath if clearance == 0.0 => {
-                return Err(PlanError::NoPath {
-                    stats: Box::new(stats),
-                })
+                return Err(no_path(start, goal, opts, stats))
             }
             jps::JpsOutcome::NoPath => {}
         }
     }
     if !opts.lattice_fallback {
-        return Err(PlanError::NoPath {
-            stats: Box::new(stats),
-        });
+        return Err(no_path(start, goal, opts, stats));
     }
     // The exact 8-connected lattice search: complete for the cell graph.
     let fallback = SearchOptions {
@@ -1086,9 +1099,7 @@ fn search_jps(
     };
     match result {
         Ok(lattice) => Ok(merge(lattice)),
-        Err(PlanError::NoPath { stats: l }) => Err(PlanError::NoPath {
-            stats: Box::new(merge(*l)),
-        }),
+        Err(PlanError::NoPath { stats: l, .. }) => Err(no_path(start, goal, opts, merge(*l))),
         Err(PlanError::ExpansionBudget { stats: l, .. }) => Err(PlanError::ExpansionBudget {
             max_expansions: opts.max_expansions,
             stats: Box::new(merge(*l)),
@@ -1123,11 +1134,7 @@ fn search_lattice(
                 return Ok(stats);
             }
             Ok(false) if opts.reduce_k && k > 1 => k = (k / 2).max(1),
-            Ok(false) => {
-                return Err(PlanError::NoPath {
-                    stats: Box::new(stats),
-                })
-            }
+            Ok(false) => return Err(no_path(start, goal, opts, stats)),
             Err(()) => {
                 return Err(PlanError::ExpansionBudget {
                     max_expansions: opts.max_expansions,
