@@ -85,6 +85,12 @@ impl LineLookup {
         }
     }
 
+    /// Where the piece ends on the path, metres.
+    #[inline(always)]
+    pub(crate) fn end_m(&self) -> f64 {
+        self.end_m
+    }
+
     /// The heading there (of the whole piece), radians.
     #[inline(always)]
     pub(crate) fn heading_rad(&self) -> f64 {

@@ -684,12 +684,19 @@ fn sample_robot(
         // that stays on both, each the state the general way below computes bit for bit
         // (`constant_offset_state` with the pose of `pose_and_normal_from`, whose hint stays at
         // this piece), with the values that do not change along the run computed once.
-        if let (true, Some(c), Some(line)) = (ordered, constant, track.path.line_lookup(piece)) {
+        if let (true, Some(c), Some(mut line)) = (ordered, constant, track.path.line_lookup(piece))
+        {
             let k0 = k;
             // `constant_offset_state` at curvature 0.
             let curvature_k = 0.0;
             let w = 1.0 - c.q * curvature_k;
-            if w.abs() >= 1e-150 && w.abs() <= 1e150 {
+            // Piece by piece while the run goes on from one line piece to the next: where the
+            // next sample's `s` is past this line's end and the next piece is a line that holds
+            // it, `pose_and_normal_from` would walk its hint there (the next piece is the first
+            // one ending at or after `s`) and return that line's pose: the run goes on with the
+            // next piece's values, bit for bit those of the general way (one general sample
+            // and one restart fewer per joint of the fine reference's pieces).
+            'pieces: while w.abs() >= 1e-150 && w.abs() <= 1e150 {
                 let sign = if w >= 0.0 { 1.0 } else { -1.0 };
                 let zero = w * 0.0 + curvature_k * 0.0 * 0.0;
                 let curvature = (1.0 / w) * (curvature_k + zero);
@@ -698,8 +705,18 @@ fn sample_robot(
                 let heading_rad = line.heading_rad() + sign * 0.0;
                 while let Some(&(d, v_r)) = reference.get(k) {
                     let s = d + c.p;
-                    if !(d >= c.from_d && d <= c.p_until && s <= c.q_until && line.holds(s)) {
-                        break;
+                    if !(d >= c.from_d && d <= c.p_until && s <= c.q_until) {
+                        break 'pieces;
+                    }
+                    if !line.holds(s) {
+                        match track.path.line_lookup(piece + 1) {
+                            Some(next) if s > line.end_m() && next.holds(s) => {
+                                piece += 1;
+                                line = next;
+                                continue 'pieces;
+                            }
+                            _ => break 'pieces,
+                        }
                     }
                     let v = w * v_r;
                     let sample = RobotSample {
@@ -719,6 +736,7 @@ fn sample_robot(
                     out.push(sample);
                     k += 1;
                 }
+                break;
             }
             if k > k0 {
                 continue;
@@ -1020,5 +1038,74 @@ mod tests {
         }
         // Both kinds of stretch were sampled.
         assert!(constant > steps && constant < 2 * (steps + 1));
+    }
+
+    /// On a reference of many short line pieces (as the fine reference of the speed caps is cut
+    /// into), with joints that turn and a piece shorter than one sample step, a robot at
+    /// constant offsets is sampled run by run across the joints: every sample is the general
+    /// way's state bit for bit (its own walk through the pieces with `pose_and_normal_from`
+    /// and `robot_state_from`), and no sample is left out.
+    #[test]
+    fn constant_runs_go_on_across_line_joints_bit_for_bit() {
+        let corners = [
+            (0.0, 0.0),
+            (0.25, 0.0),
+            (0.5, 0.0),
+            (0.75, 0.01),
+            (0.751, 0.01),
+            (1.0, 0.2),
+            (1.25, 0.2),
+            (1.5, 0.45),
+            (4.0, 0.45),
+        ];
+        let pieces: Vec<Piece> = corners
+            .windows(2)
+            .map(|w| {
+                Piece::Line(Line {
+                    start: Point2::new(w[0].0, w[0].1),
+                    end: Point2::new(w[1].0, w[1].1),
+                })
+            })
+            .collect();
+        let path = ReferencePath::from_pieces(&pieces);
+        let reference = ReferenceTrajectory::new(path, SpeedLaw::Constant { v_mps: 0.5 }).unwrap();
+        let track = Track::new(reference.path());
+        let dt = 0.05;
+        let steps = (reference.duration_s() / dt).ceil() as usize;
+        let mut table = Vec::new();
+        reference.s_and_speed_steps(steps, dt, &mut table);
+        let bits = |x: &RobotState| {
+            [
+                x.position.x,
+                x.position.y,
+                x.heading_rad,
+                x.v_mps,
+                x.omega_radps,
+                x.curvature,
+                x.s_m,
+                x.p_m,
+                x.q_m,
+            ]
+            .map(f64::to_bits)
+        };
+        for (pv, qv) in [(0.0, 0.3), (-0.6, -0.35), (0.4, 0.0)] {
+            let p = OffsetProfile::constant(pv, Blend::Cubic);
+            let q = OffsetProfile::constant(qv, Blend::Cubic);
+            let mut seen = 0;
+            let got = sample_robot(&track, &table, dt, &p, &q, |_, _| seen += 1);
+            assert_eq!(got.len(), steps + 1);
+            assert_eq!(seen, steps + 1);
+            let mut hint = 0;
+            for (k, (x, &(d, v_r))) in got.iter().zip(&table).enumerate() {
+                let s = d + pv;
+                let (pose, curvature_k, n) = track.pose_and_normal_from(s, &mut hint);
+                let want = constant_offset_state(pose, curvature_k, n, s, v_r, pv, qv)
+                    .unwrap_or_else(|| {
+                        track.robot_state_from(&mut hint, d, v_r, pv, 0.0, qv, 0.0, 0.0)
+                    });
+                assert_eq!(bits(&x.state), bits(&want), "p {pv} q {qv} k {k}");
+                assert_eq!(x.t_s.to_bits(), (k as f64 * dt).to_bits());
+            }
+        }
     }
 }
