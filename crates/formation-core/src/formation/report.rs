@@ -233,6 +233,16 @@ pub(super) fn shape_sequence(
     let mut stretches: Vec<Option<(f64, f64, f64, f64)>> = vec![None; hints.len()];
     let mut d = 0.0;
     while d <= total + chunk {
+        // Every robot still on its stretch (after the first stage): the step would change
+        // nothing (no look-up, the stage already counted), on to the next one.
+        if !shapes.is_empty()
+            && stretches.iter().all(|x| {
+                matches!(*x, Some((p_until, q_until, pv, _)) if d <= p_until && d + pv <= q_until)
+            })
+        {
+            d += chunk;
+            continue;
+        }
         let (mut nominal, mut column, mut narrow) = (true, true, true);
         // (Always before the first stage: also with no robots.)
         let mut moved = shapes.is_empty();
@@ -451,6 +461,108 @@ mod tests {
 
     /// The check passes motion within the limits (also a heading wrapping past pi) and names
     /// the first limit a step exceeds, at that step, by its finite difference.
+    /// The shape sequence is the plain one: every step's stage from the profiles evaluated
+    /// from scratch (no hints, no stretches, no steps skipped), counted where it changes, then
+    /// the narrow stages between a column and anything squeezed out. Over wedges whose wings
+    /// narrow, go to the line and back (also one at a time, and with a robot dropping back),
+    /// with long constant stretches between.
+    #[test]
+    fn shape_sequence_is_the_plain_step_by_step_one() {
+        use super::super::profile::{Blend, Transition};
+        use super::super::shape::Shape;
+        let formation =
+            Formation::preset(Shape::Wedge, 3, 0.6, 0.15, crate::scenarios::paper_limits())
+                .unwrap();
+        let robots = formation.robots();
+        let (total, chunk) = (60.0, 0.075);
+        let plain = |q: &[OffsetProfile], p: &[OffsetProfile]| {
+            let mut shapes: Vec<ShapeStage> = Vec::new();
+            let mut d = 0.0;
+            while d <= total + chunk {
+                let qs: Vec<f64> = (0..robots.len())
+                    .map(|i| q[i].eval(d + p[i].eval(d).0).0)
+                    .collect();
+                let all =
+                    |f: &dyn Fn(usize, f64) -> bool| qs.iter().enumerate().all(|(i, &x)| f(i, x));
+                let stage = if all(&|i, x| (x - robots[i].q_m).abs() < 1e-9) {
+                    Some(ShapeStage::Nominal)
+                } else if all(&|_, x| x.abs() < 1e-9) {
+                    Some(ShapeStage::Column)
+                } else if all(&|i, x| x.abs() <= robots[i].q_m.abs() + 1e-9) {
+                    Some(ShapeStage::Narrow)
+                } else {
+                    None
+                };
+                if let Some(stage) = stage {
+                    if shapes.last() != Some(&stage) {
+                        shapes.push(stage);
+                    }
+                }
+                d += chunk;
+            }
+            let mut out: Vec<ShapeStage> = Vec::new();
+            for (k, &s) in shapes.iter().enumerate() {
+                let squeezed = s == ShapeStage::Narrow
+                    && k > 0
+                    && k + 1 < shapes.len()
+                    && (shapes[k - 1] == ShapeStage::Column || shapes[k + 1] == ShapeStage::Column);
+                if !squeezed && out.last() != Some(&s) {
+                    out.push(s);
+                }
+            }
+            out
+        };
+        let profile = |base: f64, steps: &[(f64, f64, f64)]| {
+            let mut x = OffsetProfile::constant(base, Blend::Cubic);
+            for &(start, end, to) in steps {
+                x.push(Transition { start, end, to });
+            }
+            x
+        };
+        let mut checked = 0;
+        for (k, wing) in [
+            vec![(5.0, 7.0, 0.0), (20.0, 22.0, 1.0)],
+            vec![(5.0, 6.0, 0.5), (6.0, 8.0, 0.0), (30.0, 33.0, 1.0)],
+            vec![
+                (10.0, 12.5, 0.2),
+                (40.0, 41.0, 1.0),
+                (41.0, 42.0, 0.0),
+                (50.0, 51.0, 1.0),
+            ],
+            vec![],
+        ]
+        .iter()
+        .enumerate()
+        {
+            let q: Vec<OffsetProfile> = robots
+                .iter()
+                .enumerate()
+                .map(|(i, r)| {
+                    let steps: Vec<(f64, f64, f64)> = wing
+                        .iter()
+                        .map(|&(a, b, f)| (a + i as f64, b + i as f64, f * r.q_m))
+                        .collect();
+                    profile(r.q_m, if r.q_m == 0.0 { &[] } else { &steps })
+                })
+                .collect();
+            let p: Vec<OffsetProfile> = robots
+                .iter()
+                .map(|r| {
+                    let back = if k % 2 == 1 && r.p_m != 0.0 {
+                        vec![(8.0, 10.0, r.p_m - 0.4), (25.0, 27.0, r.p_m)]
+                    } else {
+                        vec![]
+                    };
+                    profile(r.p_m, &back)
+                })
+                .collect();
+            let got = shape_sequence(&formation, &q, &p, total, chunk);
+            assert_eq!(got, plain(&q, &p), "case {k}");
+            checked += got.len();
+        }
+        assert!(checked > 6);
+    }
+
     #[test]
     fn limit_check_names_the_first_limit_exceeded() {
         let r = RobotSpec {
