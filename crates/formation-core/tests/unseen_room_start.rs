@@ -1,0 +1,135 @@
+//! A crowded start on a map no test had seen (issue 9): the room of the session-9 failure on the
+//! 8room_000 map that `examples/gen_maps --seed 2` makes (start 395.5, 356.5 there, heading
+//! -2.1187 rad, along the straight line to a goal 420 m away). A 4-robot diamond (radius 0.25 m,
+//! spacing 1 m) starts in a 15 x 7 m room 2.5 m from its back wall, facing a door one cell wide
+//! about 5 m ahead at an angle; behind the start there is no room for the column the side robots
+//! must form before that door. The map is built here: a 38 x 42 cut of that map around the start
+//! (cells x 372-409, y 322-363 there, walls all round), so the test needs neither `../shared`
+//! nor the extra maps; the goal is two rooms on, down the route.
+//!
+//! Along the given heading no plan fits (the side robots hold the column from the start, and
+//! the rear ones are pushed through the back wall: "robot R3 cannot pass ... s = -4.5 m" with
+//! the ring search); the route plans behind a turn on the spot with re-spacing's fine samples
+//! (planner.rs, the last resorts). Each plan is held to the rapier replay (no contact, no limit
+//! violation) and to the independent checks of tests/common: swept-disc clearance against the
+//! cells, separation at every sample, speed, turn rate and acceleration by finite differences,
+//! and the route check's duration bound (1.5 x the longest robot path / v_max + 10 s).
+mod common;
+use formation_core::formation::{plan_formation, Formation, FormationPlan, Shape};
+use formation_core::grid::OccupancyGrid;
+use formation_core::obstacles::ObstacleMap;
+use formation_core::plan::RouteEnd;
+use formation_core::replay::replay_plan;
+use formation_core::scenarios::{paper_limits, paper_scenario, PaperScenario};
+use formation_core::smooth::Pose;
+use nalgebra::Point2;
+
+/// The map, text rows from the top (Moving AI: `@` occupied, `.` free), 1 m cells; the start
+/// room is cells x 21-35, y 30-36 (world metres from the lower-left corner), its doors at
+/// (21, 29) and (34-35, 29) down, (20, 31-32) to the left.
+const ROWS: [&str; 42] = [
+    "@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@",
+    "@...@.......@.......@.......@........@",
+    "@...@.......@.......@.......@.......@@",
+    "@...@.......@.......@.......@.......@@",
+    "@.@@@@..@@@@@@@@@@@@@@@@@@@@@@@@@@..@@",
+    "@...@.......@.......@...............@@",
+    "@...@.......@.......@...............@@",
+    "@...........@.......@...............@@",
+    "@...................@...............@@",
+    "@...................................@@",
+    "@...@...............................@@",
+    "@...@.......@.......@...............@@",
+    "@.@@@@@@.@@@@@.@@@@@@.@@@@@@@@@@@@..@@",
+    "@...@.......@.......@.......@.......@@",
+    "@...@.......@.......@.......@.......@@",
+    "@...@.......@.......@.......@.......@@",
+    "@...@...............@.......@.......@@",
+    "@...@...............@.......@.......@@",
+    "@...@...............@.......@.......@@",
+    "@...@.......@.......@.......@.......@@",
+    "@@@@@...@@@@@@@@@@@@@@@@@@.@@@@...@@@@",
+    "@...........@.......@...............@@",
+    "@...........@.......@................@",
+    "@...........@.......................@@",
+    "@...@.......@.......@.......@.......@@",
+    "@...@.......@.......@.......@.......@@",
+    "@...@...............@.......@.......@@",
+    "@...@...............@.......@.......@@",
+    "@...@@@@@...@@@@@@.@@..@@@@@@.......@@",
+    "@...@.......@.......@.......@........@",
+    "@...@.......@.......@.......@........@",
+    "@...@...............@.......@........@",
+    "@...@...............@.......@........@",
+    "@...@.......@...............@........@",
+    "@...@.......@.......@.......@........@",
+    "@...@.......@.......@.......@........@",
+    "@@@@@@@@@@@@@@@@@@@.@@@@@..@@@@@@...@@",
+    "@...@.......@.......@.......@.......@@",
+    "@...@.......@.......@.......@.......@@",
+    "@...........@...............@.......@@",
+    "@...........@.......................@@",
+    "@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@@",
+];
+
+fn grid() -> OccupancyGrid {
+    let (w, h) = (ROWS[0].len(), ROWS.len());
+    let mut cells = vec![false; w * h];
+    for (r, row) in ROWS.iter().enumerate() {
+        assert_eq!(row.len(), w);
+        let iy = h - 1 - r;
+        for (ix, c) in row.bytes().enumerate() {
+            cells[iy * w + ix] = c == b'@';
+        }
+    }
+    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+}
+
+fn diamond() -> Formation {
+    Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).unwrap()
+}
+
+/// The session-9 start (395.5, 356.5 on the full map), heading along its route.
+const START: (f64, f64, f64) = (23.5, 34.5, -2.1187);
+
+/// Plans the diamond from [`START`] to `goal` (the same heading) and holds the plan to the
+/// replay and the independent checks.
+fn plan_and_check(grid: &OccupancyGrid, goal: (f64, f64)) -> FormationPlan {
+    let f = diamond();
+    let map = ObstacleMap::new(grid);
+    let opts = paper_scenario(PaperScenario::A).options;
+    let start = RouteEnd::from(Pose::new(START.0, START.1, START.2));
+    let goal = RouteEnd::from(Pose::new(goal.0, goal.1, START.2));
+    let plan = plan_formation(&map, &f, start, goal, &opts)
+        .unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
+    let report = replay_plan(grid, &f, &plan);
+    assert!(
+        report.contacts.is_empty() && report.limit_violations == 0,
+        "goal {goal:?}: contacts {} (first {:?}), limit violations {}",
+        report.contacts.len(),
+        report.contacts.first(),
+        report.limit_violations
+    );
+    common::plan_checks::check_formation_plan(grid, &f, &plan, true)
+        .unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
+    plan
+}
+
+/// Out of the crowded room and two rooms on, down the session-9 route: a plan exists, passes
+/// every check, and every robot starts in the start room (the column forms there, nobody is
+/// placed behind the back wall).
+#[test]
+fn a_diamond_leaves_the_crowded_room_of_an_unseen_map() {
+    let grid = grid();
+    let plan = plan_and_check(&grid, (9.5, 9.5));
+    let p0 = plan.samples[0][0].state.position;
+    assert!((p0 - Point2::new(START.0, START.1)).norm() < 1e-9, "{p0}");
+    for (i, s) in plan.samples.iter().enumerate() {
+        let p = s[0].state.position;
+        assert!(
+            (21.0..36.0).contains(&p.x) && (30.0..37.0).contains(&p.y),
+            "R{} starts at {p}",
+            i + 1
+        );
+    }
+}
