@@ -133,3 +133,26 @@ fn a_diamond_leaves_the_crowded_room_of_an_unseen_map() {
         );
     }
 }
+
+/// The session-9 route itself, on the 8room_000 map of `examples/gen_maps --seed 2` (not in the
+/// repository, so ignored by default): run with `FORMATION_EXTRA_MAPS2=DIR cargo test --release
+/// --test unseen_room_start -- --ignored`.
+#[test]
+#[ignore = "needs FORMATION_EXTRA_MAPS2 (the maps of examples/gen_maps --seed 2)"]
+fn the_session_9_route_plans_where_the_map_exists() {
+    let dir = std::env::var("FORMATION_EXTRA_MAPS2")
+        .expect("set FORMATION_EXTRA_MAPS2 to the output folder of examples/gen_maps --seed 2");
+    let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
+    let grid = formation_core::io::load_map(path.as_path()).unwrap();
+    let f = diamond();
+    let map = ObstacleMap::new(&grid);
+    let opts = paper_scenario(PaperScenario::A).options;
+    let (start, goal) = (
+        Pose::new(395.5, 356.5, -2.1187),
+        Pose::new(179.5, 2.5, -2.1187),
+    );
+    let plan = plan_formation(&map, &f, start, goal, &opts).unwrap_or_else(|e| panic!("{e}"));
+    let report = replay_plan(&grid, &f, &plan);
+    assert!(report.contacts.is_empty() && report.limit_violations == 0);
+    common::plan_checks::check_formation_plan(&grid, &f, &plan, true).unwrap();
+}
