@@ -15,12 +15,11 @@
 //! pair at every sample, speed, turn rate and acceleration by finite differences, and the
 //! duration bound of the route check (1.5 x the longest robot path / v_max + 10 s).
 mod common;
-use formation_core::formation::{plan_formation, Formation, FormationPlan, Shape};
+use formation_core::formation::plan_formation;
 use formation_core::grid::OccupancyGrid;
 use formation_core::obstacles::ObstacleMap;
-use formation_core::plan::RouteEnd;
 use formation_core::replay::replay_plan;
-use formation_core::scenarios::{paper_limits, paper_scenario, PaperScenario};
+use formation_core::scenarios::{paper_scenario, PaperScenario};
 use formation_core::smooth::Pose;
 use nalgebra::Point2;
 
@@ -83,34 +82,8 @@ fn grid() -> OccupancyGrid {
     OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
 }
 
-fn diamond() -> Formation {
-    Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).unwrap()
-}
-
 /// The start of issue 9's route (8room_000, 243.5, 178.5 there), heading along it.
 const START: (f64, f64, f64) = (19.5, 18.5, 2.0430);
-
-/// Plans the diamond from [`START`] to `goal` and holds the plan to the replay and the checks.
-fn plan_and_check(grid: &OccupancyGrid, goal: (f64, f64)) -> FormationPlan {
-    let f = diamond();
-    let map = ObstacleMap::new(grid);
-    let opts = paper_scenario(PaperScenario::A).options;
-    let start = RouteEnd::from(Pose::new(START.0, START.1, START.2));
-    let goal = RouteEnd::from(Pose::new(goal.0, goal.1, START.2));
-    let plan = plan_formation(&map, &f, start, goal, &opts)
-        .unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
-    let report = replay_plan(grid, &f, &plan);
-    assert!(
-        report.contacts.is_empty() && report.limit_violations == 0,
-        "goal {goal:?}: contacts {} (first {:?}), limit violations {}",
-        report.contacts.len(),
-        report.contacts.first(),
-        report.limit_violations
-    );
-    common::plan_checks::check_formation_plan(grid, &f, &plan, true)
-        .unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
-    plan
-}
 
 /// Out through the left door and up to the far corner of the map (the direction of issue 9's
 /// route): the side robots start in column, R3 behind R4; it used to be pushed 4.4 m behind the
@@ -118,7 +91,7 @@ fn plan_and_check(grid: &OccupancyGrid, goal: (f64, f64)) -> FormationPlan {
 #[test]
 fn a_diamond_leaves_a_crowded_room_through_the_door_ahead() {
     let grid = grid();
-    let plan = plan_and_check(&grid, (2.5, 37.5));
+    let plan = common::plan_checks::plan_diamond_and_check(&grid, START, (2.5, 37.5));
     // R1 starts at the start; every robot starts in the start room (the column forms there).
     let p0 = plan.samples[0][0].state.position;
     assert!((p0 - Point2::new(START.0, START.1)).norm() < 1e-9, "{p0}");
@@ -138,7 +111,7 @@ fn a_diamond_leaves_a_crowded_room_through_the_door_ahead() {
 fn a_diamond_leaves_a_crowded_room_into_the_next_one() {
     let grid = grid();
     for goal in [(2.5, 20.5), (6.5, 20.5), (10.5, 20.5)] {
-        plan_and_check(&grid, goal);
+        common::plan_checks::plan_diamond_and_check(&grid, START, goal);
     }
 }
 
@@ -152,7 +125,7 @@ fn the_crowded_start_of_issue_9_plans_where_the_map_exists() {
         .expect("set FORMATION_EXTRA_MAPS to the output folder of examples/gen_maps");
     let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
     let grid = formation_core::io::load_map(path.as_path()).unwrap();
-    let f = diamond();
+    let f = common::plan_checks::diamond();
     let map = ObstacleMap::new(&grid);
     let opts = paper_scenario(PaperScenario::A).options;
     let (start, goal) = (

@@ -489,13 +489,27 @@ fn formation_without_a_path_names_the_route_and_its_clearance() {
     else {
         panic!("{e}")
     };
-    let widest = s.formation.robots().iter().map(|r| r.radius_m).fold(0.0, f64::max);
-    assert_eq!((start_x_m, goal_x_m), (s.start.position.x, s.goal.position.x));
+    let widest = s
+        .formation
+        .robots()
+        .iter()
+        .map(|r| r.radius_m)
+        .fold(0.0, f64::max);
+    assert_eq!(
+        (start_x_m, goal_x_m),
+        (s.start.position.x, s.goal.position.x)
+    );
     assert!(clearance_m >= widest + s.options.margin_m, "{clearance_m}");
     let text = e.to_string();
-    let from = format!("no path from ({}, {}) m", s.start.position.x, s.start.position.y);
+    let from = format!(
+        "no path from ({}, {}) m",
+        s.start.position.x, s.start.position.y
+    );
     assert!(text.starts_with(&from), "{text}");
-    assert!(text.contains(&format!("with clearance {clearance_m} m")), "{text}");
+    assert!(
+        text.contains(&format!("with clearance {clearance_m} m")),
+        "{text}"
+    );
 }
 
 /// Issue 9: a formation that does not fit at its start even as a column is a typed error that

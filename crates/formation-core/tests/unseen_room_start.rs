@@ -15,12 +15,11 @@
 //! cells, separation at every sample, speed, turn rate and acceleration by finite differences,
 //! and the route check's duration bound (1.5 x the longest robot path / v_max + 10 s).
 mod common;
-use formation_core::formation::{plan_formation, Formation, FormationPlan, Shape};
+use formation_core::formation::plan_formation;
 use formation_core::grid::OccupancyGrid;
 use formation_core::obstacles::ObstacleMap;
-use formation_core::plan::RouteEnd;
 use formation_core::replay::replay_plan;
-use formation_core::scenarios::{paper_limits, paper_scenario, PaperScenario};
+use formation_core::scenarios::{paper_scenario, PaperScenario};
 use formation_core::smooth::Pose;
 use nalgebra::Point2;
 
@@ -85,35 +84,8 @@ fn grid() -> OccupancyGrid {
     OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
 }
 
-fn diamond() -> Formation {
-    Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).unwrap()
-}
-
 /// The session-9 start (395.5, 356.5 on the full map), heading along its route.
 const START: (f64, f64, f64) = (23.5, 34.5, -2.1187);
-
-/// Plans the diamond from [`START`] to `goal` (the same heading) and holds the plan to the
-/// replay and the independent checks.
-fn plan_and_check(grid: &OccupancyGrid, goal: (f64, f64)) -> FormationPlan {
-    let f = diamond();
-    let map = ObstacleMap::new(grid);
-    let opts = paper_scenario(PaperScenario::A).options;
-    let start = RouteEnd::from(Pose::new(START.0, START.1, START.2));
-    let goal = RouteEnd::from(Pose::new(goal.0, goal.1, START.2));
-    let plan = plan_formation(&map, &f, start, goal, &opts)
-        .unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
-    let report = replay_plan(grid, &f, &plan);
-    assert!(
-        report.contacts.is_empty() && report.limit_violations == 0,
-        "goal {goal:?}: contacts {} (first {:?}), limit violations {}",
-        report.contacts.len(),
-        report.contacts.first(),
-        report.limit_violations
-    );
-    common::plan_checks::check_formation_plan(grid, &f, &plan, true)
-        .unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
-    plan
-}
 
 /// Out of the crowded room and two rooms on, down the session-9 route: a plan exists, passes
 /// every check, and every robot starts in the start room (the column forms there, nobody is
@@ -121,7 +93,7 @@ fn plan_and_check(grid: &OccupancyGrid, goal: (f64, f64)) -> FormationPlan {
 #[test]
 fn a_diamond_leaves_the_crowded_room_of_an_unseen_map() {
     let grid = grid();
-    let plan = plan_and_check(&grid, (9.5, 9.5));
+    let plan = common::plan_checks::plan_diamond_and_check(&grid, START, (9.5, 9.5));
     let p0 = plan.samples[0][0].state.position;
     assert!((p0 - Point2::new(START.0, START.1)).norm() < 1e-9, "{p0}");
     for (i, s) in plan.samples.iter().enumerate() {
@@ -144,7 +116,7 @@ fn the_session_9_route_plans_where_the_map_exists() {
         .expect("set FORMATION_EXTRA_MAPS2 to the output folder of examples/gen_maps --seed 2");
     let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
     let grid = formation_core::io::load_map(path.as_path()).unwrap();
-    let f = diamond();
+    let f = common::plan_checks::diamond();
     let map = ObstacleMap::new(&grid);
     let opts = paper_scenario(PaperScenario::A).options;
     let (start, goal) = (

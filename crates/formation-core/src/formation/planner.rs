@@ -886,6 +886,22 @@ mod tests {
     use crate::trajectory::ReferencePath;
     use nalgebra::Point2;
 
+    /// Every field of a robot state as bits, for bit-for-bit comparisons.
+    fn state_bits(x: &RobotState) -> [u64; 9] {
+        [
+            x.position.x,
+            x.position.y,
+            x.heading_rad,
+            x.v_mps,
+            x.omega_radps,
+            x.curvature,
+            x.s_m,
+            x.p_m,
+            x.q_m,
+        ]
+        .map(f64::to_bits)
+    }
+
     #[test]
     fn line_first_puts_the_robots_on_the_reference_line_first_in_their_order() {
         use crate::formation::Shape;
@@ -929,20 +945,6 @@ mod tests {
             }),
         ]);
         let track = Track::new(&path);
-        let bits = |x: &RobotState| {
-            [
-                x.position.x,
-                x.position.y,
-                x.heading_rad,
-                x.v_mps,
-                x.omega_radps,
-                x.curvature,
-                x.s_m,
-                x.p_m,
-                x.q_m,
-            ]
-            .map(f64::to_bits)
-        };
         let mut checked = 0;
         for q in [0.0, -0.0, 0.6, -0.6, 2.9, -2.9, 3.5, -3.5, 5.0] {
             for v_r in [0.0, -0.0, 0.35, 1.0] {
@@ -954,7 +956,7 @@ mod tests {
                         track.robot_state_from(&mut general_hint, s, v_r, 0.0, 0.0, q, 0.0, 0.0);
                     match constant_offset_state(pose, k, n, s, v_r, 0.0, q) {
                         Some(got) => {
-                            assert_eq!(bits(&got), bits(&want), "q {q} v {v_r} s {s}");
+                            assert_eq!(state_bits(&got), state_bits(&want), "q {q} v {v_r} s {s}");
                             checked += 1;
                         }
                         None => assert!((1.0 - q * k).abs() < 1e-150, "q {q} s {s}"),
@@ -1074,20 +1076,6 @@ mod tests {
         let steps = (reference.duration_s() / dt).ceil() as usize;
         let mut table = Vec::new();
         reference.s_and_speed_steps(steps, dt, &mut table);
-        let bits = |x: &RobotState| {
-            [
-                x.position.x,
-                x.position.y,
-                x.heading_rad,
-                x.v_mps,
-                x.omega_radps,
-                x.curvature,
-                x.s_m,
-                x.p_m,
-                x.q_m,
-            ]
-            .map(f64::to_bits)
-        };
         for (pv, qv) in [(0.0, 0.3), (-0.6, -0.35), (0.4, 0.0)] {
             let p = OffsetProfile::constant(pv, Blend::Cubic);
             let q = OffsetProfile::constant(qv, Blend::Cubic);
@@ -1103,7 +1091,11 @@ mod tests {
                     .unwrap_or_else(|| {
                         track.robot_state_from(&mut hint, d, v_r, pv, 0.0, qv, 0.0, 0.0)
                     });
-                assert_eq!(bits(&x.state), bits(&want), "p {pv} q {qv} k {k}");
+                assert_eq!(
+                    state_bits(&x.state),
+                    state_bits(&want),
+                    "p {pv} q {qv} k {k}"
+                );
                 assert_eq!(x.t_s.to_bits(), (k as f64 * dt).to_bits());
             }
         }

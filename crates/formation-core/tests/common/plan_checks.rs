@@ -1,7 +1,13 @@
-//! Independent checks of formation plans (the crowded-start and start-facing-a-wall tests).
+//! Independent checks of formation plans (the crowded-start, unseen-room and start-facing-a-wall
+//! tests), and the diamond route the crowded-start tests plan and check.
 
-use formation_core::formation::{Formation, FormationPlan};
+use formation_core::formation::{plan_formation, Formation, FormationPlan, Shape};
 use formation_core::grid::OccupancyGrid;
+use formation_core::obstacles::ObstacleMap;
+use formation_core::plan::RouteEnd;
+use formation_core::replay::replay_plan;
+use formation_core::scenarios::{paper_limits, paper_scenario, PaperScenario};
+use formation_core::smooth::Pose;
 use std::f64::consts::PI;
 
 /// An angle wrapped to `[-pi, pi)`.
@@ -86,4 +92,36 @@ pub fn check_formation_plan(
         ));
     }
     Ok(())
+}
+
+/// The 4-robot diamond (radius 0.25 m, spacing 1 m, the paper's limits).
+pub fn diamond() -> Formation {
+    Formation::preset(Shape::Diamond, 4, 1.0, 0.25, paper_limits()).unwrap()
+}
+
+/// Plans the diamond from `start` (x, y, heading) to `goal` (with the start's heading), with
+/// scenario A's options, and holds the plan to the rapier replay (no contact, no limit
+/// violation) and to [`check_formation_plan`] with the duration bound; panics naming the goal.
+pub fn plan_diamond_and_check(
+    grid: &OccupancyGrid,
+    start: (f64, f64, f64),
+    goal: (f64, f64),
+) -> FormationPlan {
+    let f = diamond();
+    let map = ObstacleMap::new(grid);
+    let opts = paper_scenario(PaperScenario::A).options;
+    let from = RouteEnd::from(Pose::new(start.0, start.1, start.2));
+    let to = RouteEnd::from(Pose::new(goal.0, goal.1, start.2));
+    let plan =
+        plan_formation(&map, &f, from, to, &opts).unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
+    let report = replay_plan(grid, &f, &plan);
+    assert!(
+        report.contacts.is_empty() && report.limit_violations == 0,
+        "goal {goal:?}: contacts {} (first {:?}), limit violations {}",
+        report.contacts.len(),
+        report.contacts.first(),
+        report.limit_violations
+    );
+    check_formation_plan(grid, &f, &plan, true).unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
+    plan
 }
