@@ -142,8 +142,9 @@ pub enum PlanError {
     /// from every occupied cell between the two points.
     ///
     /// Fix: check that start and goal are in the same free region of the map (a closed door, a
-    /// wall drawn across a corridor), or lower the clearance (for a formation it is the robot
-    /// radius plus the safety margin: a smaller robot radius or margin).
+    /// wall drawn across a corridor), or lower the clearance (for a formation it is that of its
+    /// reference search: the radius of the robot on the reference point, else the largest, plus
+    /// `FormationOptions::margin_m` and 5 mm of slack; a smaller robot or margin lowers it).
     #[error(
         "no path from ({start_x_m}, {start_y_m}) m to ({goal_x_m}, {goal_y_m}) m with clearance {clearance_m} m: {stats}"
     )]
@@ -156,7 +157,9 @@ pub enum PlanError {
         goal_x_m: f64,
         /// Goal y in metres, rounded to millimetres.
         goal_y_m: f64,
-        /// The clearance the path had to keep, metres (rounded to micrometres).
+        /// The clearance the path had to keep, metres (rounded to micrometres): the one of the
+        /// search that failed last (for a formation, its reference search without the extra
+        /// search margin).
         clearance_m: f64,
         /// What each attempt tried and cost (boxed to keep `Result`s small; only failures allocate).
         stats: Box<SearchStats>,

@@ -482,24 +482,28 @@ fn formation_without_a_path_names_the_route_and_its_clearance() {
     .unwrap_err();
     let PlanError::NoPath {
         start_x_m,
+        start_y_m,
         goal_x_m,
+        goal_y_m,
         clearance_m,
         ..
     } = e
     else {
         panic!("{e}")
     };
-    let widest = s
-        .formation
-        .robots()
-        .iter()
-        .map(|r| r.radius_m)
-        .fold(0.0, f64::max);
-    assert_eq!(
-        (start_x_m, goal_x_m),
-        (s.start.position.x, s.goal.position.x)
+    let (start, goal) = (s.start.position, s.goal.position);
+    assert_eq!((start_x_m, start_y_m), (start.x, start.y));
+    assert_eq!((goal_x_m, goal_y_m), (goal.x, goal.y));
+    // The reference search's clearance: every robot's radius here (all equal), the margin and
+    // the reference's few millimetres of slack, not the wide attempt's or the extra search
+    // margin's (0.1 m more).
+    let radius = s.formation.robots()[0].radius_m;
+    assert!(s.formation.robots().iter().all(|r| r.radius_m == radius));
+    let floor = radius + s.options.margin_m;
+    assert!(
+        clearance_m >= floor && clearance_m <= floor + 0.01,
+        "{clearance_m} against {floor}"
     );
-    assert!(clearance_m >= widest + s.options.margin_m, "{clearance_m}");
     let text = e.to_string();
     let from = format!(
         "no path from ({}, {}) m",

@@ -9,8 +9,9 @@
 //!
 //! Along the given heading no plan fits (the side robots hold the column from the start, and
 //! the rear ones are pushed through the back wall: "robot R3 cannot pass ... s = -4.5 m" with
-//! the ring search); the route plans behind a turn on the spot with re-spacing's fine samples
-//! (planner.rs, the last resorts). Each plan is held to the rapier replay (no contact, no limit
+//! the ring search); the route plans behind a turn on the spot (planner.rs, the last resorts:
+//! with re-spacing's fine samples, else the turn about the formation's centre), and the test
+//! asserts that the plan begins with such a turn. Each plan is held to the rapier replay (no contact, no limit
 //! violation) and to the independent checks of tests/common: swept-disc clearance against the
 //! cells, separation at every sample, speed, turn rate and acceleration by finite differences,
 //! and the route check's duration bound (1.5 x the longest robot path / v_max + 10 s).
@@ -94,6 +95,7 @@ const START: (f64, f64, f64) = (23.5, 34.5, -2.1187);
 fn a_diamond_leaves_the_crowded_room_of_an_unseen_map() {
     let grid = grid();
     let plan = common::plan_checks::plan_diamond_and_check(&grid, START, (9.5, 9.5));
+    assert!(plan.start_turn_s > 0.0, "no turn on the spot first");
     let p0 = plan.samples[0][0].state.position;
     assert!((p0 - Point2::new(START.0, START.1)).norm() < 1e-9, "{p0}");
     for (i, s) in plan.samples.iter().enumerate() {

@@ -459,8 +459,6 @@ mod tests {
         }
     }
 
-    /// The check passes motion within the limits (also a heading wrapping past pi) and names
-    /// the first limit a step exceeds, at that step, by its finite difference.
     /// The shape sequence is the plain one: every step's stage from the profiles evaluated
     /// from scratch (no hints, no stretches, no steps skipped), counted where it changes, then
     /// the narrow stages between a column and anything squeezed out. Over wedges whose wings
@@ -563,6 +561,8 @@ mod tests {
         assert!(checked > 6);
     }
 
+    /// The check passes motion within the limits (also a heading wrapping past pi) and names
+    /// the first limit a step exceeds, at that step, by its finite difference.
     #[test]
     fn limit_check_names_the_first_limit_exceeded() {
         let r = RobotSpec {
