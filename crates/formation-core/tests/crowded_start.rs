@@ -15,13 +15,7 @@
 //! pair at every sample, speed, turn rate and acceleration by finite differences, and the
 //! duration bound of the route check (1.5 x the longest robot path / v_max + 10 s).
 mod common;
-use formation_core::formation::plan_formation;
 use formation_core::grid::OccupancyGrid;
-use formation_core::obstacles::ObstacleMap;
-use formation_core::replay::replay_plan;
-use formation_core::scenarios::{paper_scenario, PaperScenario};
-use formation_core::smooth::Pose;
-use nalgebra::Point2;
 
 /// The map, text rows from the top (Moving AI: `@` occupied, `.` free), 1 m cells; the start room
 /// is cells x 17-23, y 16-22 (world metres from the lower-left corner), its doors at (16, 20)
@@ -70,16 +64,7 @@ const ROWS: [&str; 40] = [
 ];
 
 fn grid() -> OccupancyGrid {
-    let (w, h) = (ROWS[0].len(), ROWS.len());
-    let mut cells = vec![false; w * h];
-    for (r, row) in ROWS.iter().enumerate() {
-        assert_eq!(row.len(), w);
-        let iy = h - 1 - r;
-        for (ix, c) in row.bytes().enumerate() {
-            cells[iy * w + ix] = c == b'@';
-        }
-    }
-    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+    common::plan_checks::grid_from_rows(&ROWS)
 }
 
 /// The start of issue 9's route (8room_000, 243.5, 178.5 there), heading along it.
@@ -93,16 +78,7 @@ fn a_diamond_leaves_a_crowded_room_through_the_door_ahead() {
     let grid = grid();
     let plan = common::plan_checks::plan_diamond_and_check(&grid, START, (2.5, 37.5));
     // R1 starts at the start; every robot starts in the start room (the column forms there).
-    let p0 = plan.samples[0][0].state.position;
-    assert!((p0 - Point2::new(START.0, START.1)).norm() < 1e-9, "{p0}");
-    for (i, s) in plan.samples.iter().enumerate() {
-        let p = s[0].state.position;
-        assert!(
-            (17.0..24.0).contains(&p.x) && (16.0..23.0).contains(&p.y),
-            "R{} starts at {p}",
-            i + 1
-        );
-    }
+    common::plan_checks::assert_starts_in_room(&plan, START, 17.0..24.0, 16.0..23.0);
 }
 
 /// Out through the left door into the next room: the formation did not fit at its start ("R4
@@ -125,15 +101,5 @@ fn the_crowded_start_of_issue_9_plans_where_the_map_exists() {
         .expect("set FORMATION_EXTRA_MAPS to the output folder of examples/gen_maps");
     let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
     let grid = formation_core::io::load_map(path.as_path()).unwrap();
-    let f = common::plan_checks::diamond();
-    let map = ObstacleMap::new(&grid);
-    let opts = paper_scenario(PaperScenario::A).options;
-    let (start, goal) = (
-        Pose::new(243.5, 178.5, 2.0430),
-        Pose::new(124.5, 411.5, 2.0430),
-    );
-    let plan = plan_formation(&map, &f, start, goal, &opts).unwrap_or_else(|e| panic!("{e}"));
-    let report = replay_plan(&grid, &f, &plan);
-    assert!(report.contacts.is_empty() && report.limit_violations == 0);
-    common::plan_checks::check_formation_plan(&grid, &f, &plan, true).unwrap();
+    common::plan_checks::plan_diamond_and_check(&grid, (243.5, 178.5, 2.0430), (124.5, 411.5));
 }

@@ -16,13 +16,7 @@
 //! cells, separation at every sample, speed, turn rate and acceleration by finite differences,
 //! and the route check's duration bound (1.5 x the longest robot path / v_max + 10 s).
 mod common;
-use formation_core::formation::plan_formation;
 use formation_core::grid::OccupancyGrid;
-use formation_core::obstacles::ObstacleMap;
-use formation_core::replay::replay_plan;
-use formation_core::scenarios::{paper_scenario, PaperScenario};
-use formation_core::smooth::Pose;
-use nalgebra::Point2;
 
 /// The map, text rows from the top (Moving AI: `@` occupied, `.` free), 1 m cells; the start
 /// room is cells x 21-35, y 30-36 (world metres from the lower-left corner), its doors at
@@ -73,16 +67,7 @@ const ROWS: [&str; 42] = [
 ];
 
 fn grid() -> OccupancyGrid {
-    let (w, h) = (ROWS[0].len(), ROWS.len());
-    let mut cells = vec![false; w * h];
-    for (r, row) in ROWS.iter().enumerate() {
-        assert_eq!(row.len(), w);
-        let iy = h - 1 - r;
-        for (ix, c) in row.bytes().enumerate() {
-            cells[iy * w + ix] = c == b'@';
-        }
-    }
-    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+    common::plan_checks::grid_from_rows(&ROWS)
 }
 
 /// The session-9 start (395.5, 356.5 on the full map), heading along its route.
@@ -96,16 +81,7 @@ fn a_diamond_leaves_the_crowded_room_of_an_unseen_map() {
     let grid = grid();
     let plan = common::plan_checks::plan_diamond_and_check(&grid, START, (9.5, 9.5));
     assert!(plan.start_turn_s > 0.0, "no turn on the spot first");
-    let p0 = plan.samples[0][0].state.position;
-    assert!((p0 - Point2::new(START.0, START.1)).norm() < 1e-9, "{p0}");
-    for (i, s) in plan.samples.iter().enumerate() {
-        let p = s[0].state.position;
-        assert!(
-            (21.0..36.0).contains(&p.x) && (30.0..37.0).contains(&p.y),
-            "R{} starts at {p}",
-            i + 1
-        );
-    }
+    common::plan_checks::assert_starts_in_room(&plan, START, 21.0..36.0, 30.0..37.0);
 }
 
 /// The session-9 route itself, on the 8room_000 map of `examples/gen_maps --seed 2` (not in the
@@ -118,15 +94,5 @@ fn the_session_9_route_plans_where_the_map_exists() {
         .expect("set FORMATION_EXTRA_MAPS2 to the output folder of examples/gen_maps --seed 2");
     let path = std::path::Path::new(&dir).join("maps/room/8room_000.map");
     let grid = formation_core::io::load_map(path.as_path()).unwrap();
-    let f = common::plan_checks::diamond();
-    let map = ObstacleMap::new(&grid);
-    let opts = paper_scenario(PaperScenario::A).options;
-    let (start, goal) = (
-        Pose::new(395.5, 356.5, -2.1187),
-        Pose::new(179.5, 2.5, -2.1187),
-    );
-    let plan = plan_formation(&map, &f, start, goal, &opts).unwrap_or_else(|e| panic!("{e}"));
-    let report = replay_plan(&grid, &f, &plan);
-    assert!(report.contacts.is_empty() && report.limit_violations == 0);
-    common::plan_checks::check_formation_plan(&grid, &f, &plan, true).unwrap();
+    common::plan_checks::plan_diamond_and_check(&grid, (395.5, 356.5, -2.1187), (179.5, 2.5));
 }

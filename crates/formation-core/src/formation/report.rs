@@ -293,6 +293,12 @@ pub(super) fn shape_sequence(
         }
         d += chunk;
     }
+    without_squeezed_narrow(&shapes)
+}
+
+/// `shapes` without the narrow stages next to a column (a robot squeezed out on its way into
+/// or out of the column, not a constriction of its own), repeats merged.
+fn without_squeezed_narrow(shapes: &[ShapeStage]) -> Vec<ShapeStage> {
     let mut out: Vec<ShapeStage> = Vec::with_capacity(shapes.len());
     for (k, &s) in shapes.iter().enumerate() {
         let squeezed = s == ShapeStage::Narrow
@@ -498,17 +504,8 @@ mod tests {
                 }
                 d += chunk;
             }
-            let mut out: Vec<ShapeStage> = Vec::new();
-            for (k, &s) in shapes.iter().enumerate() {
-                let squeezed = s == ShapeStage::Narrow
-                    && k > 0
-                    && k + 1 < shapes.len()
-                    && (shapes[k - 1] == ShapeStage::Column || shapes[k + 1] == ShapeStage::Column);
-                if !squeezed && out.last() != Some(&s) {
-                    out.push(s);
-                }
-            }
-            out
+            // The squeezed stages dropped as the code does (not what this test is about).
+            without_squeezed_narrow(&shapes)
         };
         let profile = |base: f64, steps: &[(f64, f64, f64)]| {
             let mut x = OffsetProfile::constant(base, Blend::Cubic);

@@ -125,3 +125,39 @@ pub fn plan_diamond_and_check(
     check_formation_plan(grid, &f, &plan, true).unwrap_or_else(|e| panic!("goal {goal:?}: {e}"));
     plan
 }
+
+/// A map of 1 m cells drawn as text rows, the top row first (`@` occupied), its origin at 0.
+pub fn grid_from_rows(rows: &[&str]) -> OccupancyGrid {
+    let (w, h) = (rows[0].len(), rows.len());
+    let mut cells = vec![false; w * h];
+    for (r, row) in rows.iter().enumerate() {
+        assert_eq!(row.len(), w);
+        let iy = h - 1 - r;
+        for (ix, c) in row.bytes().enumerate() {
+            cells[iy * w + ix] = c == b'@';
+        }
+    }
+    OccupancyGrid::new(w, h, 1.0, nalgebra::Point2::origin(), &cells).unwrap()
+}
+
+/// R1 starts exactly at `start` and every robot starts inside the room `x` by `y` (metres).
+pub fn assert_starts_in_room(
+    plan: &FormationPlan,
+    start: (f64, f64, f64),
+    x: std::ops::Range<f64>,
+    y: std::ops::Range<f64>,
+) {
+    let p0 = plan.samples[0][0].state.position;
+    assert!(
+        (p0 - nalgebra::Point2::new(start.0, start.1)).norm() < 1e-9,
+        "{p0}"
+    );
+    for (i, s) in plan.samples.iter().enumerate() {
+        let p = s[0].state.position;
+        assert!(
+            x.contains(&p.x) && y.contains(&p.y),
+            "R{} starts at {p}",
+            i + 1
+        );
+    }
+}
