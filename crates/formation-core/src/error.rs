@@ -15,6 +15,12 @@ pub enum Endpoint {
     Goal,
 }
 
+/// `x` rounded to millimetres, as error messages name places (`+ 0.0`: a value just below 0
+/// reads 0, not -0).
+pub(crate) fn mm(x: f64) -> f64 {
+    (x * 1000.0).round() / 1000.0 + 0.0
+}
+
 impl fmt::Display for Endpoint {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(match self {

@@ -11,10 +11,11 @@
 //! the rear ones are pushed through the back wall: "robot R3 cannot pass ... s = -4.5 m" with
 //! the ring search); the route plans behind a turn on the spot (planner.rs, the last resorts:
 //! with re-spacing's fine samples, else the turn about the formation's centre), and the test
-//! asserts that the plan begins with such a turn. Each plan is held to the rapier replay (no contact, no limit
-//! violation) and to the independent checks of tests/common: swept-disc clearance against the
-//! cells, separation at every sample, speed, turn rate and acceleration by finite differences,
-//! and the route check's duration bound (1.5 x the longest robot path / v_max + 10 s).
+//! asserts that the plan begins with such a turn. Each plan is held to the rapier replay (no
+//! contact, no limit violation) and to the independent checks of tests/common: swept-disc
+//! clearance against the cells, separation at every sample, speed, turn rate and acceleration
+//! by finite differences, and the route check's duration bound (1.5 x the longest robot path /
+//! v_max + 10 s).
 mod common;
 use formation_core::grid::OccupancyGrid;
 

@@ -27,7 +27,7 @@
 use super::profile::{Blend, OffsetProfile, Transition};
 use super::shape::{Formation, RobotSpec};
 use super::track::Track;
-use crate::error::{Endpoint, PlanError};
+use crate::error::{mm, Endpoint, PlanError};
 use crate::obstacles::{floor_i64, ObstacleMap};
 use nalgebra::{Point2, Vector2};
 
@@ -39,11 +39,6 @@ pub(super) const CURVATURE_JUMP: f64 = 1e-9;
 
 /// The levels of a robot's offset that the planner tries, as a message names them.
 const LEVELS_TRIED: &str = "nominal, narrowed to 75/50/25 %, column";
-
-/// Rounded to millimetres (messages name places in mm).
-pub(super) fn mm(x: f64) -> f64 {
-    (x * 1000.0).round() / 1000.0
-}
 
 pub(super) fn does_not_fit(track: &Track, robot: &RobotSpec, at: Endpoint, s: f64) -> PlanError {
     let (pose, _) = track.pose(s);

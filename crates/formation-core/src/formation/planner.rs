@@ -9,7 +9,7 @@
 //! robot at the reference point (or of the largest robot if the reference is virtual), so every
 //! robot can always fall back to `q = 0`.
 
-use super::lateral::{check_column, mm, plan_lateral, retest_respaced};
+use super::lateral::{check_column, plan_lateral, retest_respaced};
 use super::profile::{Blend, OffsetProfile};
 use super::reference::plan_reference_for;
 use super::report::{shape_sequence, LimitCheck, ShapeStage};
@@ -18,7 +18,7 @@ use super::spacing::{respace, SpacingScratch, FINE_SAMPLES_PER_CHUNK, SAMPLES_PE
 use super::speed::{speed_caps, subdivide};
 use super::track::{RobotState, Track};
 use super::turn::prepend_start_turn;
-use crate::error::{check_non_negative, check_positive, PlanError};
+use crate::error::{check_non_negative, check_positive, mm, PlanError};
 use crate::obstacles::ObstacleMap;
 use crate::plan::{PlanOptions, PlanStats, PlanWorkspace, RouteEnd, RouteOptions, Smoothing};
 use crate::search::Children;

@@ -855,8 +855,7 @@ fn no_path(
     opts: &SearchOptions,
     stats: SearchStats,
 ) -> PlanError {
-    // `+ 0.0`: a point just left of 0 prints as 0, not -0.
-    let mm = |x: f64| (x * 1e3).round() / 1e3 + 0.0;
+    use crate::error::mm;
     PlanError::NoPath {
         start_x_m: mm(start.x),
         start_y_m: mm(start.y),
