@@ -37,7 +37,7 @@ pub fn reduce_waypoints(
     path: &mut Vec<Point2<f64>>,
 ) -> Result<usize, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    Ok(sweep(map, clearance_m, path, None, false).0)
+    Ok(sweep(map, clearance_m, path, None, false, None).0)
 }
 
 /// Where one pass of [`reduce_waypoints`] removed way-points, as positions of its output: every
@@ -133,7 +133,50 @@ pub(crate) fn reduce_waypoints_after(
     after: Option<Removed>,
 ) -> Result<(usize, Option<Removed>), PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    Ok(sweep(map, clearance_m, path, after, true))
+    Ok(sweep(map, clearance_m, path, after, true, None))
+}
+
+/// What is known of a way-point of a path read from the subgoal graph's any-angle layer
+/// (`search::subgoal::corners`), for [`pull_layer_path`]: nothing, or that it is one of the
+/// layer path's vertices, a corner point or a subgoal's centre.
+pub(crate) mod kind {
+    /// Nothing known (the start and goal, the cells of moves, a moved way-point).
+    pub const OTHER: u8 = 0;
+    /// A corner point of the layer path.
+    pub const CORNER: u8 = 1;
+    /// A subgoal's centre on the layer path.
+    pub const CENTRE: u8 = 2;
+}
+
+/// Whether the chord between way-points of kinds `a` and `b` that skips at least one way-point is
+/// known to be blocked: both are vertices of one layer path and not both centres. The layer's
+/// edges join every pair of its vertices but two centres whose segment is free (subject to the
+/// tautness rule, which keeps every shortest distance), so a free chord between two vertices of
+/// a shortest layer path would be a shorter path. Should that reasoning fail anywhere (ties,
+/// rounding), the only effect is a way-point kept that could have gone: a kept way-point keeps an
+/// input segment, so the result stays collision-free either way.
+#[inline]
+fn layer_chord_blocked(a: u8, b: u8) -> bool {
+    a != kind::OTHER && b != kind::OTHER && !(a == kind::CENTRE && b == kind::CENTRE)
+}
+
+/// What `search` does with a path read from the any-angle layer: as its pull of a cell path
+/// (Algorithm 1, corner tightening, Algorithm 1 again), without the tests the layer answers:
+/// `kinds[i]` is [`kind`] of `path[i]` (kept in step with `path`), chords between layer vertices
+/// are known blocked ([`layer_chord_blocked`]) and corner points are not tightened (each is
+/// already the corner candidate of its corner, and the layer path is shortest over them). So only
+/// the ends, where the start and goal join the layer, cost segment tests.
+pub(crate) fn pull_layer_path(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    path: &mut Vec<Point2<f64>>,
+    kinds: &mut Vec<u8>,
+) -> Result<Option<Removed>, PlanError> {
+    check_non_negative("clearance_m", clearance_m)?;
+    debug_assert_eq!(path.len(), kinds.len());
+    sweep(map, clearance_m, path, None, false, Some(kinds));
+    tighten(map, clearance_m, path, Some(kinds));
+    Ok(sweep(map, clearance_m, path, None, true, Some(kinds)).1)
 }
 
 /// The forward sweep of [`reduce_waypoints`], skipping the tests `known` answers (see [`Removed`]).
@@ -148,6 +191,7 @@ fn sweep(
     path: &mut Vec<Point2<f64>>,
     known: Option<Removed>,
     ends_first: bool,
+    mut kinds: Option<&mut Vec<u8>>,
 ) -> (usize, Option<Removed>) {
     let n = path.len();
     if n <= 2 {
@@ -181,6 +225,10 @@ fn sweep(
             && marks
                 .as_mut()
                 .is_some_and(|k| k.unmarked(i) && k.unmarked(i + 1));
+        let known_blocked = known_blocked
+            || kinds
+                .as_ref()
+                .is_some_and(|k| layer_chord_blocked(k[anchor_at], k[i + 1]));
         let blocked = known_blocked
             || !chord_is_free(map, clearance_m, anchor, path[i], path[i + 1], ends_first);
         if blocked {
@@ -188,11 +236,18 @@ fn sweep(
             anchor = path[i];
             anchor_at = i;
             path[write] = anchor;
+            if let Some(k) = kinds.as_mut() {
+                k[write] = k[i];
+            }
             write += 1;
         }
     }
     keep(&mut removed, anchor_at, n - 1, write);
     path[write] = path[n - 1];
+    if let Some(k) = kinds.as_mut() {
+        k[write] = k[n - 1];
+        k.truncate(write + 1);
+    }
     write += 1;
     path.truncate(write);
     (n - write, removed)
@@ -334,9 +389,20 @@ pub fn tighten_to_corners(
     path: &mut [Point2<f64>],
 ) -> Result<usize, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
+    Ok(tighten(map, clearance_m, path, None))
+}
+
+/// [`tighten_to_corners`]; with `kinds` ([`pull_layer_path`]) corner points stay where they are
+/// and a moved way-point's kind becomes [`kind::OTHER`].
+fn tighten(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    path: &mut [Point2<f64>],
+    mut kinds: Option<&mut Vec<u8>>,
+) -> usize {
     let n = path.len();
     if n < 3 {
-        return Ok(0);
+        return 0;
     }
     let mut state = Tighten {
         map,
@@ -347,6 +413,10 @@ pub fn tighten_to_corners(
         moved: 0,
     };
     for i in 1..n - 1 {
+        if kinds.as_ref().is_some_and(|k| k[i] == kind::CORNER) {
+            state.settle(path, i);
+            continue;
+        }
         let (a, q, b) = (path[i - 1], path[i], path[i + 1]);
         // A full chain tests both segments, which settles every move before it: the originals
         // to restore fit in a fixed array.
@@ -359,6 +429,9 @@ pub fn tighten_to_corners(
         match chosen {
             Some((_, p)) => {
                 path[i] = p;
+                if let Some(k) = kinds.as_mut() {
+                    k[i] = kind::OTHER;
+                }
                 state.moved += 1;
                 if both {
                     state.chain_len = 0;
@@ -371,7 +444,7 @@ pub fn tighten_to_corners(
         }
     }
     state.settle(path, n - 1);
-    Ok(state.moved)
+    state.moved
 }
 
 /// How many moves in a row may wait for the test of their segment to the next way-point.

@@ -115,7 +115,10 @@ fn digests_repeat_within_a_run() {
 // jump search pruned its straight successors to the forced ones and the string pulling learned to
 // leave a run of the jump path anywhere along it (fewer way-points). A and B again when the speed
 // caps became exact bounds (interval arithmetic, no sampling): A's plan is 0.6 s longer.
+// den312d again when graphs with the distance table read their path down the table instead of
+// searching (issue 10: another octile-optimal cell path, one way-point fewer in the 12 plans;
+// the bench's 50 problems there 0.05 % shorter in total).
 const GOLDEN_A: (usize, u64) = (8712, 468608160464742730);
 const GOLDEN_B: (usize, u64) = (7794, 15899453366793832939);
-const GOLDEN_DEN312D: (usize, u64) = (160, 11917760856271999050);
+const GOLDEN_DEN312D: (usize, u64) = (158, 11613872679579790624);
 const GOLDEN_BERLIN_256: (usize, u64) = (142, 1552358417191798863);

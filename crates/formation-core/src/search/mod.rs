@@ -328,6 +328,9 @@ pub struct SearchWorkspace {
     heap: IndexedHeap,
     offsets: Vec<(i32, i32)>,
     path: Vec<Point2<f64>>,
+    /// Beside `path` while a path read from the subgoal graph's any-angle layer is pulled: what
+    /// is known of each way-point (`reduce::kind`).
+    path_kinds: Vec<u8>,
     /// The (map id, clearance bits) of the last Algorithm 1 pass that wrote `path`, and where it
     /// removed way-points: `None` there when it removed nothing (`path` is a fixed point, so
     /// [`SearchWorkspace::reduce_path`] need not re-run it), else a repeat pass skips the tests
@@ -371,6 +374,7 @@ impl SearchWorkspace {
             heap: IndexedHeap::with_nodes(0),
             offsets: Vec::new(),
             path: Vec::new(),
+            path_kinds: Vec::new(),
             last_pass: None,
         })
     }
@@ -394,7 +398,7 @@ impl SearchWorkspace {
         if children == Children::Auto {
             let built = self.ensure_index(map, opts.clearance_m)?;
             let index = self.index.take().expect("ensured above");
-            let (policy, graph) = self.resolve(children, &index);
+            let (policy, graph) = self.resolve(children, map, &index);
             self.index = Some(index);
             children = policy;
             auto_graph = Some((built, graph));
@@ -422,7 +426,7 @@ impl SearchWorkspace {
             Children::Subgoal => {
                 let built = self.ensure_index(map, opts.clearance_m)?;
                 let index = self.index.take().expect("ensured above");
-                let graph = self.ensure_subgoals(&index);
+                let graph = self.ensure_subgoals(map, &index);
                 self.index = Some(index);
                 // The jump search's per-cell state is its fallback's: allocated on first need.
                 let room = (self.width * self.height / 64).clamp(16, 1024);
@@ -461,6 +465,7 @@ impl SearchWorkspace {
             + self.heap.bytes()
             + self.offsets.capacity() * size_of::<(i32, i32)>()
             + self.path.capacity() * size_of::<Point2<f64>>()
+            + self.path_kinds.capacity()
     }
 
     /// The index cached by the last default-policy query, if any.
@@ -525,6 +530,7 @@ impl SearchWorkspace {
     fn resolve(
         &mut self,
         children: Children,
+        map: &ObstacleMap,
         index: &SearchIndex,
     ) -> (Children, Option<PrepareStats>) {
         if children != Children::Auto {
@@ -534,7 +540,7 @@ impl SearchWorkspace {
         if self.dense == Some(key) {
             return (Children::Jps, None);
         }
-        let built = self.ensure_subgoals(index);
+        let built = self.ensure_subgoals(map, index);
         let graph = self.subgoals.as_ref().expect("ensured above");
         let per_cell = graph.edge_count() as f64 / index.mask_cells().max(1) as f64;
         if graph.average_degree() <= AUTO_MAX_DEGREE && per_cell <= AUTO_MAX_EDGES_PER_CELL {
@@ -546,13 +552,14 @@ impl SearchWorkspace {
         (Children::Jps, built)
     }
 
-    /// Builds the subgoal graph of `index` unless the one held is for it.
-    fn ensure_subgoals(&mut self, index: &SearchIndex) -> Option<PrepareStats> {
+    /// Builds the subgoal graph of `index` (of `map`), with its any-angle layer where it fits,
+    /// unless the one held is for it.
+    fn ensure_subgoals(&mut self, map: &ObstacleMap, index: &SearchIndex) -> Option<PrepareStats> {
         if self.subgoals.as_ref().is_some_and(|g| g.is_for(index)) {
             return None;
         }
         self.subgoals = None;
-        let (graph, stats) = SubgoalGraph::prepare(index);
+        let (graph, stats) = SubgoalGraph::prepare_with_corners(map, index);
         self.subgoal.ensure(&graph);
         self.subgoals = Some(graph);
         Some(stats)
@@ -700,7 +707,7 @@ fn search_prepared(
     goal_cell: usize,
     opts: &SearchOptions,
 ) -> Result<SearchStats, PlanError> {
-    match ws.resolve(opts.children, index).0 {
+    match ws.resolve(opts.children, map, index).0 {
         Children::Subgoal => {
             search_subgoal(ws, map, index, start, start_cell, goal, goal_cell, opts)
         }
@@ -774,7 +781,7 @@ fn search_subgoal(
     let clearance = opts.clearance_m;
     let grid = map.grid();
     let w = grid.width();
-    ws.ensure_subgoals(index);
+    ws.ensure_subgoals(map, index);
     let graph = ws.subgoals.take().expect("ensured above");
     let mut stats = SearchStats::default();
     stats.begin_attempt(1);
@@ -785,7 +792,17 @@ fn search_subgoal(
     let mut answer = None;
     if direct_path(&mut ws.path, map, start, goal, clearance, &mut stats) {
         answer = Some(Ok(()));
-    } else if joins_cells(index, map, start, s, goal, t, clearance, &mut stats) {
+    } else if !joins_cells(index, map, start, s, goal, t, clearance, &mut stats) {
+        // No mask path: the jump search below settles it.
+    } else if let Some(read) = ws
+        .subgoal
+        .table_route(index, &graph, s, t)
+        .and_then(|route| table_path(ws, map, index, &graph, route, start, s, goal, t, &mut stats))
+    {
+        answer = Some(read);
+    } else {
+        // No route from the table (or its path failed a test): search the graph.
+        ws.path.clear();
         ws.jps_cells.clear();
         let mut expansions = 0;
         let outcome = ws.subgoal.run(
@@ -845,6 +862,52 @@ fn search_subgoal(
         }),
         Err(e) => Err(e),
     }
+}
+
+/// The path of a route the distance table gave ([`subgoal::SubgoalState::table_route`]): read
+/// from the any-angle layer and pulled knowing what the layer answers, or, without the layer,
+/// walked down the table and pulled as a searched cell path. `None` when a test of a move fails
+/// (with clearance) or the walk stops: the caller then takes the jump search, as for a searched
+/// path.
+#[allow(clippy::too_many_arguments)]
+fn table_path(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    index: &SearchIndex,
+    graph: &SubgoalGraph,
+    route: subgoal::CornerRoute,
+    start: Point2<f64>,
+    s: (usize, usize),
+    goal: Point2<f64>,
+    t: (usize, usize),
+    stats: &mut SearchStats,
+) -> Option<Result<(), PlanError>> {
+    let clearance = index.clearance_m();
+    if !graph.has_corner_layer() {
+        ws.jps_cells.clear();
+        if !graph.table_cells(index, route, s, t, &mut ws.jps_cells) {
+            return None;
+        }
+        let cells = ws.jps_cells.iter();
+        if !cell_path(&mut ws.path, map, start, cells, goal, clearance, stats) {
+            return None;
+        }
+        return Some(pull_taut(map, clearance, &mut ws.path).map(|removed| {
+            ws.note_pass(map, clearance, removed);
+        }));
+    }
+    ws.path.push(start);
+    let test = |a, b| tested(stats, map, a, b, clearance);
+    let kinds = &mut ws.path_kinds;
+    if !graph.corner_points(index, map.grid(), route, s, t, &mut ws.path, kinds, test) {
+        return None;
+    }
+    if ws.path.last() != Some(&goal) {
+        ws.path.push(goal);
+        kinds.push(crate::reduce::kind::OTHER);
+    }
+    let pulled = crate::reduce::pull_layer_path(map, clearance, &mut ws.path, kinds);
+    Some(pulled.map(|removed| ws.note_pass(map, clearance, removed)))
 }
 
 /// [`PlanError::NoPath`] between `start` and `goal` at the clearance of `opts`, the points rounded

@@ -2,6 +2,7 @@
 //! collision oracle that shares no code with the planner (it asks parry2d-f64).
 #![allow(dead_code)]
 
+pub mod any_angle;
 pub mod plan_checks;
 
 use formation_core::grid::OccupancyGrid;

@@ -16,6 +16,12 @@
 //!   segment exactly when the clearance is positive and falls back to the jump search if anything
 //!   fails.
 //!
+//! - *Read, not searched*, where the graph has the distance table: the start's and the goal's
+//!   direct-h-reachable subgoals are paired by the table (the shortest start - `a` - `b` - goal),
+//!   and the path is read: down the table from `a` to `b` (each step to the neighbour on a
+//!   shortest path), or, where the any-angle layer fits (`corners` module), the layer's prepared
+//!   shortest path over corner points, pulled with the chords it proves blocked skipped
+//!   (`reduce::pull_layer_path`). A* runs only when that gives nothing.
 //! - *Heuristic*: on a graph small enough that the distances between all subgoal pairs fit the
 //!   memory budget (`table` module), the goal's distance through its direct-h-reachable
 //!   subgoals (exact up to rounding); else the octile distance, raised by landmark bounds
@@ -25,18 +31,21 @@
 //! plus 4 bytes per subgoal (its column and row, packed), 4 per subgoal and per directed edge (CSR),
 //! 1 bit per directed edge (refinement) and
 //! 2 per subgoal and landmark in the graph, or 1 per subgoal pair (a triangle) for the distance table; 20 bytes
-//! per subgoal in the query state. The table, else landmarks, are
+//! per subgoal in the query state; the layer, 16 per vertex and 2 per vertex and subgoal. The table, else landmarks, are
 //! added only while the whole (index, graph, query state) stays within 15 bytes per cell, and at
 //! most 2 landmarks on a small graph (`SMALL_GRAPH_SUBGOALS`).
 
+mod corners;
 mod landmarks;
 mod query;
 mod sweep;
 mod table;
 
 use super::index::{PrepareStats, SearchIndex};
+use crate::obstacles::ObstacleMap;
+use corners::Corners;
 use landmarks::Landmarks;
-pub(crate) use query::{SubgoalOutcome, SubgoalState};
+pub(crate) use query::{CornerRoute, SubgoalOutcome, SubgoalState};
 use std::cmp::Ordering;
 use std::f64::consts::SQRT_2;
 use std::time::Instant;
@@ -106,6 +115,9 @@ pub struct SubgoalGraph {
     landmarks: Landmarks,
     /// On a small graph, instead of the landmarks: the distances between all subgoal pairs.
     table: Option<DistanceTable>,
+    /// With the table, where it fits: the any-angle layer (`corners` module), whose distances
+    /// the table then holds.
+    corners: Option<Corners>,
 }
 
 /// The heuristic bounds a graph is built with (the tests choose; [`SubgoalGraph::prepare`]
@@ -131,6 +143,206 @@ impl SubgoalGraph {
     /// Finds the subgoals of `index`'s mask and the edges between direct-h-reachable pairs.
     pub fn prepare(index: &SearchIndex) -> (Self, PrepareStats) {
         Self::build(index, Bounds::Auto)
+    }
+
+    /// [`SubgoalGraph::prepare`], then the any-angle layer over it where it fits (the `corners`
+    /// module; `map` is the one `index` was prepared for): what the workspace builds.
+    pub(crate) fn prepare_with_corners(
+        map: &ObstacleMap,
+        index: &SearchIndex,
+    ) -> (Self, PrepareStats) {
+        let t0 = Instant::now();
+        let (mut graph, mut stats) = Self::prepare(index);
+        graph.add_corners(map, index);
+        stats.prepare_ms = t0.elapsed().as_secs_f64() * 1e3;
+        stats.bytes = graph.bytes();
+        (graph, stats)
+    }
+
+    /// Adds the any-angle layer where the graph has its distance table and the layer fits the
+    /// memory budget and the work bounds (see the `corners` module).
+    pub(crate) fn add_corners(&mut self, map: &ObstacleMap, index: &SearchIndex) {
+        if self.corners.is_some() || !index.is_for(map) {
+            return;
+        }
+        let room = self.room(index);
+        let Some(mut table) = self.table.take() else {
+            return;
+        };
+        self.corners = Corners::build(map, index, self, &mut table, room);
+        self.table = Some(table);
+    }
+
+    /// Appends the way-points of `route` from cell `s` to cell `t` to `path` (which ends at the
+    /// start point) and their kinds (`reduce::kind`) to `kinds`: the centres of `s`, of the
+    /// moves' turning cells and ends, and the layer path's vertices, repeats dropped. Segments of
+    /// moves are tested by `test` when the clearance is positive (with none, mask moves are
+    /// exact); the layer's edges were tested when it was built, and `s`'s centre is joined to the
+    /// start by the caller. `false` when a test fails or the graph has no layer.
+    #[allow(clippy::too_many_arguments)]
+    pub(crate) fn corner_points(
+        &self,
+        index: &SearchIndex,
+        grid: &crate::grid::OccupancyGrid,
+        route: CornerRoute,
+        s: (usize, usize),
+        t: (usize, usize),
+        path: &mut Vec<nalgebra::Point2<f64>>,
+        kinds: &mut Vec<u8>,
+        mut test: impl FnMut(nalgebra::Point2<f64>, nalgebra::Point2<f64>) -> bool,
+    ) -> bool {
+        use crate::reduce::kind::{CENTRE, CORNER, OTHER};
+        let Some(corners) = self.corners.as_ref() else {
+            return false;
+        };
+        let n = self.subgoal_count() as u32;
+        let (s, t) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
+        let centre = |c: (i64, i64)| grid.cell_center(c.0 as usize, c.1 as usize);
+        let checked = index.clearance_m > 0.0;
+        // A point of kind `k` after the last one (dropped if it repeats it, `moved`: reached by
+        // a move, tested with clearance).
+        let mut push =
+            |path: &mut Vec<nalgebra::Point2<f64>>, kinds: &mut Vec<u8>, q, moved: bool, k| {
+                let last = *path.last().expect("the start is there");
+                if last != q {
+                    if moved && checked && !test(last, q) {
+                        return false;
+                    }
+                    path.push(q);
+                    kinds.push(k);
+                }
+                true
+            };
+        // The turning cell's and the end's centres of the octile moves from `a` to `b`.
+        let moves = |a: (i64, i64), b: (i64, i64), diagonal: bool| {
+            (centre(query::split(a, b, diagonal)), centre(b))
+        };
+        // Into the goal the goal's sweep proves straight first legal; diagonal first where it
+        // is legal too, as the graph search's refinement does.
+        let into_goal = |a: (i64, i64)| {
+            let (dx, dy) = ((t.0 - a.0).abs(), (t.1 - a.1).abs());
+            dx == 0 || dy == 0 || dx == dy || query::diagonal_first(index, a, t).is_some()
+        };
+        kinds.clear();
+        kinds.resize(path.len(), OTHER);
+        let s_centre = centre(s);
+        if path.last() != Some(&s_centre) {
+            path.push(s_centre);
+            kinds.push(OTHER);
+        }
+        let (mid, end) = match route {
+            CornerRoute::Direct => moves(s, t, true),
+            CornerRoute::Through(a, b) => {
+                let (pa, pb) = (self.coords(a), self.coords(b));
+                let (m, e) = moves(s, pa, true);
+                let layer = push(path, kinds, m, true, OTHER)
+                    && push(path, kinds, e, true, CENTRE)
+                    && corners.walk(a, b, |x, y, by_moves| {
+                        if !by_moves {
+                            let k = if y >= n { CORNER } else { CENTRE };
+                            return push(path, kinds, corners.point(y), false, k);
+                        }
+                        let Some(diagonal) = self.edge_is_diagonal_first(x, y) else {
+                            return false;
+                        };
+                        let (m, e) = moves(self.coords(x), self.coords(y), diagonal);
+                        push(path, kinds, m, true, OTHER) && push(path, kinds, e, true, CENTRE)
+                    });
+                if !layer {
+                    return false;
+                }
+                moves(pb, t, into_goal(pb))
+            }
+        };
+        push(path, kinds, mid, true, OTHER) && push(path, kinds, end, true, OTHER)
+    }
+
+    /// Appends to `out` the cells of `route` from cell `s` to cell `t` on a graph with the
+    /// distance table and no any-angle layer: the start's moves into `a`, then from each subgoal
+    /// `x` the edge to the neighbour `v` that minimises `octile(x, v) + d(v, b)` among those with
+    /// `d(v, b) < d(x, b)` (table entries: with the table exact up to rounding, a neighbour on a
+    /// shortest path; the strict decrease ends the walk in at most `n` steps), refined by its
+    /// moves, then the moves into `t`. `false` when no neighbour gets closer (rounding; the
+    /// caller then searches) or the graph has no table. Consecutive cells are joined by mask
+    /// moves, as the search's refinement gives them.
+    pub(crate) fn table_cells(
+        &self,
+        index: &SearchIndex,
+        route: CornerRoute,
+        s: (usize, usize),
+        t: (usize, usize),
+        out: &mut Vec<(usize, usize)>,
+    ) -> bool {
+        let Some(table) = self.table.as_ref() else {
+            return false;
+        };
+        let (s, t) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
+        let mut push = |c: (i64, i64)| {
+            let c = (c.0 as usize, c.1 as usize);
+            if out.last() != Some(&c) {
+                out.push(c);
+            }
+        };
+        push(s);
+        let mut moves = |a: (i64, i64), b: (i64, i64), diagonal: bool| {
+            push(query::split(a, b, diagonal));
+            push(b);
+        };
+        let (a, b) = match route {
+            CornerRoute::Direct => {
+                moves(s, t, true);
+                return true;
+            }
+            CornerRoute::Through(a, b) => (a, b),
+        };
+        let entry = |u: u32, v: u32| {
+            let (hi, lo) = if u >= v { (u, v) } else { (v, u) };
+            table.dist[DistanceTable::tri(hi as usize) + lo as usize]
+        };
+        moves(s, self.coords(a), true);
+        let mut x = a;
+        for _ in 0..self.subgoal_count() {
+            if x == b {
+                break;
+            }
+            let (px, dx) = (self.coords(x), entry(x, b));
+            let (from, to) = (
+                self.offsets[x as usize] as usize,
+                self.offsets[x as usize + 1] as usize,
+            );
+            let mut best = (f64::INFINITY, x);
+            for &v in &self.targets[from..to] {
+                let dv = entry(v, b);
+                if dv < dx {
+                    let c = octile(px, self.coords(v)) + f64::from(dv) * table.quantum;
+                    if c < best.0 {
+                        best = (c, v);
+                    }
+                }
+            }
+            let v = best.1;
+            let Some(diagonal) = self.edge_is_diagonal_first(x, v).filter(|_| v != x) else {
+                return false;
+            };
+            moves(px, self.coords(v), diagonal);
+            x = v;
+        }
+        if x != b {
+            return false;
+        }
+        let pb = self.coords(b);
+        // Into the goal the goal's sweep proves straight first legal; diagonal first where it
+        // is legal too, as the search's refinement does.
+        let (dx, dy) = ((t.0 - pb.0).abs(), (t.1 - pb.1).abs());
+        let diagonal =
+            dx == 0 || dy == 0 || dx == dy || query::diagonal_first(index, pb, t).is_some();
+        moves(pb, t, diagonal);
+        true
+    }
+
+    /// Whether the graph has the any-angle layer (the `corners` module).
+    pub fn has_corner_layer(&self) -> bool {
+        self.corners.is_some()
     }
 
     /// [`SubgoalGraph::prepare`] with the heuristic bounds `bounds`.
@@ -180,6 +392,7 @@ impl SubgoalGraph {
             stops: StopBits::new(index, |_, _| false),
             landmarks: Landmarks::default(),
             table: None,
+            corners: None,
         };
         graph.stops = StopBits::new(index, |x, y| graph.is_subgoal(x, y));
         let mut pairs: Vec<(u32, u32)> = Vec::new();
@@ -437,6 +650,7 @@ impl SubgoalGraph {
             + self.stops.bytes()
             + self.landmarks.bytes()
             + self.table.as_ref().map_or(0, DistanceTable::bytes)
+            + self.corners.as_ref().map_or(0, Corners::bytes)
     }
 
     /// Whether cell `(ix, iy)` is a subgoal.

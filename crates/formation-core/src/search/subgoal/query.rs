@@ -24,6 +24,17 @@ fn open_entry(key: u128) -> (f32, u32) {
     (f32::from_bits(!((key >> 32) as u32)), key as u32)
 }
 
+/// Where a graph with the distance table takes a query ([`SubgoalState::table_route`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum CornerRoute {
+    /// The octile moves from the start into the goal (diagonal first: the start's sweep found
+    /// them).
+    Direct,
+    /// The start's moves into subgoal `.0` (diagonal first), the layer's path to subgoal `.1`,
+    /// its moves into the goal.
+    Through(u32, u32),
+}
+
 /// Outcome of one graph search.
 pub(crate) enum SubgoalOutcome {
     /// The cells of the path, start first, in `out` (consecutive cells are joined by mask moves).
@@ -141,8 +152,79 @@ impl SubgoalState {
             out.push(s);
             return SubgoalOutcome::Found;
         }
-        let goal = graph.subgoal_count() as u32 + 1;
         let (s, t) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
+        self.connect(index, graph, s, t);
+        // Taken out for the search (no allocation), so its heuristic can read it.
+        let goals = std::mem::take(&mut self.goals);
+        let outcome = if graph.table.is_some() {
+            self.search::<true>(index, graph, s, t, &goals, max_expansions, expansions, out)
+        } else {
+            self.search::<false>(index, graph, s, t, &goals, max_expansions, expansions, out)
+        };
+        self.goals = goals;
+        outcome
+    }
+
+    /// The route from cell `s` to cell `t` (both in the mask, different) that the distance table
+    /// gives: the shortest of the octile moves into the goal (where the start's sweep reaches it)
+    /// and the routes start, subgoal `a`, the shortest path to subgoal `b`, goal, over the
+    /// start's and the goal's direct-h-reachable subgoals (a shortest path leaves the start and
+    /// enters the goal through them: the subgoal graphs' theorem). With the any-angle layer the
+    /// table holds the layer's distances, else the graph's. `None` when there is neither route or
+    /// no table. Ties go to the first found (the sweeps' order): deterministic. No search: the
+    /// table answers.
+    pub fn table_route(
+        &mut self,
+        index: &SearchIndex,
+        graph: &SubgoalGraph,
+        s: (usize, usize),
+        t: (usize, usize),
+    ) -> Option<CornerRoute> {
+        let table = graph.table.as_ref()?;
+        self.next_generation();
+        let (s, t) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
+        if s == t {
+            return None;
+        }
+        self.connect(index, graph, s, t);
+        let goal = graph.subgoal_count() as u32 + 1;
+        let (mut best, mut route) = (f64::INFINITY, None);
+        for &a in &self.start_edges {
+            if a == goal {
+                let c = octile(s, t);
+                if c < best {
+                    (best, route) = (c, Some(CornerRoute::Direct));
+                }
+                continue;
+            }
+            let from_start = octile(s, graph.coords(a));
+            let tri_a = DistanceTable::tri(a as usize);
+            for &(b, tri_b, to_goal) in &self.goals {
+                // The pair's entry is in the row of the larger id.
+                let at = if b <= a {
+                    tri_a + b as usize
+                } else {
+                    tri_b as usize + a as usize
+                };
+                let q = table.dist[at];
+                if q == UNREACHED {
+                    continue;
+                }
+                let c = from_start + f64::from(q) * table.quantum + to_goal;
+                if c < best {
+                    (best, route) = (c, Some(CornerRoute::Through(a, b)));
+                }
+            }
+        }
+        route
+    }
+
+    /// Joins cells `s` and `t` (both in the mask) to the graph: the subgoals that reach the goal
+    /// directly marked (with the landmark bounds through them, and listed in `goals` with a
+    /// table), the start's direct-h-reachable subgoals (and the goal's id `n + 1` if it is one)
+    /// in `start_edges`.
+    fn connect(&mut self, index: &SearchIndex, graph: &SubgoalGraph, s: (i64, i64), t: (i64, i64)) {
+        let goal = graph.subgoal_count() as u32 + 1;
         let gen = self.generation;
         let lm = &graph.landmarks;
         let count = lm.count;
@@ -187,15 +269,6 @@ impl SubgoalState {
                 .stops(index, Some((t, goal)))
                 .direct_h_reachable(s, &mut |v| edges.push(v));
         }
-        // Taken out for the search (no allocation), so its heuristic can read it.
-        let goals = std::mem::take(&mut self.goals);
-        let outcome = if graph.table.is_some() {
-            self.search::<true>(index, graph, s, t, &goals, max_expansions, expansions, out)
-        } else {
-            self.search::<false>(index, graph, s, t, &goals, max_expansions, expansions, out)
-        };
-        self.goals = goals;
-        outcome
     }
 
     /// The A* of [`SubgoalState::run`] once the goal's subgoals are marked and the start's
@@ -434,7 +507,7 @@ impl SubgoalState {
 /// The cell where an octile move sequence from `a` to `b` turns: after the diagonal moves
 /// (`diagonal`) or after the straight ones.
 #[inline]
-fn split(a: (i64, i64), b: (i64, i64), diagonal: bool) -> (i64, i64) {
+pub(super) fn split(a: (i64, i64), b: (i64, i64), diagonal: bool) -> (i64, i64) {
     let (dx, dy) = (b.0 - a.0, b.1 - a.1);
     let diag = dx.abs().min(dy.abs());
     let (sx, sy) = (dx.signum(), dy.signum());

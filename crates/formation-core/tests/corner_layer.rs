@@ -1,0 +1,170 @@
+//! The subgoal graph's any-angle layer (`search::subgoal::corners`), which the default search
+//! reads its paths from on maps with few corners: on rooms with a handful of rectangular
+//! obstacles (small enough for the layer to fit the memory budget, which each test checks), every
+//! path is collision-free by the independent oracles, never shorter than the exact any-angle
+//! optimum, never longer than the octile optimum, and close to the any-angle optimum.
+mod common;
+use common::any_angle::{visibility_length, visible};
+use common::{path_is_oracle_free, Rng};
+use formation_core::prelude::*;
+use nalgebra::Point2;
+
+/// A `w x h` room with `k` random rectangles of 1-7 cells a side (48-79 cells a side in the
+/// tests: large enough for the layer to fit the memory budget, whose fixed part dominates on a
+/// small map).
+fn rectangles(rng: &mut Rng, w: usize, h: usize, k: usize) -> OccupancyGrid {
+    let mut cells = vec![false; w * h];
+    for _ in 0..k {
+        let (rw, rh) = (1 + rng.below(7), 1 + rng.below(7));
+        let (x0, y0) = (rng.below(w - rw), rng.below(h - rh));
+        for y in y0..y0 + rh {
+            for x in x0..x0 + rw {
+                cells[y * w + x] = true;
+            }
+        }
+    }
+    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+}
+
+/// A random point in a random free cell (not only cell centres: the search joins the start and
+/// goal to their cells' centres by tested segments).
+fn free_point(rng: &mut Rng, grid: &OccupancyGrid) -> Point2<f64> {
+    loop {
+        let (x, y) = (rng.below(grid.width()), rng.below(grid.height()));
+        if !grid.is_occupied(x as i64, y as i64) {
+            return Point2::new(
+                x as f64 + rng.range(0.05, 0.95),
+                y as f64 + rng.range(0.05, 0.95),
+            );
+        }
+    }
+}
+
+/// The octile optimum between the cells of `s` and `g` plus the joins to their centres: what the
+/// exact 8-connected search returns before Algorithm 1.
+fn octile_length(map: &ObstacleMap, s: Point2<f64>, g: Point2<f64>) -> f64 {
+    let mut ws = SearchWorkspace::new(map.grid().width(), map.grid().height()).unwrap();
+    search(&mut ws, map, s, g, &SearchOptions::exact_8_connected())
+        .unwrap()
+        .length_m
+}
+
+/// Clearance 0: the layer's paths against the exact any-angle oracle. The layer's path between
+/// two subgoals is shortest over its corner points (each 1e-3 cells off its corner), and only the
+/// joins of the start and goal to it are pulled by Algorithm 1, so the stated factors are tight:
+/// median within 1.002 of the optimum and every path within 1.04 (measured 1.00000 and 1.02795
+/// here, the worst where a start joins the layer through a subgoal behind it); the jump search's
+/// octile paths pulled the same way are held to 1.02 in the median only (`any_angle_oracle.rs`).
+#[test]
+fn layer_paths_are_collision_free_and_near_the_any_angle_optimum() {
+    let mut rng = Rng(0x5eed_c0a1);
+    let mut ratios = Vec::new();
+    for _ in 0..40 {
+        let (w, h) = (48 + rng.below(32), 48 + rng.below(32));
+        let k = 3 + rng.below(6);
+        let grid = rectangles(&mut rng, w, h, k);
+        let map = ObstacleMap::new(&grid);
+        let mut ws = SearchWorkspace::new(w, h).unwrap();
+        for _ in 0..4 {
+            let (s, g) = (free_point(&mut rng, &grid), free_point(&mut rng, &grid));
+            let Some(optimum) = visibility_length(&grid, s, g) else {
+                assert!(search(&mut ws, &map, s, g, &SearchOptions::default()).is_err());
+                continue;
+            };
+            search(&mut ws, &map, s, g, &SearchOptions::default()).unwrap();
+            ws.reduce_path(&map, 0.0).unwrap();
+            let graph = ws
+                .subgoal_graph()
+                .expect("the default policy is the subgoal graph here");
+            assert!(
+                graph.has_corner_layer(),
+                "{w} x {h}: the layer should fit: {} subgoals, table {}, graph {} B, ws {} B",
+                graph.subgoal_count(),
+                graph.has_distance_table(),
+                graph.bytes(),
+                ws.bytes()
+            );
+            let path = ws.path();
+            assert_eq!((path[0], *path.last().unwrap()), (s, g));
+            for seg in path.windows(2) {
+                assert!(
+                    visible(&grid, seg[0], seg[1]),
+                    "{seg:?} crosses an obstacle"
+                );
+            }
+            assert!(path_is_oracle_free(&grid, path, 0.0));
+            let len = polyline_length(path);
+            assert!(len >= optimum - 1e-9, "{len} below the optimum {optimum}");
+            let octile = octile_length(&map, s, g);
+            assert!(
+                len <= octile + 1e-9,
+                "{len} longer than the octile optimum {octile}"
+            );
+            ratios.push(len / optimum);
+        }
+    }
+    ratios.sort_by(f64::total_cmp);
+    let (median, max) = (ratios[ratios.len() / 2], *ratios.last().unwrap());
+    eprintln!(
+        "layer: median {median:.5}, max {max:.5} over {} problems",
+        ratios.len()
+    );
+    assert!(ratios.len() >= 120, "{}", ratios.len());
+    assert!(median <= 1.002 && max <= 1.04, "median {median}, max {max}");
+}
+
+/// With clearance, on the same kind of rooms: every path keeps a disc of the clearance clear of
+/// every occupied square (the parry oracle), at a clearance with corner points (0.3 m: the
+/// layer's corners are 0.3 m + 1e-3 cells off the obstacle corners) and at one without (0.7 m:
+/// the subgoals' cells touch no corner, so the layer is the graph's edges, walked by moves that
+/// the query tests).
+#[test]
+fn layer_paths_keep_the_clearance() {
+    let mut rng = Rng(0xc1ea_2a9c);
+    let mut planned = 0;
+    for clearance_m in [0.3, 0.7] {
+        let opts = SearchOptions {
+            clearance_m,
+            ..SearchOptions::default()
+        };
+        for _ in 0..30 {
+            let (w, h) = (48 + rng.below(32), 48 + rng.below(32));
+            let k = 3 + rng.below(6);
+            let grid = rectangles(&mut rng, w, h, k);
+            let map = ObstacleMap::new(&grid);
+            let mut ws = SearchWorkspace::new(w, h).unwrap();
+            for _ in 0..4 {
+                let (s, g) = (free_point(&mut rng, &grid), free_point(&mut rng, &grid));
+                if !(map.point_is_free(s, clearance_m) && map.point_is_free(g, clearance_m)) {
+                    continue;
+                }
+                if search(&mut ws, &map, s, g, &opts).is_err() {
+                    // Complete: then the exact 8-connected search finds nothing either.
+                    let exact = SearchOptions {
+                        clearance_m,
+                        ..SearchOptions::exact_8_connected()
+                    };
+                    assert!(search(&mut ws, &map, s, g, &exact).is_err());
+                    continue;
+                }
+                ws.reduce_path(&map, clearance_m).unwrap();
+                let graph = ws.subgoal_graph().expect("the subgoal graph here");
+                assert!(
+                    graph.has_corner_layer(),
+                    "{w} x {h}: the layer should fit: {} subgoals, table {}, graph {} B, ws {} B",
+                    graph.subgoal_count(),
+                    graph.has_distance_table(),
+                    graph.bytes(),
+                    ws.bytes()
+                );
+                assert!(
+                    path_is_oracle_free(&grid, ws.path(), clearance_m),
+                    "clearance {clearance_m}: {:?}",
+                    ws.path()
+                );
+                planned += 1;
+            }
+        }
+    }
+    assert!(planned >= 150, "{planned}");
+}
