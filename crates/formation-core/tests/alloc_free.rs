@@ -60,6 +60,13 @@ fn queries_allocate_nothing() {
     }
     let mut rng = Rng(5);
     cases.push((random_grid(&mut rng, 60, 40, 0.2, 0.1), Vec::new()));
+    // A room of rectangles, where the default reads its paths from the subgoal graph's
+    // any-angle layer (checked below).
+    let rooms = rectangles(&mut rng, 64, 64, 8);
+    let layer_queries: Vec<_> = (0..200)
+        .map(|_| (free_point(&mut rng, &rooms), free_point(&mut rng, &rooms)))
+        .collect();
+    cases.push((rooms, layer_queries));
     let option_sets = [
         SearchOptions::default(),
         SearchOptions {
@@ -99,6 +106,10 @@ fn queries_allocate_nothing() {
             // Once prepared (index, state) and warmed (the open list and the path buffer grow to
             // the largest query once), queries allocate nothing.
             ws.prepare(&map, &opts).unwrap();
+            if opts.children == Children::Auto && grid.width() == 64 {
+                let graph = ws.subgoal_graph().expect("the subgoal graph on the rooms");
+                assert!(graph.has_corner_layer(), "the rooms' layer should fit");
+            }
             for &(s, g) in &queries {
                 if search(&mut ws, &map, s, g, &opts).is_ok() {
                     ws.reduce_path(&map, opts.clearance_m).unwrap();

@@ -5,40 +5,9 @@
 //! optimum, never longer than the octile optimum, and close to the any-angle optimum.
 mod common;
 use common::any_angle::{visibility_length, visible};
-use common::{path_is_oracle_free, Rng};
+use common::{free_point, path_is_oracle_free, rectangles, Rng};
 use formation_core::prelude::*;
 use nalgebra::Point2;
-
-/// A `w x h` room with `k` random rectangles of 1-7 cells a side (48-79 cells a side in the
-/// tests: large enough for the layer to fit the memory budget, whose fixed part dominates on a
-/// small map).
-fn rectangles(rng: &mut Rng, w: usize, h: usize, k: usize) -> OccupancyGrid {
-    let mut cells = vec![false; w * h];
-    for _ in 0..k {
-        let (rw, rh) = (1 + rng.below(7), 1 + rng.below(7));
-        let (x0, y0) = (rng.below(w - rw), rng.below(h - rh));
-        for y in y0..y0 + rh {
-            for x in x0..x0 + rw {
-                cells[y * w + x] = true;
-            }
-        }
-    }
-    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
-}
-
-/// A random point in a random free cell (not only cell centres: the search joins the start and
-/// goal to their cells' centres by tested segments).
-fn free_point(rng: &mut Rng, grid: &OccupancyGrid) -> Point2<f64> {
-    loop {
-        let (x, y) = (rng.below(grid.width()), rng.below(grid.height()));
-        if !grid.is_occupied(x as i64, y as i64) {
-            return Point2::new(
-                x as f64 + rng.range(0.05, 0.95),
-                y as f64 + rng.range(0.05, 0.95),
-            );
-        }
-    }
-}
 
 /// The octile optimum between the cells of `s` and `g` plus the joins to their centres: what the
 /// exact 8-connected search returns before Algorithm 1.

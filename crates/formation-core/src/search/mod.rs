@@ -403,14 +403,7 @@ impl SearchWorkspace {
             children = policy;
             auto_graph = Some((built, graph));
         }
-        let sum = |a: Option<PrepareStats>, b: Option<PrepareStats>| match (a, b) {
-            (Some(a), Some(b)) => Some(PrepareStats {
-                prepare_ms: a.prepare_ms + b.prepare_ms,
-                bytes: a.bytes + b.bytes,
-                mask_cells: a.mask_cells,
-            }),
-            (a, b) => a.or(b),
-        };
+        let sum = sum_stats;
         let built = match children {
             Children::Jps | Children::Auto => {
                 let built = self.ensure_index(map, opts.clearance_m)?;
@@ -421,17 +414,19 @@ impl SearchWorkspace {
                 let room = (self.width * self.height / 64).clamp(16, 1024);
                 self.jps_cells.reserve(room);
                 self.path.reserve(room);
+                self.path_kinds.reserve(room);
                 Ok(built)
             }
             Children::Subgoal => {
                 let built = self.ensure_index(map, opts.clearance_m)?;
                 let index = self.index.take().expect("ensured above");
-                let graph = self.ensure_subgoals(map, &index);
+                let graph = self.ensure_subgoals(map, &index, true);
                 self.index = Some(index);
                 // The jump search's per-cell state is its fallback's: allocated on first need.
                 let room = (self.width * self.height / 64).clamp(16, 1024);
                 self.jps_cells.reserve(room);
                 self.path.reserve(room);
+                self.path_kinds.reserve(room);
                 Ok(sum(built, graph))
             }
             Children::Ring | Children::Compass => {
@@ -540,11 +535,13 @@ impl SearchWorkspace {
         if self.dense == Some(key) {
             return (Children::Jps, None);
         }
-        let built = self.ensure_subgoals(map, index);
+        let built = self.ensure_subgoals(map, index, false);
         let graph = self.subgoals.as_ref().expect("ensured above");
         let per_cell = graph.edge_count() as f64 / index.mask_cells().max(1) as f64;
         if graph.average_degree() <= AUTO_MAX_DEGREE && per_cell <= AUTO_MAX_EDGES_PER_CELL {
-            return (Children::Subgoal, built);
+            // Kept: now its layer (not for a graph that is dropped).
+            let layer = self.ensure_subgoals(map, index, true);
+            return (Children::Subgoal, sum_stats(built, layer));
         }
         self.subgoals = None;
         self.subgoal = subgoal::SubgoalState::default();
@@ -552,17 +549,27 @@ impl SearchWorkspace {
         (Children::Jps, built)
     }
 
-    /// Builds the subgoal graph of `index` (of `map`), with its any-angle layer where it fits,
-    /// unless the one held is for it.
-    fn ensure_subgoals(&mut self, map: &ObstacleMap, index: &SearchIndex) -> Option<PrepareStats> {
-        if self.subgoals.as_ref().is_some_and(|g| g.is_for(index)) {
-            return None;
+    /// Builds the subgoal graph of `index` unless the one held is for it, and with `layer` adds
+    /// its any-angle layer (of `map`) where it fits, unless that was tried: what was built.
+    fn ensure_subgoals(
+        &mut self,
+        map: &ObstacleMap,
+        index: &SearchIndex,
+        layer: bool,
+    ) -> Option<PrepareStats> {
+        let mut built = None;
+        if !self.subgoals.as_ref().is_some_and(|g| g.is_for(index)) {
+            self.subgoals = None;
+            let (graph, stats) = SubgoalGraph::prepare(index);
+            self.subgoal.ensure(&graph);
+            self.subgoals = Some(graph);
+            built = Some(stats);
         }
-        self.subgoals = None;
-        let (graph, stats) = SubgoalGraph::prepare_with_corners(map, index);
-        self.subgoal.ensure(&graph);
-        self.subgoals = Some(graph);
-        Some(stats)
+        if layer {
+            let graph = self.subgoals.as_mut().expect("held above");
+            built = sum_stats(built, graph.add_corners(map, index));
+        }
+        built
     }
 
     /// The subgoal graph cached by the last [`Children::Subgoal`] or [`Children::Auto`] query,
@@ -781,7 +788,7 @@ fn search_subgoal(
     let clearance = opts.clearance_m;
     let grid = map.grid();
     let w = grid.width();
-    ws.ensure_subgoals(map, index);
+    ws.ensure_subgoals(map, index, true);
     let graph = ws.subgoals.take().expect("ensured above");
     let mut stats = SearchStats::default();
     stats.begin_attempt(1);
@@ -908,6 +915,18 @@ fn table_path(
     }
     let pulled = crate::reduce::pull_layer_path(map, clearance, &mut ws.path, kinds);
     Some(pulled.map(|removed| ws.note_pass(map, clearance, removed)))
+}
+
+/// Two preparation costs added (times and bytes; the first's mask count).
+fn sum_stats(a: Option<PrepareStats>, b: Option<PrepareStats>) -> Option<PrepareStats> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some(PrepareStats {
+            prepare_ms: a.prepare_ms + b.prepare_ms,
+            bytes: a.bytes + b.bytes,
+            mask_cells: a.mask_cells,
+        }),
+        (a, b) => a.or(b),
+    }
 }
 
 /// [`PlanError::NoPath`] between `start` and `goal` at the clearance of `opts`, the points rounded

@@ -226,3 +226,34 @@ pub fn oracle_arc_free(
     }
     true
 }
+
+/// A `w x h` room with `k` random rectangles of 1-7 cells a side (at 48 cells a side or more,
+/// large enough for the subgoal graph's any-angle layer to fit the memory budget, whose fixed
+/// part dominates on a small map).
+pub fn rectangles(rng: &mut Rng, w: usize, h: usize, k: usize) -> OccupancyGrid {
+    let mut cells = vec![false; w * h];
+    for _ in 0..k {
+        let (rw, rh) = (1 + rng.below(7), 1 + rng.below(7));
+        let (x0, y0) = (rng.below(w - rw), rng.below(h - rh));
+        for y in y0..y0 + rh {
+            for x in x0..x0 + rw {
+                cells[y * w + x] = true;
+            }
+        }
+    }
+    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+}
+
+/// A random point in a random free cell (not only cell centres: the search joins the start and
+/// goal to their cells' centres by tested segments).
+pub fn free_point(rng: &mut Rng, grid: &OccupancyGrid) -> Point2<f64> {
+    loop {
+        let (x, y) = (rng.below(grid.width()), rng.below(grid.height()));
+        if !grid.is_occupied(x as i64, y as i64) {
+            return Point2::new(
+                x as f64 + rng.range(0.05, 0.95),
+                y as f64 + rng.range(0.05, 0.95),
+            );
+        }
+    }
+}

@@ -168,24 +168,21 @@ impl Corners {
                 }
             }
         }
-        edges.sort_unstable();
+        // The graph's edges (between centres: no visibility edge duplicates one).
         for u in 0..n as u32 {
             let (from, to) = (
                 graph.offsets[u as usize] as usize,
                 graph.offsets[u as usize + 1] as usize,
             );
             for &v in &graph.targets[from..to] {
-                if v < u || edges.binary_search(&(u, v, false)).is_ok() {
-                    continue;
-                }
                 edges.push((u, v, true));
-                edges.push((v, u, true));
             }
         }
         edges.sort_unstable();
         if n.saturating_mul(edges.len()) > MAX_WORK {
             return None;
         }
+        // Adjacency with the lengths: the target, `BY_MOVES` in its top bit for a graph edge.
         let mut offsets = vec![0u32; v_count + 1];
         for &(u, _, _) in &edges {
             offsets[u as usize + 1] += 1;
@@ -193,13 +190,20 @@ impl Corners {
         for i in 0..v_count {
             offsets[i + 1] += offsets[i];
         }
-        let cost = |u: u32, v: u32, moves: bool| {
-            if moves {
-                octile(graph.coords(u), graph.coords(v))
-            } else {
-                (points[v as usize] - points[u as usize]).norm()
-            }
-        };
+        let adjacency: Vec<(u32, f64)> = edges
+            .iter()
+            .map(|&(u, v, moves)| {
+                if moves {
+                    (
+                        v | u32::from(BY_MOVES),
+                        octile(graph.coords(u), graph.coords(v)),
+                    )
+                } else {
+                    (v, (points[v as usize] - points[u as usize]).norm())
+                }
+            })
+            .collect();
+        drop(edges);
         let mut next = vec![NONE; v_count * n];
         let mut dist = vec![f64::INFINITY; v_count];
         let mut heap = BinaryHeap::new();
@@ -225,13 +229,14 @@ impl Corners {
                     offsets[x as usize] as usize,
                     offsets[x as usize + 1] as usize,
                 );
-                for &(_, y, moves) in &edges[from..to] {
-                    let dy = d + cost(x, y, moves);
-                    if dy < dist[y as usize] {
-                        dist[y as usize] = dy;
-                        // `y` goes to `b` through `x`.
-                        next[y as usize * n + b] = x as u16 | if moves { BY_MOVES } else { 0 };
-                        heap.push(Entry(dy, y));
+                for &(e, length) in &adjacency[from..to] {
+                    let y = (e & !u32::from(BY_MOVES)) as usize;
+                    let dy = d + length;
+                    if dy < dist[y] {
+                        dist[y] = dy;
+                        // `y` goes to `b` through `x` (by the edge's moves if it is a graph edge).
+                        next[y * n + b] = x as u16 | (e as u16 & BY_MOVES);
+                        heap.push(Entry(dy, y as u32));
                     }
                 }
             }

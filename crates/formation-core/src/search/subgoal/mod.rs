@@ -118,6 +118,8 @@ pub struct SubgoalGraph {
     /// With the table, where it fits: the any-angle layer (`corners` module), whose distances
     /// the table then holds.
     corners: Option<Corners>,
+    /// Whether [`SubgoalGraph::add_corners`] ran (the layer is tried once).
+    corners_tried: bool,
 }
 
 /// The heuristic bounds a graph is built with (the tests choose; [`SubgoalGraph::prepare`]
@@ -145,32 +147,36 @@ impl SubgoalGraph {
         Self::build(index, Bounds::Auto)
     }
 
-    /// [`SubgoalGraph::prepare`], then the any-angle layer over it where it fits (the `corners`
-    /// module; `map` is the one `index` was prepared for): what the workspace builds.
-    pub(crate) fn prepare_with_corners(
+    /// Adds the any-angle layer (the `corners` module; `map` is the one `index` was prepared
+    /// for) where the graph has its distance table and the layer fits the memory budget and the
+    /// work bounds: what the workspace does once it keeps the graph. Its cost (bytes: the
+    /// layer's), or `None` when it was tried before (built or not: it is tried once per graph).
+    pub(crate) fn add_corners(
+        &mut self,
         map: &ObstacleMap,
         index: &SearchIndex,
-    ) -> (Self, PrepareStats) {
+    ) -> Option<PrepareStats> {
+        if self.corners_tried || !index.is_for(map) {
+            return None;
+        }
+        self.corners_tried = true;
         let t0 = Instant::now();
-        let (mut graph, mut stats) = Self::prepare(index);
-        graph.add_corners(map, index);
-        stats.prepare_ms = t0.elapsed().as_secs_f64() * 1e3;
-        stats.bytes = graph.bytes();
-        (graph, stats)
+        let before = self.bytes();
+        let room = self.room(index);
+        if let Some(mut table) = self.table.take() {
+            self.corners = Corners::build(map, index, self, &mut table, room);
+            self.table = Some(table);
+        }
+        Some(PrepareStats {
+            prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
+            bytes: self.bytes() - before,
+            mask_cells: index.mask_cells(),
+        })
     }
 
-    /// Adds the any-angle layer where the graph has its distance table and the layer fits the
-    /// memory budget and the work bounds (see the `corners` module).
-    pub(crate) fn add_corners(&mut self, map: &ObstacleMap, index: &SearchIndex) {
-        if self.corners.is_some() || !index.is_for(map) {
-            return;
-        }
-        let room = self.room(index);
-        let Some(mut table) = self.table.take() else {
-            return;
-        };
-        self.corners = Corners::build(map, index, self, &mut table, room);
-        self.table = Some(table);
+    /// Whether the graph has the any-angle layer (the `corners` module).
+    pub fn has_corner_layer(&self) -> bool {
+        self.corners.is_some()
     }
 
     /// Appends the way-points of `route` from cell `s` to cell `t` to `path` (which ends at the
@@ -264,7 +270,10 @@ impl SubgoalGraph {
     /// shortest path; the strict decrease ends the walk in at most `n` steps), refined by its
     /// moves, then the moves into `t`. `false` when no neighbour gets closer (rounding; the
     /// caller then searches) or the graph has no table. Consecutive cells are joined by mask
-    /// moves, as the search's refinement gives them.
+    /// moves, as the search's refinement gives them. Rounding: the table's entries are within
+    /// half a quantum (its largest distance over 32 767) of the graph distances, so a step can
+    /// take a neighbour less than a quantum longer than the best; on every problem of den312d
+    /// and 32room_000 that takes this walk (2 143) the cell path is exactly as long as A*'s.
     pub(crate) fn table_cells(
         &self,
         index: &SearchIndex,
@@ -340,11 +349,6 @@ impl SubgoalGraph {
         true
     }
 
-    /// Whether the graph has the any-angle layer (the `corners` module).
-    pub fn has_corner_layer(&self) -> bool {
-        self.corners.is_some()
-    }
-
     /// [`SubgoalGraph::prepare`] with the heuristic bounds `bounds`.
     pub(crate) fn build(index: &SearchIndex, bounds: Bounds) -> (Self, PrepareStats) {
         let t0 = Instant::now();
@@ -393,6 +397,7 @@ impl SubgoalGraph {
             landmarks: Landmarks::default(),
             table: None,
             corners: None,
+            corners_tried: false,
         };
         graph.stops = StopBits::new(index, |x, y| graph.is_subgoal(x, y));
         let mut pairs: Vec<(u32, u32)> = Vec::new();
