@@ -9,7 +9,8 @@
 //!
 //! Problems: per map, the 50 problems of the 5 longest buckets of its scenario. Maps: street
 //! (`Berlin_0_256`, `Berlin_0_512`), room (`32room_000`, `8room_000`), random (`random512-10-0`,
-//! `random512-40-0`), maze (`maze512-1-0`, `maze512-32-0`), game (`dao/brc202d`, `dao/den312d`).
+//! `random512-40-0`), maze (`maze512-1-0`, `maze512-32-0`), game (`dao/brc202d`, `dao/den312d`,
+//! `dao/arena`: 49 x 49, the smallest, where A* itself takes tens of microseconds).
 //! Held out (other seeds and sizes of the synthetic classes, used to tune nothing):
 //! `random512-40-1`, `16room_000`, `maze512-16-0`.
 //! The shared set is read from `../shared/data/movingai`; `8room_000`, `random512-40-0`,
@@ -79,7 +80,7 @@ enum Source {
     Extra,
 }
 
-const MAPS: [(Source, &str, &str); 13] = [
+const MAPS: [(Source, &str, &str); 14] = [
     (Source::Shared, "street", "Berlin_0_256"),
     (Source::Shared, "street", "Berlin_0_512"),
     (Source::Shared, "room", "32room_000"),
@@ -90,6 +91,7 @@ const MAPS: [(Source, &str, &str); 13] = [
     (Source::Extra, "maze", "maze512-32-0"),
     (Source::Shared, "dao", "brc202d"),
     (Source::Shared, "dao", "den312d"),
+    (Source::Shared, "dao", "arena"),
     // Held out: other seeds and sizes of the synthetic classes, not used to tune anything.
     (Source::Extra, "random", "random512-40-1"),
     (Source::Extra, "room", "16room_000"),
