@@ -21,31 +21,45 @@
 //!   most of the preparation).
 //! - *Prepared*: Dijkstra from every subgoal gives the distances between all subgoal pairs (they
 //!   replace the graph's distance table, still a consistent heuristic for its A*: every graph
-//!   edge is an edge here) and, per vertex and target subgoal, the next vertex on a shortest
-//!   path (`u16`, its top bit marking a move-walked edge).
+//!   edge is an edge here) and, per vertex and target subgoal, the edge a shortest path takes
+//!   (one byte: its place in the vertex's list, so at most 254 edges per vertex).
 //!
-//! Built only where it fits: at most [`MAX_VERTICES`] vertices, at most [`MAX_WORK`] edge
-//! relaxations for all the Dijkstra runs, and the next-vertex table within the memory budget.
+//! Built only where it fits: at most [`MAX_VERTICES`] vertices, [`MAX_PAIRS`] pairs to test and
+//! [`MAX_DEGREE`] edges per vertex, at most [`MAX_WORK`] for all the Dijkstra runs, and the
+//! next-edge table and the edges within the memory budget (so the preparation stays well under
+//! 2 s on a 512 x 512 map).
 
 use super::table::DistanceTable;
 use super::{octile, SubgoalGraph};
 use crate::obstacles::ObstacleMap;
 use crate::search::index::SearchIndex;
 use nalgebra::{Point2, Vector2};
-use std::cmp::Ordering;
+use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
-/// Most vertices of a corner layer: the visibility pass tests up to `V^2 / 2` segments.
-pub(super) const MAX_VERTICES: usize = 2048;
+/// Most vertices of a corner layer (their ids, and the move flag, fit a `u16`).
+pub(super) const MAX_VERTICES: usize = 4096;
 
-/// Most edge relaxations over all the Dijkstra runs (subgoals times directed edges).
-const MAX_WORK: usize = 150_000_000;
+/// Most vertex pairs the visibility pass may test (`n m + m^2 / 2` for `n` subgoals and `m`
+/// corner points): it is most of the preparation (a segment test costs about 800 instructions
+/// here; maze512-16-0 has 590 000 pairs and prepares in 0.1-0.3 s).
+const MAX_PAIRS: usize = 1_500_000;
 
-/// The top bit of a next-vertex entry: the edge is a subgoal-graph edge walked by its moves.
+/// Most work for all the Dijkstra runs: subgoals times (directed edges + vertices times the
+/// queue's depth).
+const MAX_WORK: usize = 200_000_000;
+
+/// The top bit of an edge's target: a subgoal-graph edge walked by its moves.
 const BY_MOVES: u16 = 1 << 15;
 
-/// No next vertex: the target is not reachable.
-const NONE: u16 = u16::MAX;
+/// A next-vertex entry for "not reachable".
+const NONE: u8 = u8::MAX;
+
+/// A next-vertex entry for "this is the target".
+const HERE: u8 = u8::MAX - 1;
+
+/// Most edges at a vertex: a next-vertex entry is the edge's place in its vertex's list.
+const MAX_DEGREE: usize = HERE as usize;
 
 /// The prepared layer (see the module docs).
 #[derive(Debug, Clone)]
@@ -54,36 +68,34 @@ pub(super) struct Corners {
     points: Vec<Point2<f64>>,
     /// Subgoals (the first `subgoals` vertices).
     subgoals: usize,
-    /// `next[x * subgoals + b]`: the vertex after `x` on a shortest path from `x` to subgoal
-    /// `b` (with [`BY_MOVES`]), [`NONE`] when there is none, `x`'s own id when `x == b`.
-    next: Vec<u16>,
+    /// `next[x * subgoals + b]`: the edge of `x` (its place in `x`'s list) that a shortest path
+    /// from `x` to subgoal `b` takes, [`NONE`] when there is none, [`HERE`] when `x == b`.
+    next: Vec<u8>,
+    /// Edges of vertex `x`: `targets[offsets[x]..offsets[x + 1]]`, each the target vertex with
+    /// [`BY_MOVES`] for a subgoal-graph edge.
+    offsets: Vec<u32>,
+    targets: Vec<u16>,
 }
 
-/// A Dijkstra queue entry: distance, vertex; smallest distance first, then smallest vertex.
-#[derive(Clone, Copy, PartialEq)]
-struct Entry(f64, u32);
-
-impl Eq for Entry {}
-impl PartialOrd for Entry {
-    fn partial_cmp(&self, other: &Self) -> Option<Ordering> {
-        Some(self.cmp(other))
-    }
-}
-impl Ord for Entry {
-    fn cmp(&self, other: &Self) -> Ordering {
-        other.0.total_cmp(&self.0).then(other.1.cmp(&self.1))
-    }
+/// A Dijkstra queue entry, popped smallest first: the distance's bits (a non-negative `f64`'s
+/// bits order as its value) above the vertex, so ties go to the smaller vertex.
+fn entry(d: f64, v: u32) -> Reverse<u128> {
+    Reverse(u128::from(d.to_bits()) << 32 | u128::from(v))
 }
 
 impl Corners {
-    /// The bytes of a layer of `vertices` vertices over `subgoals` subgoals.
-    pub fn bytes_for(vertices: usize, subgoals: usize) -> usize {
-        vertices * 16 + vertices * subgoals * 2
+    /// The bytes of a layer of `vertices` vertices over `subgoals` subgoals with `edges`
+    /// directed edges.
+    pub fn bytes_for(vertices: usize, subgoals: usize, edges: usize) -> usize {
+        vertices * 16 + vertices * subgoals + (vertices + 1) * 4 + edges * 2
     }
 
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.points.capacity() * 16 + self.next.capacity() * 2
+        self.points.capacity() * 16
+            + self.next.capacity()
+            + self.offsets.capacity() * 4
+            + self.targets.capacity() * 2
     }
 
     /// Builds the layer of `graph` (prepared on `index` of `map`) and writes its distances into
@@ -140,7 +152,11 @@ impl Corners {
             }
         }
         let v_count = points.len();
-        if v_count > MAX_VERTICES || Self::bytes_for(v_count, n) as f64 > room {
+        let m = v_count - n;
+        if v_count > MAX_VERTICES
+            || n * m + m * m / 2 > MAX_PAIRS
+            || Self::bytes_for(v_count, n, 0) as f64 > room
+        {
             return None;
         }
         // The edges, both directions, with a flag for the move-walked ones.
@@ -179,10 +195,12 @@ impl Corners {
             }
         }
         edges.sort_unstable();
-        if n.saturating_mul(edges.len()) > MAX_WORK {
+        let depth = (usize::BITS - v_count.leading_zeros()) as usize;
+        if n.saturating_mul(edges.len() + v_count * depth) > MAX_WORK
+            || Self::bytes_for(v_count, n, edges.len()) as f64 > room
+        {
             return None;
         }
-        // Adjacency with the lengths: the target, `BY_MOVES` in its top bit for a graph edge.
         let mut offsets = vec![0u32; v_count + 1];
         for &(u, _, _) in &edges {
             offsets[u as usize + 1] += 1;
@@ -190,17 +208,34 @@ impl Corners {
         for i in 0..v_count {
             offsets[i + 1] += offsets[i];
         }
-        let adjacency: Vec<(u32, f64)> = edges
+        if (0..v_count).any(|x| (offsets[x + 1] - offsets[x]) as usize > MAX_DEGREE) {
+            return None;
+        }
+        let targets: Vec<u16> = edges
+            .iter()
+            .map(|&(_, v, moves)| v as u16 | if moves { BY_MOVES } else { 0 })
+            .collect();
+        let lengths: Vec<f64> = edges
             .iter()
             .map(|&(u, v, moves)| {
                 if moves {
-                    (
-                        v | u32::from(BY_MOVES),
-                        octile(graph.coords(u), graph.coords(v)),
-                    )
+                    octile(graph.coords(u), graph.coords(v))
                 } else {
-                    (v, (points[v as usize] - points[u as usize]).norm())
+                    (points[v as usize] - points[u as usize]).norm()
                 }
+            })
+            .collect();
+        // Per edge `x y`, the place of `y x` in `y`'s list: what `y`'s entry towards a target
+        // reached through `x` holds.
+        let back: Vec<u8> = edges
+            .iter()
+            .map(|&(u, v, moves)| {
+                let from = offsets[v as usize] as usize;
+                let list = &edges[from..offsets[v as usize + 1] as usize];
+                let at = list
+                    .binary_search(&(v, u, moves))
+                    .expect("edges come in both directions");
+                at as u8
             })
             .collect();
         drop(edges);
@@ -218,10 +253,11 @@ impl Corners {
         for b in 0..n {
             dist.fill(f64::INFINITY);
             dist[b] = 0.0;
-            next[b * n + b] = b as u16;
+            next[b * n + b] = HERE;
             heap.clear();
-            heap.push(Entry(0.0, b as u32));
-            while let Some(Entry(d, x)) = heap.pop() {
+            heap.push(entry(0.0, b as u32));
+            while let Some(Reverse(key)) = heap.pop() {
+                let (d, x) = (f64::from_bits((key >> 32) as u64), key as u32);
                 if d > dist[x as usize] {
                     continue;
                 }
@@ -229,14 +265,14 @@ impl Corners {
                     offsets[x as usize] as usize,
                     offsets[x as usize + 1] as usize,
                 );
-                for &(e, length) in &adjacency[from..to] {
-                    let y = (e & !u32::from(BY_MOVES)) as usize;
-                    let dy = d + length;
+                for e in from..to {
+                    let y = usize::from(targets[e] & !BY_MOVES);
+                    let dy = d + lengths[e];
                     if dy < dist[y] {
                         dist[y] = dy;
-                        // `y` goes to `b` through `x` (by the edge's moves if it is a graph edge).
-                        next[y * n + b] = x as u16 | (e as u16 & BY_MOVES);
-                        heap.push(Entry(dy, y as u32));
+                        // `y` goes to `b` through `x`: by its edge back to `x`.
+                        next[y * n + b] = back[e];
+                        heap.push(entry(dy, y as u32));
                     }
                 }
             }
@@ -247,6 +283,8 @@ impl Corners {
             points,
             subgoals: n,
             next,
+            offsets,
+            targets,
         })
     }
 
@@ -268,16 +306,23 @@ impl Corners {
         let mut x = a as usize;
         // A shortest-path tree has no cycle: at most one step per vertex.
         for _ in 0..self.points.len() {
-            if x == b {
+            let e = self.next[x * n + b];
+            if e == HERE {
                 return true;
             }
-            let e = self.next[x * n + b];
-            let y = usize::from(e & !BY_MOVES);
-            if !visit(x as u32, y as u32, e & BY_MOVES != 0) {
+            let Some(&target) = self
+                .targets
+                .get(self.offsets[x] as usize + usize::from(e))
+                .filter(|_| e != NONE)
+            else {
+                return false;
+            };
+            let y = usize::from(target & !BY_MOVES);
+            if !visit(x as u32, y as u32, target & BY_MOVES != 0) {
                 return false;
             }
             x = y;
         }
-        x == b
+        false
     }
 }
