@@ -158,3 +158,94 @@ fn reduce_path_equals_a_fresh_algorithm_1() {
     }
     assert!(compared > 100, "{compared}");
 }
+
+/// The any-angle layer against the graph it is built on (rooms of random rectangles, with and
+/// without clearance): every subgoal pair the graph joins is joined by the layer, the walk's
+/// length is its table entry (to the table's rounding), at most the graph's octile distance, and
+/// shorter on some pairs (the layer cuts corners); every walked edge is free (a segment at the
+/// clearance, or legal moves on the mask) and every corner point keeps the clearance.
+#[test]
+fn layer_walks_match_their_table_and_the_graph() {
+    let mut next = crate::test_rng::xorshift(0x0ddb_a11c_0ffe);
+    let (mut pairs, mut shorter) = (0usize, 0usize);
+    for (trial, clearance_m) in [0.0, 0.0, 0.3, 0.0, 0.3, 0.7].into_iter().enumerate() {
+        let (w, h) = (50 + trial * 4, 56);
+        let mut cells = vec![false; w * h];
+        for _ in 0..6 + trial {
+            let (rw, rh) = (1 + next() as usize % 7, 1 + next() as usize % 7);
+            let (x0, y0) = (next() as usize % (w - rw), next() as usize % (h - rh));
+            for y in y0..y0 + rh {
+                cells[y * w + x0..y * w + x0 + rw].fill(true);
+            }
+        }
+        let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let (index, _) = SearchIndex::prepare(&map, clearance_m).unwrap();
+        let (mut graph, _) = SubgoalGraph::build(&index, Bounds::Table);
+        let graph_table = graph.table.clone().expect("forced");
+        assert!(graph.add_corners(&map, &index).is_some());
+        assert!(graph.add_corners(&map, &index).is_none(), "tried once");
+        assert!(
+            graph.has_corner_layer(),
+            "trial {trial}: the layer should fit"
+        );
+        let corners = graph.corners.as_ref().unwrap();
+        let table = graph.table.as_ref().unwrap();
+        let n = graph.subgoal_count() as u32;
+        let entry = |t: &DistanceTable, a: u32, b: u32| {
+            let (hi, lo) = (a.max(b) as usize, a.min(b) as usize);
+            t.dist[DistanceTable::tri(hi) + lo]
+        };
+        for a in 0..n {
+            for b in 0..n {
+                let on_graph = entry(&graph_table, a, b);
+                let on_layer = entry(table, a, b);
+                let mut length = 0.0;
+                let walked =
+                    corners.walk(a, b, |x, y, by_moves| {
+                        let (px, py) = (corners.point(x), corners.point(y));
+                        if by_moves {
+                            let (cx, cy) = (graph.coords(x), graph.coords(y));
+                            let diagonal =
+                                graph.edge_is_diagonal_first(x, y).expect("a graph edge");
+                            let mid = query::split(cx, cy, diagonal);
+                            for (from, to) in [(cx, mid), (mid, cy)] {
+                                let (dx, dy) = (to.0 - from.0, to.1 - from.1);
+                                let steps = dx.abs().max(dy.abs());
+                                assert!(
+                                    walk(&index, from, (dx.signum(), dy.signum()), steps).is_some()
+                                );
+                            }
+                            length += octile(cx, cy);
+                        } else {
+                            assert!(map.segment_is_free(px, py, clearance_m), "{px} {py}");
+                            assert!(
+                                x >= n || y >= n,
+                                "two centres are joined by graph edges only"
+                            );
+                            length += (py - px).norm();
+                        }
+                        assert!(map.point_is_free(py, clearance_m));
+                        true
+                    });
+                if on_graph == super::landmarks::UNREACHED {
+                    continue;
+                }
+                assert!(walked, "trial {trial}: {a} -> {b} joined on the graph only");
+                let q = table.quantum;
+                assert!(
+                    (length - f64::from(on_layer) * q).abs() <= table.margin,
+                    "{a} {b}"
+                );
+                assert!(length <= f64::from(on_graph) * q + table.margin, "{a} {b}");
+                pairs += 1;
+                shorter += usize::from(length < f64::from(on_graph) * q - 0.1);
+            }
+        }
+    }
+    // 9961 pairs, 1832 of them more than 0.1 cells shorter, when written.
+    assert!(
+        pairs > 5_000 && shorter > pairs / 10,
+        "{pairs} pairs, {shorter} shorter"
+    );
+}
