@@ -152,12 +152,18 @@ pub(crate) mod kind {
 /// known to be blocked: both are vertices of one layer path and not both centres. The layer's
 /// edges join every pair of its vertices but two centres whose segment is free (subject to the
 /// tautness rule, which keeps every shortest distance), so a free chord between two vertices of
-/// a shortest layer path would be a shorter path. Should that reasoning fail anywhere (ties,
-/// rounding), the only effect is a way-point kept that could have gone: a kept way-point keeps an
-/// input segment, so the result stays collision-free either way.
+/// a shortest layer path would be a shorter path, unless the way-point `q` it skips lies on its
+/// line (three collinear vertices, a tie the layer's Dijkstra may break through the middle one):
+/// then nothing is known and the chord is tested (`a`, `b` here are the chord's ends). Should that
+/// reasoning fail anywhere else (rounding), the only effect is a way-point kept that could have
+/// gone: a kept way-point keeps an input segment, so the result stays collision-free either way.
 #[inline]
-fn layer_chord_blocked(a: u8, b: u8) -> bool {
-    a != kind::OTHER && b != kind::OTHER && !(a == kind::CENTRE && b == kind::CENTRE)
+fn layer_chord_blocked(kinds: (u8, u8), a: Point2<f64>, q: Point2<f64>, b: Point2<f64>) -> bool {
+    let (ka, kb) = kinds;
+    ka != kind::OTHER
+        && kb != kind::OTHER
+        && !(ka == kind::CENTRE && kb == kind::CENTRE)
+        && (q - a).perp(&(b - a)).abs() > 1e-9 * (b - a).norm_squared()
 }
 
 /// What `search` does with a path read from the any-angle layer: as its pull of a cell path
@@ -226,9 +232,9 @@ fn sweep(
                 .as_mut()
                 .is_some_and(|k| k.unmarked(i) && k.unmarked(i + 1));
         let known_blocked = known_blocked
-            || kinds
-                .as_ref()
-                .is_some_and(|k| layer_chord_blocked(k[anchor_at], k[i + 1]));
+            || kinds.as_ref().is_some_and(|k| {
+                layer_chord_blocked((k[anchor_at], k[i + 1]), anchor, path[i], path[i + 1])
+            });
         let blocked = known_blocked
             || !chord_is_free(map, clearance_m, anchor, path[i], path[i + 1], ends_first);
         if blocked {

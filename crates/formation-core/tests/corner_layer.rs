@@ -41,6 +41,8 @@ fn layer_paths_are_collision_free_and_near_the_any_angle_optimum() {
                 continue;
             };
             search(&mut ws, &map, s, g, &SearchOptions::default()).unwrap();
+            // The search's own path, then after a repeat Algorithm 1 pass.
+            assert!(path_is_oracle_free(&grid, ws.path(), 0.0));
             ws.reduce_path(&map, 0.0).unwrap();
             let graph = ws
                 .subgoal_graph()
@@ -116,6 +118,7 @@ fn layer_paths_keep_the_clearance() {
                     assert!(search(&mut ws, &map, s, g, &exact).is_err());
                     continue;
                 }
+                assert!(path_is_oracle_free(&grid, ws.path(), clearance_m));
                 ws.reduce_path(&map, clearance_m).unwrap();
                 let graph = ws.subgoal_graph().expect("the subgoal graph here");
                 assert!(

@@ -51,6 +51,10 @@ fn default_search_state_fits_16_bytes_per_cell() {
         "street/Berlin_0_512.map.scen",
         "random/random512-10-0.map.scen",
         "maze/maze512-1-0.map.scen",
+        // Small maps, where the fixed part weighs most: den312d reads its paths from the
+        // distance table, arena from the any-angle layer (checked below).
+        "dao/den312d.map.scen",
+        "dao/arena.map.scen",
     ] {
         let scen = shared_data().join("movingai/scen").join(rel);
         let problems = load_scenario(&scen).unwrap();
@@ -82,6 +86,13 @@ fn default_search_state_fits_16_bytes_per_cell() {
                     "{rel} {children:?}"
                 );
                 ws.reduce_path(&map, 0.0).unwrap();
+            }
+            if rel.contains("arena") && children != Children::Jps {
+                let graph = ws.subgoal_graph().expect("the subgoal graph on arena");
+                assert!(
+                    graph.has_corner_layer(),
+                    "{children:?}: arena's layer should fit"
+                );
             }
             let held = live() - before;
             let per_cell = held as f64 / cells;

@@ -26,8 +26,8 @@
 //!
 //! Built only where it fits: at most [`MAX_VERTICES`] vertices, [`MAX_PAIRS`] pairs to test and
 //! [`MAX_DEGREE`] edges per vertex, at most [`MAX_WORK`] for all the Dijkstra runs, and the
-//! next-edge table and the edges within the memory budget (so the preparation stays well under
-//! 2 s on a 512 x 512 map).
+//! next-edge table and the edges within the memory budget (so the preparation stays under 2 s on
+//! a 512 x 512 map).
 
 use super::table::DistanceTable;
 use super::{octile, SubgoalGraph};
@@ -41,9 +41,11 @@ use std::collections::BinaryHeap;
 pub(super) const MAX_VERTICES: usize = 4096;
 
 /// Most vertex pairs the visibility pass may test (`n m + m^2 / 2` for `n` subgoals and `m`
-/// corner points): it is most of the preparation (a segment test costs about 800 instructions
-/// here; maze512-16-0 has 590 000 pairs and prepares in 0.1-0.3 s).
-const MAX_PAIRS: usize = 1_500_000;
+/// corner points): it is most of the preparation. A test costs about 800 instructions on a maze
+/// (maze512-16-0: 590 000 pairs, the layer built in 0.1-0.3 s) and up to about 1 us where long
+/// sight lines are free (scattered blocks on an open 512 x 512 map, a graph `Children::Auto`
+/// finds dense and drops, but `Children::Subgoal` keeps): at this bound about 1 s there.
+const MAX_PAIRS: usize = 1_000_000;
 
 /// Most work for all the Dijkstra runs: subgoals times (directed edges + vertices times the
 /// queue's depth).
@@ -140,6 +142,7 @@ impl Corners {
         }
         corners.sort_unstable();
         corners.dedup();
+        points.reserve_exact(corners.len());
         // As `tighten_to_corners` places its candidates.
         let offset = (clearance + 1e-3 * res) * std::f64::consts::FRAC_1_SQRT_2;
         let mut away: Vec<(f64, f64)> = vec![(0.0, 0.0); n];
@@ -151,6 +154,8 @@ impl Corners {
                 away.push((f64::from(sx), f64::from(sy)));
             }
         }
+        // Held as long as the layer: no slack beyond what was counted.
+        points.shrink_to_fit();
         let v_count = points.len();
         let m = v_count - n;
         if v_count > MAX_VERTICES
@@ -159,8 +164,9 @@ impl Corners {
         {
             return None;
         }
-        // The edges, both directions, with a flag for the move-walked ones.
-        let mut edges: Vec<(u32, u32, bool)> = Vec::new();
+        // The edges, both directions, with a flag for the move-walked ones (ids below
+        // `MAX_VERTICES`: 6 bytes an edge while building).
+        let mut edges: Vec<(u16, u16, bool)> = Vec::new();
         // Not taut at corner point `i` towards `q`: the line through them would have the two
         // sides of its corner on either side (`q` in the quadrant of its occupied cell or the
         // one diagonally away), so no shortest path bends there along it.
@@ -179,8 +185,8 @@ impl Corners {
                     continue;
                 }
                 if map.segment_is_free(points[i], points[j], clearance) {
-                    edges.push((i as u32, j as u32, false));
-                    edges.push((j as u32, i as u32, false));
+                    edges.push((i as u16, j as u16, false));
+                    edges.push((j as u16, i as u16, false));
                 }
             }
         }
@@ -191,7 +197,7 @@ impl Corners {
                 graph.offsets[u as usize + 1] as usize,
             );
             for &v in &graph.targets[from..to] {
-                edges.push((u, v, true));
+                edges.push((u as u16, v as u16, true));
             }
         }
         edges.sort_unstable();
@@ -213,31 +219,28 @@ impl Corners {
         }
         let targets: Vec<u16> = edges
             .iter()
-            .map(|&(_, v, moves)| v as u16 | if moves { BY_MOVES } else { 0 })
+            .map(|&(_, v, moves)| v | if moves { BY_MOVES } else { 0 })
             .collect();
         let lengths: Vec<f64> = edges
             .iter()
             .map(|&(u, v, moves)| {
                 if moves {
-                    octile(graph.coords(u), graph.coords(v))
+                    octile(graph.coords(u.into()), graph.coords(v.into()))
                 } else {
-                    (points[v as usize] - points[u as usize]).norm()
+                    (points[usize::from(v)] - points[usize::from(u)]).norm()
                 }
             })
             .collect();
         // Per edge `x y`, the place of `y x` in `y`'s list: what `y`'s entry towards a target
         // reached through `x` holds.
-        let back: Vec<u8> = edges
-            .iter()
-            .map(|&(u, v, moves)| {
-                let from = offsets[v as usize] as usize;
-                let list = &edges[from..offsets[v as usize + 1] as usize];
-                let at = list
-                    .binary_search(&(v, u, moves))
-                    .expect("edges come in both directions");
-                at as u8
-            })
-            .collect();
+        let mut back = Vec::with_capacity(edges.len());
+        for &(u, v, moves) in &edges {
+            let v = usize::from(v);
+            let list = &edges[offsets[v] as usize..offsets[v + 1] as usize];
+            // Every edge was pushed in both directions; a lone one would leave no layer.
+            let at = list.binary_search(&(v as u16, u, moves)).ok()?;
+            back.push(at as u8);
+        }
         drop(edges);
         let mut next = vec![NONE; v_count * n];
         let mut dist = vec![f64::INFINITY; v_count];

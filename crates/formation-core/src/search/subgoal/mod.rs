@@ -162,14 +162,17 @@ impl SubgoalGraph {
         self.corners_tried = true;
         let t0 = Instant::now();
         let before = self.bytes();
-        let room = self.room(index);
+        // Less what the workspace reserves for a path (way-points, kinds and cells, as
+        // `SearchWorkspace::prepare` does), so the whole search state stays within the budget.
+        let path_room = (index.width * index.height / 64).clamp(16, 1024) * (16 + 1 + 16);
+        let room = self.room(index) - path_room as f64;
         if let Some(mut table) = self.table.take() {
             self.corners = Corners::build(map, index, self, &mut table, room);
             self.table = Some(table);
         }
         Some(PrepareStats {
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
-            bytes: self.bytes() - before,
+            bytes: self.bytes().saturating_sub(before),
             mask_cells: index.mask_cells(),
         })
     }

@@ -6,6 +6,19 @@ use crate::grid::OccupancyGrid;
 use crate::obstacles::ObstacleMap;
 use nalgebra::Point2;
 
+/// The cells of a `w x h` room with `k` random rectangles of 1-7 cells a side.
+fn rectangles(next: &mut impl FnMut() -> u64, w: usize, h: usize, k: usize) -> Vec<bool> {
+    let mut cells = vec![false; w * h];
+    for _ in 0..k {
+        let (rw, rh) = (1 + next() as usize % 7, 1 + next() as usize % 7);
+        let (x0, y0) = (next() as usize % (w - rw), next() as usize % (h - rh));
+        for y in y0..y0 + rh {
+            cells[y * w + x0..y * w + x0 + rw].fill(true);
+        }
+    }
+    cells
+}
+
 /// Octile distances from `s` on the mask (8-connected, no corner cutting), by Dijkstra.
 fn dijkstra(index: &SearchIndex, s: (i64, i64)) -> Vec<f64> {
     let (w, h) = (index.width as i64, index.height as i64);
@@ -124,8 +137,13 @@ fn reduce_path_equals_a_fresh_algorithm_1() {
     let mut next = crate::test_rng::xorshift(0x9e37_79b9_7f4a_7c15);
     let (w, h) = (60usize, 50usize);
     let mut compared = 0;
-    for density in [8u64, 20, 30] {
-        let cells: Vec<bool> = (0..w * h).map(|_| next() % 100 < density).collect();
+    // Random cells, and rooms of rectangles where the paths come from the any-angle layer.
+    for density in [8u64, 20, 30, 0, 0] {
+        let cells = if density > 0 {
+            (0..w * h).map(|_| next() % 100 < density).collect()
+        } else {
+            rectangles(&mut next, w, h, 7)
+        };
         let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
         let (map, other) = (ObstacleMap::new(&grid), ObstacleMap::new(&grid));
         let mut ws = SearchWorkspace::new(w, h).unwrap();
@@ -145,6 +163,10 @@ fn reduce_path_equals_a_fresh_algorithm_1() {
                 let (a, b) = (p(next()), p(next()));
                 if search(&mut ws, &map, a, b, &opts).is_err() {
                     continue;
+                }
+                if density == 0 {
+                    let graph = ws.subgoal_graph().expect("the subgoal policy");
+                    assert!(graph.has_corner_layer(), "the rooms' layer should fit");
                 }
                 let mut fresh = ws.path().to_vec();
                 let removed =
@@ -170,14 +192,7 @@ fn layer_walks_match_their_table_and_the_graph() {
     let (mut pairs, mut shorter) = (0usize, 0usize);
     for (trial, clearance_m) in [0.0, 0.0, 0.3, 0.0, 0.3, 0.7].into_iter().enumerate() {
         let (w, h) = (50 + trial * 4, 56);
-        let mut cells = vec![false; w * h];
-        for _ in 0..6 + trial {
-            let (rw, rh) = (1 + next() as usize % 7, 1 + next() as usize % 7);
-            let (x0, y0) = (next() as usize % (w - rw), next() as usize % (h - rh));
-            for y in y0..y0 + rh {
-                cells[y * w + x0..y * w + x0 + rw].fill(true);
-            }
-        }
+        let cells = rectangles(&mut next, w, h, 6 + trial);
         let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
         let map = ObstacleMap::new(&grid);
         let (index, _) = SearchIndex::prepare(&map, clearance_m).unwrap();
