@@ -157,9 +157,11 @@ impl SubgoalState {
         // Taken out for the search (no allocation), so its heuristic can read it.
         let goals = std::mem::take(&mut self.goals);
         let outcome = if graph.table.is_some() {
-            self.search::<true>(index, graph, s, t, &goals, max_expansions, expansions, out)
+            self.search::<true, false>(index, graph, s, t, &goals, max_expansions, expansions, out)
+        } else if graph.landmarks.count == MAX_LANDMARKS {
+            self.search::<false, true>(index, graph, s, t, &goals, max_expansions, expansions, out)
         } else {
-            self.search::<false>(index, graph, s, t, &goals, max_expansions, expansions, out)
+            self.search::<false, false>(index, graph, s, t, &goals, max_expansions, expansions, out)
         };
         self.goals = goals;
         outcome
@@ -273,9 +275,10 @@ impl SubgoalState {
 
     /// The A* of [`SubgoalState::run`] once the goal's subgoals are marked and the start's
     /// edges found; `TABLE`: the graph has the distance table (the heuristic's two kinds are
-    /// compiled apart, so a relaxation tests neither which one nor whether a table is there).
+    /// compiled apart, so a relaxation tests neither which one nor whether a table is there);
+    /// `FULL`: the graph has all [`MAX_LANDMARKS`] landmarks (a fixed kernel over all of them).
     #[allow(clippy::too_many_arguments)]
-    fn search<const TABLE: bool>(
+    fn search<const TABLE: bool, const FULL: bool>(
         &mut self,
         index: &SearchIndex,
         graph: &SubgoalGraph,
@@ -302,6 +305,16 @@ impl SubgoalState {
             }
         }
         let active = &active[..active_count];
+        // The same bounds laid out per landmark for the eight-landmark kernel (`FULL`): a
+        // landmark that does not reach the goal bounds nothing (`-inf` both ways), and only the
+        // ones that reach it make an unreached subgoal hopeless (`reach`).
+        let mut lo8 = [f64::NEG_INFINITY; MAX_LANDMARKS];
+        let mut hi8 = [f64::INFINITY; MAX_LANDMARKS];
+        let mut reach = [false; MAX_LANDMARKS];
+        for &(l, lo, hi) in active {
+            (lo8[l], hi8[l], reach[l]) = (lo, hi, true);
+        }
+        let quantum8 = lm.quantum;
         // The table's entries and scale, loaded once (not per goal subgoal in the loop below).
         let (dist, quantum, margin) = graph
             .table
@@ -335,25 +348,13 @@ impl SubgoalState {
                 let bound = best - margin;
                 return if bound > h { bound } else { h };
             }
-            // Over the landmarks that reach the goal (those that do not raise nothing): `v`
-            // unreached from one of them cannot reach the goal (infinite). Both bounds finite and
-            // `d` finite, so no NaN and a plain comparison is `max`.
-            let mut h = h;
-            for &(l, lo, hi) in active {
-                let q = stored(row, l);
-                if q == UNREACHED {
-                    return f64::INFINITY;
-                }
-                let d = f64::from(q) * lm.quantum;
-                let (below, above) = (lo - d, d - hi);
-                if below > h {
-                    h = below;
-                }
-                if above > h {
-                    h = above;
-                }
+            if FULL {
+                return match row.first_chunk() {
+                    Some(words) => eight_landmark_bound(h, words, &lo8, &hi8, &reach, quantum8),
+                    None => f64::INFINITY,
+                };
             }
-            h
+            landmark_bound(h, row, active, lm.quantum)
         };
         self.slots[start as usize] = Slot {
             g: 0.0,
@@ -556,6 +557,74 @@ fn sequence(
     Some(mid)
 }
 
+/// The heuristic `h` raised by the bounds of the landmarks in `active` (index, lowered `lo`,
+/// raised `hi`: those that reach the goal; the others raise nothing) for a subgoal whose
+/// record's landmark words are `row`: infinite when one of them does not reach the subgoal (then
+/// it cannot reach the goal either). Both bounds finite and the distance finite, so no NaN and a
+/// plain comparison is `max`.
+#[inline]
+fn landmark_bound(mut h: f64, row: &[u32], active: &[(usize, f64, f64)], quantum: f64) -> f64 {
+    for &(l, lo, hi) in active {
+        let q = stored(row, l);
+        if q == UNREACHED {
+            return f64::INFINITY;
+        }
+        let d = f64::from(q) * quantum;
+        let (below, above) = (lo - d, d - hi);
+        if below > h {
+            h = below;
+        }
+        if above > h {
+            h = above;
+        }
+    }
+    h
+}
+
+/// The heuristic `h` raised by the bounds of all [`MAX_LANDMARKS`] landmarks of a subgoal whose
+/// record's landmark words are `words`: `max(h, lo[l] - d_l, d_l - hi[l])` over the landmarks,
+/// `d_l` the decoded distance; infinite when a landmark with `reach[l]` does not reach the
+/// subgoal. A landmark that bounds nothing has `lo[l] = -inf` and `hi[l] = inf` (then its terms
+/// are `-inf`), so this is the maximum of the per-landmark loop bit for bit (a maximum does not
+/// depend on the order), without a branch per landmark: the terms pair up in two running
+/// maxima (even and odd landmarks), which compile to packed instructions.
+#[inline]
+fn eight_landmark_bound(
+    h: f64,
+    words: &[u32; MAX_LANDMARKS / 2],
+    lo: &[f64; MAX_LANDMARKS],
+    hi: &[f64; MAX_LANDMARKS],
+    reach: &[bool; MAX_LANDMARKS],
+    quantum: f64,
+) -> f64 {
+    let mut unreached = false;
+    // Landmark `l` stored as `q` raises the running maximum `best`.
+    let mut raise = |best: f64, l: usize, q: u16| {
+        unreached |= (q == UNREACHED) & reach[l];
+        let d = f64::from(q) * quantum;
+        let below = lo[l] - d;
+        let best = if below > best { below } else { best };
+        let above = d - hi[l];
+        if above > best {
+            above
+        } else {
+            best
+        }
+    };
+    let mut best = [h; 2];
+    for (w, &word) in words.iter().enumerate() {
+        best[0] = raise(best[0], 2 * w, word as u16);
+        best[1] = raise(best[1], 2 * w + 1, (word >> 16) as u16);
+    }
+    if unreached {
+        f64::INFINITY
+    } else if best[1] > best[0] {
+        best[1]
+    } else {
+        best[0]
+    }
+}
+
 /// Landmark `l`'s stored distance in a record's landmark words (two per word, low half first).
 #[inline]
 fn stored(row: &[u32], l: usize) -> u16 {
@@ -578,4 +647,51 @@ pub(super) fn walk(
         y += d.1;
     }
     Some((x, y))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The eight-landmark kernel against the per-landmark loop, bit for bit: random stored
+    /// distances (some unreached), random subsets of landmarks that reach the goal (the others
+    /// `-inf` / `inf` in the kernel), starting heuristics below and above the bounds.
+    #[test]
+    fn eight_landmark_kernel_matches_the_loop() {
+        let mut next = crate::test_rng::xorshift(0x8e1);
+        let quantum = 0.0123;
+        let (mut raised, mut infinite) = (0, 0);
+        for _ in 0..20_000 {
+            let mut words = [0u32; MAX_LANDMARKS / 2];
+            for w in &mut words {
+                let mut half = || {
+                    if next() % 9 == 0 {
+                        UNREACHED
+                    } else {
+                        (next() % 60_000) as u16
+                    }
+                };
+                *w = u32::from(half()) | u32::from(half()) << 16;
+            }
+            let mut active = Vec::new();
+            let (mut lo, mut hi) = ([f64::NEG_INFINITY; 8], [f64::INFINITY; 8]);
+            let mut reach = [false; 8];
+            for l in 0..MAX_LANDMARKS {
+                if next() % 3 != 0 {
+                    let a = (next() % 700_000) as f64 / 1000.0;
+                    let b = a + (next() % 50_000) as f64 / 1000.0;
+                    active.push((l, a, b));
+                    (lo[l], hi[l], reach[l]) = (a, b, true);
+                }
+            }
+            let h = (next() % 400_000) as f64 / 1000.0;
+            let want = landmark_bound(h, &words, &active, quantum);
+            let got = eight_landmark_bound(h, &words, &lo, &hi, &reach, quantum);
+            assert_eq!(got.to_bits(), want.to_bits(), "{words:?} {active:?} {h}");
+            raised += usize::from(want.is_finite() && want > h);
+            infinite += usize::from(want.is_infinite());
+        }
+        // Both outcomes (raised, unreached) are exercised.
+        assert!(raised > 1000 && infinite > 1000, "{raised} {infinite}");
+    }
 }
