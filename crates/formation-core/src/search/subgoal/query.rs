@@ -123,6 +123,34 @@ impl SubgoalState {
         }
     }
 
+    /// Whether `gv` improves subgoal (or goal) `v` in generation `gen`: then the goal mark to keep
+    /// (`TO_GOAL` or 0), else `None`.
+    #[inline]
+    fn improves(&self, v: u32, gv: f64, gen: u32) -> Option<u32> {
+        let slot = &self.slots[v as usize];
+        let sv = slot.stamp;
+        let current = sv >> 3 == gen;
+        if current && sv & SEEN != 0 && gv >= slot.g {
+            return None;
+        }
+        Some(if current { sv & TO_GOAL } else { 0 })
+    }
+
+    /// Puts `v` on the open list with `g = gv`, heuristic `h`, parent `u` and `stamp` (seen and
+    /// open again, re-opened if it was closed).
+    #[inline(always)]
+    fn open_at(&mut self, v: u32, gv: f64, h: f64, u: u32, stamp: u32) {
+        self.slots[v as usize] = Slot {
+            g: gv,
+            parent: u,
+            stamp,
+        };
+        if self.open.len() == self.open.capacity() {
+            self.drop_stale_entries();
+        }
+        self.open.push(open_key(gv + h, gv as f32, v));
+    }
+
     fn next_generation(&mut self) {
         self.generation += 1;
         if self.generation >= 1 << 28 {
@@ -154,16 +182,20 @@ impl SubgoalState {
         }
         let (s, t) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
         self.connect(index, graph, s, t);
-        // Taken out for the search (no allocation), so its heuristic can read it.
+        // Taken out for the search (no allocation), so its heuristic and the start's expansion
+        // can read them.
         let goals = std::mem::take(&mut self.goals);
+        let start_edges = std::mem::take(&mut self.start_edges);
+        let lists = (&goals[..], &start_edges[..]);
         let outcome = if graph.table.is_some() {
-            self.search::<true, false>(index, graph, s, t, &goals, max_expansions, expansions, out)
+            self.search::<true, false>(index, graph, s, t, lists, max_expansions, expansions, out)
         } else if graph.landmarks.count == MAX_LANDMARKS {
-            self.search::<false, true>(index, graph, s, t, &goals, max_expansions, expansions, out)
+            self.search::<false, true>(index, graph, s, t, lists, max_expansions, expansions, out)
         } else {
-            self.search::<false, false>(index, graph, s, t, &goals, max_expansions, expansions, out)
+            self.search::<false, false>(index, graph, s, t, lists, max_expansions, expansions, out)
         };
         self.goals = goals;
+        self.start_edges = start_edges;
         outcome
     }
 
@@ -284,7 +316,7 @@ impl SubgoalState {
         graph: &SubgoalGraph,
         s: (i64, i64),
         t: (i64, i64),
-        goals: &[(u32, u32, f64)],
+        (goals, start_edges): (&[(u32, u32, f64)], &[u32]),
         max_expansions: u64,
         expansions: &mut u64,
         out: &mut Vec<(usize, usize)>,
@@ -382,63 +414,44 @@ impl SubgoalState {
                 return self.refine(index, graph, start, goal, s, t, out);
             }
             let pu = if u == start { s } else { graph.coords(u) };
-            // `v` (a subgoal with its landmark distances `row`, or the goal) at `pv` reached from
-            // `u`; its heuristic is evaluated only if that improves it.
-            let relax = |this: &mut Self, v: u32, pv: (i64, i64), row: &[u32]| {
-                let vi = v as usize;
-                let gv = gu + octile(pu, pv);
-                let slot = &mut this.slots[vi];
-                let sv = slot.stamp;
-                let current = sv >> 3 == gen;
-                if current && sv & SEEN != 0 && gv >= slot.g {
-                    return;
-                }
-                let h = if v == goal {
-                    0.0
-                } else {
-                    heuristic(v, pv, row)
-                };
-                if h == f64::INFINITY {
-                    return;
-                }
-                // Seen and open again (re-opened if it was closed), keeping the goal mark.
-                let keep = if current { sv & TO_GOAL } else { 0 };
-                *slot = Slot {
-                    g: gv,
-                    parent: u,
-                    stamp: gen << 3 | SEEN | keep,
-                };
-                if this.open.len() == this.open.capacity() {
-                    this.drop_stale_entries();
-                }
-                this.open.push(open_key(gv + h, gv as f32, v));
-            };
-            // One record load gives a subgoal's coordinates and its landmark distances.
+            // Subgoal `v` reached from `u`: its record gives its coordinates and its landmark
+            // distances (one load); its heuristic is evaluated only if that improves it.
             let subgoal = |this: &mut Self, v: u32| {
                 let rec = graph.record(v);
                 let pv = graph.unpack(rec[0]);
-                relax(this, v, pv, &rec[1..]);
-            };
-            if u == start {
-                // The start's sweep stops at the goal too.
-                for i in 0..self.start_edges.len() {
-                    let v = self.start_edges[i];
-                    if v == goal {
-                        relax(self, goal, t, &[]);
-                    } else {
-                        subgoal(self, v);
-                    }
+                let gv = gu + octile(pu, pv);
+                let Some(keep) = this.improves(v, gv, gen) else {
+                    return;
+                };
+                let h = heuristic(v, pv, &rec[1..]);
+                if h == f64::INFINITY {
+                    return;
                 }
-                continue;
-            }
-            if su & TO_GOAL != 0 {
-                relax(self, goal, t, &[]);
-            }
-            let (a, b) = (graph.offsets[ui] as usize, graph.offsets[ui + 1] as usize);
-            for &v in &graph.targets[a..b] {
+                this.open_at(v, gv, h, u, gen << 3 | SEEN | keep);
+            };
+            // The goal reached from `u` (heuristic 0).
+            let into_goal = |this: &mut Self| {
+                let gv = gu + octile(pu, t);
+                if let Some(keep) = this.improves(goal, gv, gen) {
+                    this.open_at(goal, gv, 0.0, u, gen << 3 | SEEN | keep);
+                }
+            };
+            // The start's edges are its sweep's stops (the goal among them if it reaches it);
+            // a subgoal's are its graph edges, and the goal if it reaches it directly.
+            let edges = if u == start {
+                start_edges
+            } else {
+                if su & TO_GOAL != 0 {
+                    into_goal(self);
+                }
+                &graph.targets[graph.offsets[ui] as usize..graph.offsets[ui + 1] as usize]
+            };
+            for &v in edges {
                 // The edge back to the parent never improves it (its `g` is smaller by the
                 // edge's positive length), so it is not relaxed.
-                if v != pu_id {
+                if v == goal {
+                    into_goal(self);
+                } else if v != pu_id {
                     subgoal(self, v);
                 }
             }
