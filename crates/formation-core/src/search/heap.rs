@@ -141,9 +141,18 @@ impl IndexedHeap {
 /// branches (a tournament of two comparisons), so a pop from a heap larger than the first-level
 /// cache costs about half the dependent misses and no mispredicted branches. It grows only past
 /// its capacity.
+///
+/// In front of the heap sits one key no larger than any in it (`front`): a key pushed below
+/// everything held goes there, and the next pop takes it without touching the heap. A best-first
+/// search pushes such keys all the time (a child on the same `f` with a larger `g` is the next
+/// to expand): on the subgoal graph's random 40 % maps most pushes rise to the root and most
+/// pops then come from the front. The order of pops is the heap's: the front is the least key.
 #[derive(Debug, Clone, Default)]
 pub(crate) struct QuadHeap {
     keys: Vec<u128>,
+    /// The least key held, outside `keys`, when `has_front`.
+    front: u128,
+    has_front: bool,
 }
 
 impl QuadHeap {
@@ -151,10 +160,13 @@ impl QuadHeap {
     pub fn with_capacity(n: usize) -> Self {
         QuadHeap {
             keys: Vec::with_capacity(n),
+            front: 0,
+            has_front: false,
         }
     }
 
-    /// Keys it has room for.
+    /// Keys it has room for without growing (the front slot not counted: while `len` is below
+    /// this, a push does not allocate).
     pub fn capacity(&self) -> usize {
         self.keys.capacity()
     }
@@ -162,11 +174,12 @@ impl QuadHeap {
     /// Empties the heap (capacity kept).
     pub fn clear(&mut self) {
         self.keys.clear();
+        self.has_front = false;
     }
 
     /// Keys held.
     pub fn len(&self) -> usize {
-        self.keys.len()
+        self.keys.len() + usize::from(self.has_front)
     }
 
     /// Room for at least `additional` more keys (grows only if needed).
@@ -176,7 +189,10 @@ impl QuadHeap {
 
     /// Keeps only the keys `keep` accepts, in place, then restores the heap order bottom-up
     /// (Floyd: linear in the keys kept).
-    pub fn retain(&mut self, keep: impl FnMut(&u128) -> bool) {
+    pub fn retain(&mut self, mut keep: impl FnMut(&u128) -> bool) {
+        if self.has_front && !keep(&self.front) {
+            self.has_front = false;
+        }
         self.keys.retain(keep);
         let n = self.keys.len();
         if n < 2 {
@@ -209,6 +225,23 @@ impl QuadHeap {
     /// Adds `key`.
     #[inline]
     pub fn push(&mut self, key: u128) {
+        if self.has_front {
+            // The larger of the two goes into the heap.
+            if key < self.front {
+                let old = std::mem::replace(&mut self.front, key);
+                self.push_heap(old);
+            } else {
+                self.push_heap(key);
+            }
+        } else if self.keys.first().is_none_or(|&least| key < least) {
+            (self.front, self.has_front) = (key, true);
+        } else {
+            self.push_heap(key);
+        }
+    }
+
+    #[inline]
+    fn push_heap(&mut self, key: u128) {
         let i = self.keys.len();
         self.keys.push(key);
         self.sift_up(i, key);
@@ -231,6 +264,10 @@ impl QuadHeap {
     /// Takes the smallest key.
     #[inline]
     pub fn pop(&mut self) -> Option<u128> {
+        if self.has_front {
+            self.has_front = false;
+            return Some(self.front);
+        }
         let last = self.keys.pop()?;
         let n = self.keys.len();
         if n == 0 {
@@ -305,6 +342,45 @@ mod tests {
             assert_eq!(heap.pop(), None);
             assert!(popped > 1000);
         }
+    }
+
+    /// The best-first pattern the front slot serves, against a sorted oracle: after each pop,
+    /// pushes that are mostly below everything held (often several in a row, so the front key
+    /// moves into the heap), some above; now and then a `retain` that may drop the front key.
+    #[test]
+    fn quad_heap_front_slot_keeps_order() {
+        let mut next = crate::test_rng::xorshift(0xf20);
+        let mut heap = QuadHeap::with_capacity(4);
+        let mut oracle: Vec<u128> = Vec::new();
+        let mut base = 1u128 << 40;
+        let mut below = 0;
+        for step in 0..20_000 {
+            for _ in 0..next() % 4 {
+                let key = if next() % 4 == 0 {
+                    base + (next() % 5000) as u128
+                } else {
+                    below += 1;
+                    base - 1 - (next() % 3) as u128
+                };
+                base = base.min(key);
+                heap.push(key);
+                oracle.push(key);
+            }
+            if step % 997 == 0 {
+                let modulus = 2 + (next() % 3) as u128;
+                heap.retain(|k| k % modulus != 0);
+                oracle.retain(|k| k % modulus != 0);
+            }
+            oracle.sort_unstable_by(|a, b| b.cmp(a));
+            assert_eq!(heap.len(), oracle.len());
+            assert_eq!(heap.pop(), oracle.pop(), "step {step}");
+        }
+        oracle.sort_unstable_by(|a, b| b.cmp(a));
+        while let Some(want) = oracle.pop() {
+            assert_eq!(heap.pop(), Some(want));
+        }
+        assert_eq!(heap.pop(), None);
+        assert!(below > 10_000);
     }
 
     /// `retain` against a filtered, sorted oracle: the kept keys pop in order, the others never.
