@@ -142,25 +142,28 @@ impl IndexedHeap {
 /// cache costs about half the dependent misses and no mispredicted branches. It grows only past
 /// its capacity.
 ///
-/// In front of the heap sits one key no larger than any in it (`front`): a key pushed below
+/// With `FRONT`, one key no larger than any in the heap sits in front of it: a key pushed below
 /// everything held goes there, and the next pop takes it without touching the heap. A best-first
-/// search pushes such keys all the time (a child on the same `f` with a larger `g` is the next
-/// to expand): on the subgoal graph's random 40 % maps most pushes rise to the root and most
-/// pops then come from the front. The order of pops is the heap's: the front is the least key.
+/// search with a strong heuristic pushes such keys all the time (a child on the same `f` with a
+/// larger `g` is the next to expand): on the subgoal graph's random 40 % maps most pushes rise to
+/// the root and most pops then come from the front. The order of pops is the heap's either way
+/// (the front is the least key). Without `FRONT` (the jump search: fewer such pushes, where the
+/// extra test per push and pop costs about 2 % of its instructions) there is no front slot.
 #[derive(Debug, Clone, Default)]
-pub(crate) struct QuadHeap {
+pub(crate) struct QuadHeap<const FRONT: bool = false> {
     keys: Vec<u128>,
-    /// The least key held, outside `keys`, when `has_front`.
-    front: u128,
+    /// The least key held, outside `keys`, when `has_front` (as two halves, high first: the
+    /// heap keeps 8-byte alignment, so the structs that hold one keep their layout).
+    front: [u64; 2],
     has_front: bool,
 }
 
-impl QuadHeap {
+impl<const FRONT: bool> QuadHeap<FRONT> {
     /// An empty heap with room for `n` keys.
     pub fn with_capacity(n: usize) -> Self {
         QuadHeap {
             keys: Vec::with_capacity(n),
-            front: 0,
+            front: [0; 2],
             has_front: false,
         }
     }
@@ -179,7 +182,7 @@ impl QuadHeap {
 
     /// Keys held.
     pub fn len(&self) -> usize {
-        self.keys.len() + usize::from(self.has_front)
+        self.keys.len() + usize::from(FRONT && self.has_front)
     }
 
     /// Room for at least `additional` more keys (grows only if needed).
@@ -190,7 +193,7 @@ impl QuadHeap {
     /// Keeps only the keys `keep` accepts, in place, then restores the heap order bottom-up
     /// (Floyd: linear in the keys kept).
     pub fn retain(&mut self, mut keep: impl FnMut(&u128) -> bool) {
-        if self.has_front && !keep(&self.front) {
+        if FRONT && self.has_front && !keep(&self.front()) {
             self.has_front = false;
         }
         self.keys.retain(keep);
@@ -225,22 +228,36 @@ impl QuadHeap {
     /// Adds `key`.
     #[inline]
     pub fn push(&mut self, key: u128) {
-        if self.has_front {
+        if !FRONT {
+            self.push_heap(key);
+        } else if self.has_front {
             // The larger of the two goes into the heap.
-            if key < self.front {
-                let old = std::mem::replace(&mut self.front, key);
+            if key < self.front() {
+                let old = self.front();
+                self.set_front(key);
                 self.push_heap(old);
             } else {
                 self.push_heap(key);
             }
         } else if self.keys.first().is_none_or(|&least| key < least) {
-            (self.front, self.has_front) = (key, true);
+            self.set_front(key);
+            self.has_front = true;
         } else {
             self.push_heap(key);
         }
     }
 
-    #[inline]
+    #[inline(always)]
+    fn front(&self) -> u128 {
+        u128::from(self.front[0]) << 64 | u128::from(self.front[1])
+    }
+
+    #[inline(always)]
+    fn set_front(&mut self, key: u128) {
+        self.front = [(key >> 64) as u64, key as u64];
+    }
+
+    #[inline(always)]
     fn push_heap(&mut self, key: u128) {
         let i = self.keys.len();
         self.keys.push(key);
@@ -264,9 +281,9 @@ impl QuadHeap {
     /// Takes the smallest key.
     #[inline]
     pub fn pop(&mut self) -> Option<u128> {
-        if self.has_front {
+        if FRONT && self.has_front {
             self.has_front = false;
-            return Some(self.front);
+            return Some(self.front());
         }
         let last = self.keys.pop()?;
         let n = self.keys.len();
@@ -314,8 +331,13 @@ mod tests {
     /// clustered (many equal), over several reuses of one heap.
     #[test]
     fn quad_heap_pops_in_key_order() {
+        pops_in_key_order::<false>();
+        pops_in_key_order::<true>();
+    }
+
+    fn pops_in_key_order<const F: bool>() {
         let mut next = crate::test_rng::xorshift(0x4a7);
-        let mut heap = QuadHeap::with_capacity(16);
+        let mut heap = QuadHeap::<F>::with_capacity(16);
         for round in 0..30 {
             heap.clear();
             let mut oracle: Vec<u128> = Vec::new();
@@ -349,8 +371,13 @@ mod tests {
     /// moves into the heap), some above; now and then a `retain` that may drop the front key.
     #[test]
     fn quad_heap_front_slot_keeps_order() {
+        front_slot_keeps_order::<false>();
+        front_slot_keeps_order::<true>();
+    }
+
+    fn front_slot_keeps_order<const F: bool>() {
         let mut next = crate::test_rng::xorshift(0xf20);
-        let mut heap = QuadHeap::with_capacity(4);
+        let mut heap = QuadHeap::<F>::with_capacity(4);
         let mut oracle: Vec<u128> = Vec::new();
         let mut base = 1u128 << 40;
         let mut below = 0;
@@ -386,8 +413,13 @@ mod tests {
     /// `retain` against a filtered, sorted oracle: the kept keys pop in order, the others never.
     #[test]
     fn quad_heap_retain_keeps_order() {
+        retain_keeps_order::<false>();
+        retain_keeps_order::<true>();
+    }
+
+    fn retain_keeps_order<const F: bool>() {
         let mut next = crate::test_rng::xorshift(0x51);
-        let mut heap = QuadHeap::with_capacity(8);
+        let mut heap = QuadHeap::<F>::with_capacity(8);
         for round in 0..40 {
             heap.clear();
             let mut oracle: Vec<u128> = Vec::new();

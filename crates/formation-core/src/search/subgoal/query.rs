@@ -53,7 +53,8 @@ pub(crate) struct SubgoalState {
     /// Per subgoal (and the start and the goal, last), in one place: one cache line per visit.
     slots: Vec<Slot>,
     generation: u32,
-    open: QuadHeap,
+    /// With the front slot (most pushes here go below everything held).
+    open: QuadHeap<true>,
     start_edges: Vec<u32>,
     /// The subgoals that reach the goal directly, with where their row of the distance table
     /// starts and their octile distance to the goal (for the table's heuristic; filled only
