@@ -226,7 +226,7 @@ impl<const FRONT: bool> QuadHeap<FRONT> {
     }
 
     /// Adds `key`.
-    #[inline]
+    #[inline(always)]
     pub fn push(&mut self, key: u128) {
         if !FRONT {
             self.push_heap(key);
