@@ -53,7 +53,8 @@ pub(crate) struct SubgoalState {
     /// Per subgoal (and the start and the goal, last), in one place: one cache line per visit.
     slots: Vec<Slot>,
     generation: u32,
-    open: QuadHeap,
+    /// With the front slot (most pushes here go below everything held).
+    open: QuadHeap<true>,
     start_edges: Vec<u32>,
     /// The subgoals that reach the goal directly, with where their row of the distance table
     /// starts and their octile distance to the goal (for the table's heuristic; filled only
@@ -123,6 +124,34 @@ impl SubgoalState {
         }
     }
 
+    /// Whether `gv` improves subgoal (or goal) `v` in generation `gen`: then the goal mark to keep
+    /// (`TO_GOAL` or 0), else `None`.
+    #[inline]
+    fn improves(&self, v: u32, gv: f64, gen: u32) -> Option<u32> {
+        let slot = &self.slots[v as usize];
+        let sv = slot.stamp;
+        let current = sv >> 3 == gen;
+        if current && sv & SEEN != 0 && gv >= slot.g {
+            return None;
+        }
+        Some(if current { sv & TO_GOAL } else { 0 })
+    }
+
+    /// Puts `v` on the open list with `g = gv`, heuristic `h`, parent `u` and `stamp` (seen and
+    /// open again, re-opened if it was closed).
+    #[inline(always)]
+    fn open_at(&mut self, v: u32, gv: f64, h: f64, u: u32, stamp: u32) {
+        self.slots[v as usize] = Slot {
+            g: gv,
+            parent: u,
+            stamp,
+        };
+        if self.open.len() == self.open.capacity() {
+            self.drop_stale_entries();
+        }
+        self.open.push(open_key(gv + h, gv as f32, v));
+    }
+
     fn next_generation(&mut self) {
         self.generation += 1;
         if self.generation >= 1 << 28 {
@@ -154,14 +183,20 @@ impl SubgoalState {
         }
         let (s, t) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
         self.connect(index, graph, s, t);
-        // Taken out for the search (no allocation), so its heuristic can read it.
+        // Taken out for the search (no allocation), so its heuristic and the start's expansion
+        // can read them.
         let goals = std::mem::take(&mut self.goals);
+        let start_edges = std::mem::take(&mut self.start_edges);
+        let lists = (&goals[..], &start_edges[..]);
         let outcome = if graph.table.is_some() {
-            self.search::<true>(index, graph, s, t, &goals, max_expansions, expansions, out)
+            self.search::<true, false>(index, graph, s, t, lists, max_expansions, expansions, out)
+        } else if graph.landmarks.count == MAX_LANDMARKS {
+            self.search::<false, true>(index, graph, s, t, lists, max_expansions, expansions, out)
         } else {
-            self.search::<false>(index, graph, s, t, &goals, max_expansions, expansions, out)
+            self.search::<false, false>(index, graph, s, t, lists, max_expansions, expansions, out)
         };
         self.goals = goals;
+        self.start_edges = start_edges;
         outcome
     }
 
@@ -273,15 +308,16 @@ impl SubgoalState {
 
     /// The A* of [`SubgoalState::run`] once the goal's subgoals are marked and the start's
     /// edges found; `TABLE`: the graph has the distance table (the heuristic's two kinds are
-    /// compiled apart, so a relaxation tests neither which one nor whether a table is there).
+    /// compiled apart, so a relaxation tests neither which one nor whether a table is there);
+    /// `FULL`: the graph has all [`MAX_LANDMARKS`] landmarks (a fixed kernel over all of them).
     #[allow(clippy::too_many_arguments)]
-    fn search<const TABLE: bool>(
+    fn search<const TABLE: bool, const FULL: bool>(
         &mut self,
         index: &SearchIndex,
         graph: &SubgoalGraph,
         s: (i64, i64),
         t: (i64, i64),
-        goals: &[(u32, u32, f64)],
+        (goals, start_edges): (&[(u32, u32, f64)], &[u32]),
         max_expansions: u64,
         expansions: &mut u64,
         out: &mut Vec<(usize, usize)>,
@@ -302,6 +338,16 @@ impl SubgoalState {
             }
         }
         let active = &active[..active_count];
+        // The same bounds laid out per landmark for the eight-landmark kernel (`FULL`): a
+        // landmark that does not reach the goal bounds nothing (`-inf` both ways), and only the
+        // ones that reach it make an unreached subgoal hopeless (`reach`).
+        let mut lo8 = [f64::NEG_INFINITY; MAX_LANDMARKS];
+        let mut hi8 = [f64::INFINITY; MAX_LANDMARKS];
+        let mut reach = [false; MAX_LANDMARKS];
+        for &(l, lo, hi) in active {
+            (lo8[l], hi8[l], reach[l]) = (lo, hi, true);
+        }
+        let quantum8 = lm.quantum;
         // The table's entries and scale, loaded once (not per goal subgoal in the loop below).
         let (dist, quantum, margin) = graph
             .table
@@ -335,25 +381,13 @@ impl SubgoalState {
                 let bound = best - margin;
                 return if bound > h { bound } else { h };
             }
-            // Over the landmarks that reach the goal (those that do not raise nothing): `v`
-            // unreached from one of them cannot reach the goal (infinite). Both bounds finite and
-            // `d` finite, so no NaN and a plain comparison is `max`.
-            let mut h = h;
-            for &(l, lo, hi) in active {
-                let q = stored(row, l);
-                if q == UNREACHED {
-                    return f64::INFINITY;
-                }
-                let d = f64::from(q) * lm.quantum;
-                let (below, above) = (lo - d, d - hi);
-                if below > h {
-                    h = below;
-                }
-                if above > h {
-                    h = above;
-                }
+            if FULL {
+                return match row.first_chunk() {
+                    Some(words) => eight_landmark_bound(h, words, &lo8, &hi8, &reach, quantum8),
+                    None => f64::INFINITY,
+                };
             }
-            h
+            landmark_bound(h, row, active, lm.quantum)
         };
         self.slots[start as usize] = Slot {
             g: 0.0,
@@ -381,63 +415,44 @@ impl SubgoalState {
                 return self.refine(index, graph, start, goal, s, t, out);
             }
             let pu = if u == start { s } else { graph.coords(u) };
-            // `v` (a subgoal with its landmark distances `row`, or the goal) at `pv` reached from
-            // `u`; its heuristic is evaluated only if that improves it.
-            let relax = |this: &mut Self, v: u32, pv: (i64, i64), row: &[u32]| {
-                let vi = v as usize;
-                let gv = gu + octile(pu, pv);
-                let slot = &mut this.slots[vi];
-                let sv = slot.stamp;
-                let current = sv >> 3 == gen;
-                if current && sv & SEEN != 0 && gv >= slot.g {
-                    return;
-                }
-                let h = if v == goal {
-                    0.0
-                } else {
-                    heuristic(v, pv, row)
-                };
-                if h == f64::INFINITY {
-                    return;
-                }
-                // Seen and open again (re-opened if it was closed), keeping the goal mark.
-                let keep = if current { sv & TO_GOAL } else { 0 };
-                *slot = Slot {
-                    g: gv,
-                    parent: u,
-                    stamp: gen << 3 | SEEN | keep,
-                };
-                if this.open.len() == this.open.capacity() {
-                    this.drop_stale_entries();
-                }
-                this.open.push(open_key(gv + h, gv as f32, v));
-            };
-            // One record load gives a subgoal's coordinates and its landmark distances.
+            // Subgoal `v` reached from `u`: its record gives its coordinates and its landmark
+            // distances (one load); its heuristic is evaluated only if that improves it.
             let subgoal = |this: &mut Self, v: u32| {
                 let rec = graph.record(v);
                 let pv = graph.unpack(rec[0]);
-                relax(this, v, pv, &rec[1..]);
-            };
-            if u == start {
-                // The start's sweep stops at the goal too.
-                for i in 0..self.start_edges.len() {
-                    let v = self.start_edges[i];
-                    if v == goal {
-                        relax(self, goal, t, &[]);
-                    } else {
-                        subgoal(self, v);
-                    }
+                let gv = gu + octile(pu, pv);
+                let Some(keep) = this.improves(v, gv, gen) else {
+                    return;
+                };
+                let h = heuristic(v, pv, &rec[1..]);
+                if h == f64::INFINITY {
+                    return;
                 }
-                continue;
-            }
-            if su & TO_GOAL != 0 {
-                relax(self, goal, t, &[]);
-            }
-            let (a, b) = (graph.offsets[ui] as usize, graph.offsets[ui + 1] as usize);
-            for &v in &graph.targets[a..b] {
+                this.open_at(v, gv, h, u, gen << 3 | SEEN | keep);
+            };
+            // The goal reached from `u` (heuristic 0).
+            let into_goal = |this: &mut Self| {
+                let gv = gu + octile(pu, t);
+                if let Some(keep) = this.improves(goal, gv, gen) {
+                    this.open_at(goal, gv, 0.0, u, gen << 3 | SEEN | keep);
+                }
+            };
+            // The start's edges are its sweep's stops (the goal among them if it reaches it);
+            // a subgoal's are its graph edges, and the goal if it reaches it directly.
+            let edges = if u == start {
+                start_edges
+            } else {
+                if su & TO_GOAL != 0 {
+                    into_goal(self);
+                }
+                &graph.targets[graph.offsets[ui] as usize..graph.offsets[ui + 1] as usize]
+            };
+            for &v in edges {
                 // The edge back to the parent never improves it (its `g` is smaller by the
                 // edge's positive length), so it is not relaxed.
-                if v != pu_id {
+                if v == goal {
+                    into_goal(self);
+                } else if v != pu_id {
                     subgoal(self, v);
                 }
             }
@@ -556,6 +571,74 @@ fn sequence(
     Some(mid)
 }
 
+/// The heuristic `h` raised by the bounds of the landmarks in `active` (index, lowered `lo`,
+/// raised `hi`: those that reach the goal; the others raise nothing) for a subgoal whose
+/// record's landmark words are `row`: infinite when one of them does not reach the subgoal (then
+/// it cannot reach the goal either). Both bounds finite and the distance finite, so no NaN and a
+/// plain comparison is `max`.
+#[inline]
+fn landmark_bound(mut h: f64, row: &[u32], active: &[(usize, f64, f64)], quantum: f64) -> f64 {
+    for &(l, lo, hi) in active {
+        let q = stored(row, l);
+        if q == UNREACHED {
+            return f64::INFINITY;
+        }
+        let d = f64::from(q) * quantum;
+        let (below, above) = (lo - d, d - hi);
+        if below > h {
+            h = below;
+        }
+        if above > h {
+            h = above;
+        }
+    }
+    h
+}
+
+/// The heuristic `h` raised by the bounds of all [`MAX_LANDMARKS`] landmarks of a subgoal whose
+/// record's landmark words are `words`: `max(h, lo[l] - d_l, d_l - hi[l])` over the landmarks,
+/// `d_l` the decoded distance; infinite when a landmark with `reach[l]` does not reach the
+/// subgoal. A landmark that bounds nothing has `lo[l] = -inf` and `hi[l] = inf` (then its terms
+/// are `-inf`), so this is the maximum of the per-landmark loop bit for bit (a maximum does not
+/// depend on the order), without a branch per landmark: the terms pair up in two running
+/// maxima (even and odd landmarks), which compile to packed instructions.
+#[inline]
+fn eight_landmark_bound(
+    h: f64,
+    words: &[u32; MAX_LANDMARKS / 2],
+    lo: &[f64; MAX_LANDMARKS],
+    hi: &[f64; MAX_LANDMARKS],
+    reach: &[bool; MAX_LANDMARKS],
+    quantum: f64,
+) -> f64 {
+    let mut unreached = false;
+    // Landmark `l` stored as `q` raises the running maximum `best`.
+    let mut raise = |best: f64, l: usize, q: u16| {
+        unreached |= (q == UNREACHED) & reach[l];
+        let d = f64::from(q) * quantum;
+        let below = lo[l] - d;
+        let best = if below > best { below } else { best };
+        let above = d - hi[l];
+        if above > best {
+            above
+        } else {
+            best
+        }
+    };
+    let mut best = [h; 2];
+    for (w, &word) in words.iter().enumerate() {
+        best[0] = raise(best[0], 2 * w, word as u16);
+        best[1] = raise(best[1], 2 * w + 1, (word >> 16) as u16);
+    }
+    if unreached {
+        f64::INFINITY
+    } else if best[1] > best[0] {
+        best[1]
+    } else {
+        best[0]
+    }
+}
+
 /// Landmark `l`'s stored distance in a record's landmark words (two per word, low half first).
 #[inline]
 fn stored(row: &[u32], l: usize) -> u16 {
@@ -578,4 +661,51 @@ pub(super) fn walk(
         y += d.1;
     }
     Some((x, y))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The eight-landmark kernel against the per-landmark loop, bit for bit: random stored
+    /// distances (some unreached), random subsets of landmarks that reach the goal (the others
+    /// `-inf` / `inf` in the kernel), starting heuristics below and above the bounds.
+    #[test]
+    fn eight_landmark_kernel_matches_the_loop() {
+        let mut next = crate::test_rng::xorshift(0x8e1);
+        let quantum = 0.0123;
+        let (mut raised, mut infinite) = (0, 0);
+        for _ in 0..20_000 {
+            let mut words = [0u32; MAX_LANDMARKS / 2];
+            for w in &mut words {
+                let mut half = || {
+                    if next() % 9 == 0 {
+                        UNREACHED
+                    } else {
+                        (next() % 60_000) as u16
+                    }
+                };
+                *w = u32::from(half()) | u32::from(half()) << 16;
+            }
+            let mut active = Vec::new();
+            let (mut lo, mut hi) = ([f64::NEG_INFINITY; 8], [f64::INFINITY; 8]);
+            let mut reach = [false; 8];
+            for l in 0..MAX_LANDMARKS {
+                if next() % 3 != 0 {
+                    let a = (next() % 700_000) as f64 / 1000.0;
+                    let b = a + (next() % 50_000) as f64 / 1000.0;
+                    active.push((l, a, b));
+                    (lo[l], hi[l], reach[l]) = (a, b, true);
+                }
+            }
+            let h = (next() % 400_000) as f64 / 1000.0;
+            let want = landmark_bound(h, &words, &active, quantum);
+            let got = eight_landmark_bound(h, &words, &lo, &hi, &reach, quantum);
+            assert_eq!(got.to_bits(), want.to_bits(), "{words:?} {active:?} {h}");
+            raised += usize::from(want.is_finite() && want > h);
+            infinite += usize::from(want.is_infinite());
+        }
+        // Both outcomes (raised, unreached) are exercised.
+        assert!(raised > 1000 && infinite > 1000, "{raised} {infinite}");
+    }
 }
