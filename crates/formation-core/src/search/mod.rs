@@ -3,9 +3,10 @@
 //!
 //! - [`Children::Auto`] (the default): the subgoal graph below on maps where it is sparse, the
 //!   jump search on the others (decided once per map and clearance from the graph's degree).
-//! - [`Children::Subgoal`]: A* with landmark bounds on the subgoal graph ([`SubgoalGraph`]) of
-//!   the clearance mask, octile-optimal, the jump search as its fallback. See the `subgoal`
-//!   module's docs.
+//! - [`Children::Subgoal`]: the subgoal graph ([`SubgoalGraph`]) of the clearance mask: its
+//!   paths read from its all-pairs distance table, or from its any-angle layer of obstacle
+//!   corners, where they fit the memory budget, else found by A* with landmark bounds; the jump
+//!   search as its fallback. See the `subgoal` module's docs.
 //! - [`Children::Jps`]: jump point search without corner cutting on the clearance
 //!   mask of a [`SearchIndex`] (prepared once per map and clearance, cached in the workspace),
 //!   then the exact 8-connected lattice search as a fallback when it cannot answer. See the
@@ -70,10 +71,11 @@ pub enum Children {
     Ring,
     /// Only the 8 compass cells at distance `k` (the narrow reading of the paper's Fig. 2).
     Compass,
-    /// A* on the simple subgoal graph ([`SubgoalGraph`]) of the clearance mask with landmark
-    /// heuristics, then the caller's Algorithm 1; the same options apply as for
-    /// [`Children::Jps`]. When it cannot answer, the [`Children::Jps`] search (and its lattice
-    /// fallback) runs instead, counted in [`SearchStats::subgoal_fallback`].
+    /// The simple subgoal graph ([`SubgoalGraph`]) of the clearance mask: the path read from its
+    /// distance table or its any-angle layer where they fit, else A* with landmark heuristics;
+    /// then the caller's Algorithm 1; the same options apply as for [`Children::Jps`]. When it
+    /// cannot answer, the [`Children::Jps`] search (and its lattice fallback) runs instead,
+    /// counted in [`SearchStats::subgoal_fallback`].
     Subgoal,
     /// The default: [`Children::Subgoal`] on maps whose subgoal graph is sparse (at most
     /// [`AUTO_MAX_DEGREE`] edges per subgoal on average and at most
@@ -772,8 +774,9 @@ pub fn search_with_index(
     search_prepared(ws, map, index, start, start_cell, goal, goal_cell, opts)
 }
 
-/// The subgoal policy: direct segment, then A* on the subgoal graph, then the jump search (and
-/// its lattice fallback) when the graph cannot answer.
+/// The subgoal policy: direct segment, then the path the graph's table (or its any-angle layer)
+/// gives, else A* on the graph, then the jump search (and its lattice fallback) when the graph
+/// cannot answer.
 #[allow(clippy::too_many_arguments)]
 fn search_subgoal(
     ws: &mut SearchWorkspace,

@@ -10,7 +10,8 @@
 //!   paper's theorem: a shortest grid path can always be split at subgoals into direct-h-reachable
 //!   pieces).
 //! - *Query*: start and goal are joined to their direct-h-reachable subgoals by the same sweep,
-//!   then A* on the graph (state per subgoal, none per cell), then each edge is refined into its
+//!   then the path is read (next item) or found by A* on the graph (state per subgoal, none per
+//!   cell), then each edge is refined into its
 //!   diagonal-first or straight-first move sequence, the one legal on the mask (one bit per
 //!   directed edge, found at prepare time; only the edge into the goal is walked). The caller tests every
 //!   segment exactly when the clearance is positive and falls back to the jump search if anything
@@ -24,7 +25,8 @@
 //!   (`reduce::pull_layer_path`). A* runs only when that gives nothing.
 //! - *Heuristic*: on a graph small enough that the distances between all subgoal pairs fit the
 //!   memory budget (`table` module), the goal's distance through its direct-h-reachable
-//!   subgoals (exact up to rounding); else the octile distance, raised by landmark bounds
+//!   subgoals (exact up to rounding; with the any-angle layer, the layer's distances, a lower
+//!   bound); else the octile distance, raised by landmark bounds
 //!   (`landmarks` module) as far as memory allows.
 //!
 //! Memory: 3.5 bits per cell (subgoal bit set and its rank, stop bits by rows and by columns)

@@ -1,5 +1,6 @@
 //! The exact heuristic of a small subgoal graph: the graph distance between every pair of
-//! subgoals, as `u16` multiples of a per-graph quantum (like the landmarks' distances, see the
+//! subgoals (or, once the graph has its any-angle layer, the layer's distance, at most the
+//! graph's: see the `corners` module), as `u16` multiples of a per-graph quantum (like the landmarks' distances, see the
 //! `landmarks` module; DESIGN.md section 12). The graph is undirected, so only the lower
 //! triangle is stored (half the bytes: more graphs fit the memory budget).
 //!
@@ -18,8 +19,8 @@ pub(super) const MAX_TABLE_SUBGOALS: usize = 2048;
 /// All-pairs graph distances of a subgoal graph.
 #[derive(Debug, Clone, Default)]
 pub(super) struct DistanceTable {
-    /// `dist[tri(v) + c]` for `c <= v` ([`DistanceTable::tri`]): graph distance between `v` and
-    /// `c` in quanta, rounded to nearest ([`UNREACHED`] when not connected).
+    /// `dist[tri(v) + c]` for `c <= v` ([`DistanceTable::tri`]): graph (or layer) distance
+    /// between `v` and `c` in quanta, rounded to nearest ([`UNREACHED`] when not connected).
     pub dist: Vec<u16>,
     /// The length of one unit of `dist`.
     pub quantum: f64,
