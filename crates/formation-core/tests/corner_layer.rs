@@ -9,6 +9,15 @@ use common::{free_point, path_is_oracle_free, rectangles, Rng};
 use formation_core::prelude::*;
 use nalgebra::Point2;
 
+/// A room of 48-79 cells a side with 3-8 rectangles, its model and a workspace for it.
+fn random_rooms(rng: &mut Rng) -> (OccupancyGrid, ObstacleMap, SearchWorkspace) {
+    let (w, h) = (48 + rng.below(32), 48 + rng.below(32));
+    let k = 3 + rng.below(6);
+    let grid = rectangles(rng, w, h, k);
+    let map = ObstacleMap::new(&grid);
+    (grid, map, SearchWorkspace::new(w, h).unwrap())
+}
+
 /// The octile optimum between the cells of `s` and `g` plus the joins to their centres: what the
 /// exact 8-connected search returns before Algorithm 1.
 fn octile_length(map: &ObstacleMap, s: Point2<f64>, g: Point2<f64>) -> f64 {
@@ -29,11 +38,7 @@ fn layer_paths_are_collision_free_and_near_the_any_angle_optimum() {
     let mut rng = Rng(0x5eed_c0a1);
     let mut ratios = Vec::new();
     for _ in 0..40 {
-        let (w, h) = (48 + rng.below(32), 48 + rng.below(32));
-        let k = 3 + rng.below(6);
-        let grid = rectangles(&mut rng, w, h, k);
-        let map = ObstacleMap::new(&grid);
-        let mut ws = SearchWorkspace::new(w, h).unwrap();
+        let (grid, map, mut ws) = random_rooms(&mut rng);
         for _ in 0..4 {
             let (s, g) = (free_point(&mut rng, &grid), free_point(&mut rng, &grid));
             let Some(optimum) = visibility_length(&grid, s, g) else {
@@ -49,11 +54,10 @@ fn layer_paths_are_collision_free_and_near_the_any_angle_optimum() {
                 .expect("the default policy is the subgoal graph here");
             assert!(
                 graph.has_corner_layer(),
-                "{w} x {h}: the layer should fit: {} subgoals, table {}, graph {} B, ws {} B",
-                graph.subgoal_count(),
-                graph.has_distance_table(),
-                graph.bytes(),
-                ws.bytes()
+                "{} x {}: the layer should fit ({} subgoals)",
+                grid.width(),
+                grid.height(),
+                graph.subgoal_count()
             );
             let path = ws.path();
             assert_eq!((path[0], *path.last().unwrap()), (s, g));
@@ -99,11 +103,7 @@ fn layer_paths_keep_the_clearance() {
             ..SearchOptions::default()
         };
         for _ in 0..30 {
-            let (w, h) = (48 + rng.below(32), 48 + rng.below(32));
-            let k = 3 + rng.below(6);
-            let grid = rectangles(&mut rng, w, h, k);
-            let map = ObstacleMap::new(&grid);
-            let mut ws = SearchWorkspace::new(w, h).unwrap();
+            let (grid, map, mut ws) = random_rooms(&mut rng);
             for _ in 0..4 {
                 let (s, g) = (free_point(&mut rng, &grid), free_point(&mut rng, &grid));
                 if !(map.point_is_free(s, clearance_m) && map.point_is_free(g, clearance_m)) {
@@ -123,11 +123,10 @@ fn layer_paths_keep_the_clearance() {
                 let graph = ws.subgoal_graph().expect("the subgoal graph here");
                 assert!(
                     graph.has_corner_layer(),
-                    "{w} x {h}: the layer should fit: {} subgoals, table {}, graph {} B, ws {} B",
-                    graph.subgoal_count(),
-                    graph.has_distance_table(),
-                    graph.bytes(),
-                    ws.bytes()
+                    "{} x {}: the layer should fit ({} subgoals)",
+                    grid.width(),
+                    grid.height(),
+                    graph.subgoal_count()
                 );
                 assert!(
                     path_is_oracle_free(&grid, ws.path(), clearance_m),
