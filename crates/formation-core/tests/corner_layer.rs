@@ -18,6 +18,19 @@ fn random_rooms(rng: &mut Rng) -> (OccupancyGrid, ObstacleMap, SearchWorkspace) 
     (grid, map, SearchWorkspace::new(w, h).unwrap())
 }
 
+/// The workspace's last query read its path from the subgoal graph's any-angle layer.
+fn assert_layer(ws: &SearchWorkspace, grid: &OccupancyGrid) {
+    let graph = ws
+        .subgoal_graph()
+        .expect("the default policy is the subgoal graph here");
+    let (w, h) = (grid.width(), grid.height());
+    let n = graph.subgoal_count();
+    assert!(
+        graph.has_corner_layer(),
+        "{w} x {h}: the layer should fit ({n} subgoals)"
+    );
+}
+
 /// The octile optimum between the cells of `s` and `g` plus the joins to their centres: what the
 /// exact 8-connected search returns before Algorithm 1.
 fn octile_length(map: &ObstacleMap, s: Point2<f64>, g: Point2<f64>) -> f64 {
@@ -49,16 +62,7 @@ fn layer_paths_are_collision_free_and_near_the_any_angle_optimum() {
             // The search's own path, then after a repeat Algorithm 1 pass.
             assert!(path_is_oracle_free(&grid, ws.path(), 0.0));
             ws.reduce_path(&map, 0.0).unwrap();
-            let graph = ws
-                .subgoal_graph()
-                .expect("the default policy is the subgoal graph here");
-            assert!(
-                graph.has_corner_layer(),
-                "{} x {}: the layer should fit ({} subgoals)",
-                grid.width(),
-                grid.height(),
-                graph.subgoal_count()
-            );
+            assert_layer(&ws, &grid);
             let path = ws.path();
             assert_eq!((path[0], *path.last().unwrap()), (s, g));
             for seg in path.windows(2) {
@@ -120,14 +124,7 @@ fn layer_paths_keep_the_clearance() {
                 }
                 assert!(path_is_oracle_free(&grid, ws.path(), clearance_m));
                 ws.reduce_path(&map, clearance_m).unwrap();
-                let graph = ws.subgoal_graph().expect("the subgoal graph here");
-                assert!(
-                    graph.has_corner_layer(),
-                    "{} x {}: the layer should fit ({} subgoals)",
-                    grid.width(),
-                    grid.height(),
-                    graph.subgoal_count()
-                );
+                assert_layer(&ws, &grid);
                 assert!(
                     path_is_oracle_free(&grid, ws.path(), clearance_m),
                     "clearance {clearance_m}: {:?}",
