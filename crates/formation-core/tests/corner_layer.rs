@@ -18,7 +18,7 @@ fn random_rooms(rng: &mut Rng) -> (OccupancyGrid, ObstacleMap, SearchWorkspace) 
     (grid, map, SearchWorkspace::new(w, h).unwrap())
 }
 
-/// The workspace's last query read its path from the subgoal graph's any-angle layer.
+/// The workspace's subgoal graph has its any-angle layer (so its queries read their paths there).
 fn assert_layer(ws: &SearchWorkspace, grid: &OccupancyGrid) {
     let graph = ws
         .subgoal_graph()
