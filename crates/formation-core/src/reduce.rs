@@ -138,32 +138,64 @@ pub(crate) fn reduce_waypoints_after(
 
 /// What is known of a way-point of a path read from the subgoal graph's any-angle layer
 /// (`search::subgoal::corners`), for [`pull_layer_path`]: nothing, or that it is one of the
-/// layer path's vertices, a corner point or a subgoal's centre.
+/// layer path's vertices, a subgoal's centre or a corner point (with the side its corner's
+/// occupied cell is on).
 pub(crate) mod kind {
+    use nalgebra::Point2;
+
     /// Nothing known (the start and goal, the cells of moves, a moved way-point).
     pub const OTHER: u8 = 0;
-    /// A corner point of the layer path.
-    pub const CORNER: u8 = 1;
     /// A subgoal's centre on the layer path.
     pub const CENTRE: u8 = 2;
+    /// A corner point of the layer path: `CORNER | away(sx, sy)`.
+    pub const CORNER: u8 = 4;
+
+    /// A corner point's kind, its occupied cell diagonally opposite the signs `sx`, `sy` (+1 or
+    /// -1: the direction away from it).
+    pub fn corner(sx: i8, sy: i8) -> u8 {
+        CORNER | u8::from(sx > 0) | u8::from(sy > 0) << 1
+    }
+
+    /// Whether `k` is a corner point's kind.
+    pub fn is_corner(k: u8) -> bool {
+        k & CORNER != 0
+    }
+
+    /// Whether a segment from the vertex of kind `k` at `p` to `q` cannot be taut at `p`: `p` is
+    /// a corner point and `q` lies in the quadrant of its occupied cell or the one diagonally
+    /// away, so the line through them has the two sides of its corner on either side. The layer
+    /// has no such edge (`corners` module); the same test decides both there and here.
+    #[inline]
+    pub fn slack(k: u8, p: Point2<f64>, q: Point2<f64>) -> bool {
+        is_corner(k) && {
+            let sx = if k & 1 != 0 { 1.0 } else { -1.0 };
+            let sy = if k & 2 != 0 { 1.0 } else { -1.0 };
+            let r = q - p;
+            (r.x * sx) * (r.y * sy) > 0.0
+        }
+    }
 }
 
-/// Whether the chord between way-points of kinds `a` and `b` that skips at least one way-point is
-/// known to be blocked: both are vertices of one layer path and not both centres. The layer's
-/// edges join every pair of its vertices but two centres whose segment is free (subject to the
-/// tautness rule, which keeps every shortest distance), so a free chord between two vertices of
-/// a shortest layer path would be a shorter path, unless the way-point `q` it skips lies on its
-/// line (three collinear vertices, a tie the layer's Dijkstra may break through the middle one):
-/// then nothing is known and the chord is tested (`a`, `b` here are the chord's ends). Should that
-/// reasoning fail anywhere else (rounding), the only effect is a way-point kept that could have
-/// gone: a kept way-point keeps an input segment, so the result stays collision-free either way.
+/// Whether the chord from `a` to `b` (kinds `kinds`) that skips the way-point `q` is known to be
+/// blocked. The layer tested every pair of its vertices but two centres and the pairs
+/// [`kind::slack`] at a corner end, and made the free ones edges; its path is a shortest one over
+/// them. So a chord between two vertices of it that the layer tested and found free would give a
+/// shorter path: it must be blocked, unless the path through `q` is no longer than the chord
+/// (within rounding: `q` on or next to its line, a tie the layer's Dijkstra may break through
+/// `q`). Otherwise nothing is known and the chord is tested. Should the reasoning fail anywhere,
+/// the only effect is a way-point kept that could have gone: a kept way-point keeps an input
+/// segment, so the result stays collision-free either way.
 #[inline]
 fn layer_chord_blocked(kinds: (u8, u8), a: Point2<f64>, q: Point2<f64>, b: Point2<f64>) -> bool {
     let (ka, kb) = kinds;
     ka != kind::OTHER
         && kb != kind::OTHER
         && !(ka == kind::CENTRE && kb == kind::CENTRE)
-        && (q - a).perp(&(b - a)).abs() > 1e-9 * (b - a).norm_squared()
+        && !kind::slack(ka, a, b)
+        && !kind::slack(kb, b, a)
+        // `q` off the line by more than 1e-5 of the chord: the detour is longer by at least
+        // about 2e-10 of it, far above the Dijkstra's rounding.
+        && (q - a).perp(&(b - a)).abs() > 1e-5 * (b - a).norm_squared()
 }
 
 /// What `search` does with a path read from the any-angle layer: as its pull of a cell path
@@ -180,7 +212,7 @@ pub(crate) fn pull_layer_path(
 ) -> Result<Option<Removed>, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
     debug_assert_eq!(path.len(), kinds.len());
-    sweep(map, clearance_m, path, None, false, Some(kinds));
+    sweep(map, clearance_m, path, None, true, Some(kinds));
     tighten(map, clearance_m, path, Some(kinds));
     Ok(sweep(map, clearance_m, path, None, true, Some(kinds)).1)
 }
@@ -419,7 +451,7 @@ fn tighten(
         moved: 0,
     };
     for i in 1..n - 1 {
-        if kinds.as_ref().is_some_and(|k| k[i] == kind::CORNER) {
+        if kinds.as_ref().is_some_and(|k| kind::is_corner(k[i])) {
             state.settle(path, i);
             continue;
         }

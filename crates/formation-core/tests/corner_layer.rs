@@ -5,7 +5,7 @@
 //! optimum, never longer than the octile optimum, and close to the any-angle optimum.
 mod common;
 use common::any_angle::{visibility_length, visible};
-use common::{free_point, path_is_oracle_free, rectangles, Rng};
+use common::{free_point, path_is_oracle_free, rectangles, rectangles_at, Rng};
 use formation_core::prelude::*;
 use nalgebra::Point2;
 
@@ -135,4 +135,57 @@ fn layer_paths_keep_the_clearance() {
         }
     }
     assert!(planned >= 150, "{planned}");
+}
+
+/// At other cell sizes and origins (0.05 m and 2.5 m cells, the origin off zero; the layer's
+/// lengths are in cells, as the table's): every path keeps the clearance, is no longer than the
+/// exact 8-connected search's path (the octile optimum plus the joins to the cell centres), and
+/// is a fixed point of Algorithm 1 (`reduce_path`, then a fresh pass, removes nothing more).
+#[test]
+fn layer_paths_at_other_cell_sizes_and_origins() {
+    let mut rng = Rng(0x0ce1_15e5);
+    let mut planned = 0;
+    for res in [0.05, 2.5] {
+        for _ in 0..12 {
+            let origin = Point2::new(rng.range(-50.0, 50.0) * res, rng.range(-50.0, 50.0) * res);
+            let (w, h) = (48 + rng.below(32), 48 + rng.below(32));
+            let k = 3 + rng.below(6);
+            let grid = rectangles_at(&mut rng, w, h, k, res, origin);
+            let map = ObstacleMap::new(&grid);
+            let mut ws = SearchWorkspace::new(w, h).unwrap();
+            for clearance_cells in [0.0, 0.3] {
+                let clearance_m = clearance_cells * res;
+                let opts = SearchOptions {
+                    clearance_m,
+                    ..SearchOptions::default()
+                };
+                let exact = SearchOptions {
+                    clearance_m,
+                    ..SearchOptions::exact_8_connected()
+                };
+                for _ in 0..6 {
+                    let (s, g) = (free_point(&mut rng, &grid), free_point(&mut rng, &grid));
+                    if !(map.point_is_free(s, clearance_m) && map.point_is_free(g, clearance_m)) {
+                        continue;
+                    }
+                    let Ok(octile) = search(&mut ws, &map, s, g, &exact).map(|st| st.length_m)
+                    else {
+                        assert!(search(&mut ws, &map, s, g, &opts).is_err());
+                        continue;
+                    };
+                    search(&mut ws, &map, s, g, &opts).unwrap();
+                    assert_layer(&ws, &grid);
+                    ws.reduce_path(&map, clearance_m).unwrap();
+                    let path = ws.path().to_vec();
+                    assert!(path_is_oracle_free(&grid, &path, clearance_m), "{path:?}");
+                    let len = polyline_length(&path);
+                    assert!(len <= octile + 1e-9 * res, "res {res}: {len} > {octile}");
+                    let mut again = path.clone();
+                    assert_eq!(reduce_waypoints(&map, clearance_m, &mut again).unwrap(), 0);
+                    planned += 1;
+                }
+            }
+        }
+    }
+    assert!(planned >= 200, "{planned}");
 }

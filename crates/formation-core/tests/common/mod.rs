@@ -231,6 +231,18 @@ pub fn oracle_arc_free(
 /// large enough for the subgoal graph's any-angle layer to fit the memory budget, whose fixed
 /// part dominates on a small map).
 pub fn rectangles(rng: &mut Rng, w: usize, h: usize, k: usize) -> OccupancyGrid {
+    rectangles_at(rng, w, h, k, 1.0, Point2::origin())
+}
+
+/// [`rectangles`] with cells of `res` metres and cell `(0, 0)`'s corner at `origin`.
+pub fn rectangles_at(
+    rng: &mut Rng,
+    w: usize,
+    h: usize,
+    k: usize,
+    res: f64,
+    origin: Point2<f64>,
+) -> OccupancyGrid {
     let mut cells = vec![false; w * h];
     for _ in 0..k {
         let (rw, rh) = (1 + rng.below(7), 1 + rng.below(7));
@@ -241,7 +253,7 @@ pub fn rectangles(rng: &mut Rng, w: usize, h: usize, k: usize) -> OccupancyGrid 
             }
         }
     }
-    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+    OccupancyGrid::new(w, h, res, origin, &cells).unwrap()
 }
 
 /// A random point in a random free cell (not only cell centres: the search joins the start and
@@ -250,10 +262,12 @@ pub fn free_point(rng: &mut Rng, grid: &OccupancyGrid) -> Point2<f64> {
     loop {
         let (x, y) = (rng.below(grid.width()), rng.below(grid.height()));
         if !grid.is_occupied(x as i64, y as i64) {
-            return Point2::new(
+            let (u, v) = (
                 x as f64 + rng.range(0.05, 0.95),
                 y as f64 + rng.range(0.05, 0.95),
             );
+            let res = grid.resolution_m();
+            return grid.origin() + nalgebra::Vector2::new(u * res, v * res);
         }
     }
 }

@@ -32,6 +32,7 @@
 use super::table::DistanceTable;
 use super::{octile, SubgoalGraph};
 use crate::obstacles::ObstacleMap;
+use crate::reduce::kind;
 use crate::search::index::SearchIndex;
 use nalgebra::{Point2, Vector2};
 use std::cmp::Reverse;
@@ -68,6 +69,8 @@ const MAX_DEGREE: usize = HERE as usize;
 pub(super) struct Corners {
     /// Vertex points, metres: the subgoals' centres, then the corner points.
     points: Vec<Point2<f64>>,
+    /// Per vertex, its `reduce::kind` (a corner point's with its side).
+    kinds: Vec<u8>,
     /// Subgoals (the first `subgoals` vertices).
     subgoals: usize,
     /// `next[x * subgoals + b]`: the edge of `x` (its place in `x`'s list) that a shortest path
@@ -89,12 +92,13 @@ impl Corners {
     /// The bytes of a layer of `vertices` vertices over `subgoals` subgoals with `edges`
     /// directed edges.
     pub fn bytes_for(vertices: usize, subgoals: usize, edges: usize) -> usize {
-        vertices * 16 + vertices * subgoals + (vertices + 1) * 4 + edges * 2
+        vertices * 17 + vertices * subgoals + (vertices + 1) * 4 + edges * 2
     }
 
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.points.capacity() * 16
+            + self.kinds.capacity()
             + self.next.capacity()
             + self.offsets.capacity() * 4
             + self.targets.capacity() * 2
@@ -145,17 +149,19 @@ impl Corners {
         points.reserve_exact(corners.len());
         // As `tighten_to_corners` places its candidates.
         let offset = (clearance + 1e-3 * res) * std::f64::consts::FRAC_1_SQRT_2;
-        let mut away: Vec<(f64, f64)> = vec![(0.0, 0.0); n];
+        let mut kinds: Vec<u8> = Vec::with_capacity(n + corners.len());
+        kinds.resize(n, kind::CENTRE);
         for &(vx, vy, sx, sy) in &corners {
             let corner = grid.origin() + Vector2::new(vx as f64 * res, vy as f64 * res);
             let p = corner + Vector2::new(f64::from(sx) * offset, f64::from(sy) * offset);
             if map.point_is_free(p, clearance) {
                 points.push(p);
-                away.push((f64::from(sx), f64::from(sy)));
+                kinds.push(kind::corner(sx, sy));
             }
         }
         // Held as long as the layer: no slack beyond what was counted.
         points.shrink_to_fit();
+        kinds.shrink_to_fit();
         let v_count = points.len();
         let m = v_count - n;
         if v_count > MAX_VERTICES
@@ -167,16 +173,10 @@ impl Corners {
         // The edges, both directions, with a flag for the move-walked ones (ids below
         // `MAX_VERTICES`: 6 bytes an edge while building).
         let mut edges: Vec<(u16, u16, bool)> = Vec::new();
-        // Not taut at corner point `i` towards `q`: the line through them would have the two
-        // sides of its corner on either side (`q` in the quadrant of its occupied cell or the
-        // one diagonally away), so no shortest path bends there along it.
-        let slack = |i: usize, q: Point2<f64>| {
-            i >= n && {
-                let (sx, sy) = away[i];
-                let r = q - points[i];
-                (r.x * sx) * (r.y * sy) > 0.0
-            }
-        };
+        // Not taut at corner point `i` towards `q` (`reduce::kind::slack`, which the query's
+        // pull uses to tell the pairs tested here): the line through them would have the two
+        // sides of its corner on either side, so no shortest path bends there along it.
+        let slack = |i: usize, q: Point2<f64>| kind::slack(kinds[i], points[i], q);
         // Subgoal pairs are joined by their graph edges only: a layer path bends at corners, and
         // the query's string pulling straightens its ends.
         for i in 0..v_count {
@@ -224,10 +224,11 @@ impl Corners {
         let lengths: Vec<f64> = edges
             .iter()
             .map(|&(u, v, moves)| {
+                // In cells, as the graph's octile lengths and the table are.
                 if moves {
                     octile(graph.coords(u.into()), graph.coords(v.into()))
                 } else {
-                    (points[usize::from(v)] - points[usize::from(u)]).norm()
+                    (points[usize::from(v)] - points[usize::from(u)]).norm() / res
                 }
             })
             .collect();
@@ -284,6 +285,7 @@ impl Corners {
         table.dist = rows;
         Some(Corners {
             points,
+            kinds,
             subgoals: n,
             next,
             offsets,
@@ -295,6 +297,12 @@ impl Corners {
     #[inline]
     pub fn point(&self, v: u32) -> Point2<f64> {
         self.points[v as usize]
+    }
+
+    /// Vertex `v`'s `reduce::kind`.
+    #[inline]
+    pub fn kind(&self, v: u32) -> u8 {
+        self.kinds[v as usize]
     }
 
     /// Walks a shortest path from subgoal `a` to subgoal `b`: `visit(x, y, moves)` for each

@@ -33,7 +33,8 @@
 //! plus 4 bytes per subgoal (its column and row, packed), 4 per subgoal and per directed edge (CSR),
 //! 1 bit per directed edge (refinement) and
 //! 2 per subgoal and landmark in the graph, or 1 per subgoal pair (a triangle) for the distance table; 20 bytes
-//! per subgoal in the query state; the layer, 16 per vertex and 2 per vertex and subgoal. The table, else landmarks, are
+//! per subgoal in the query state; the layer, 21 per vertex, 1 per vertex and subgoal and 2 per
+//! directed edge. The table, else landmarks, are
 //! added only while the whole (index, graph, query state) stays within 15 bytes per cell, and at
 //! most 2 landmarks on a small graph (`SMALL_GRAPH_SUBGOALS`).
 
@@ -202,11 +203,10 @@ impl SubgoalGraph {
         kinds: &mut Vec<u8>,
         mut test: impl FnMut(nalgebra::Point2<f64>, nalgebra::Point2<f64>) -> bool,
     ) -> bool {
-        use crate::reduce::kind::{CENTRE, CORNER, OTHER};
+        use crate::reduce::kind::{CENTRE, OTHER};
         let Some(corners) = self.corners.as_ref() else {
             return false;
         };
-        let n = self.subgoal_count() as u32;
         let (s, t) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
         let centre = |c: (i64, i64)| grid.cell_center(c.0 as usize, c.1 as usize);
         let checked = index.clearance_m > 0.0;
@@ -250,8 +250,7 @@ impl SubgoalGraph {
                     && push(path, kinds, e, true, CENTRE)
                     && corners.walk(a, b, |x, y, by_moves| {
                         if !by_moves {
-                            let k = if y >= n { CORNER } else { CENTRE };
-                            return push(path, kinds, corners.point(y), false, k);
+                            return push(path, kinds, corners.point(y), false, corners.kind(y));
                         }
                         let Some(diagonal) = self.edge_is_diagonal_first(x, y) else {
                             return false;
