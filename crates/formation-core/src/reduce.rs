@@ -445,7 +445,7 @@ fn tighten(
     let mut state = Tighten {
         map,
         clearance_m,
-        offset: (clearance_m + 1e-3 * map.grid().resolution_m()) * std::f64::consts::FRAC_1_SQRT_2,
+        offset: corner_offset_m(clearance_m, map.grid().resolution_m()),
         chain: [Point2::origin(); CHAIN],
         chain_len: 0,
         moved: 0,
@@ -485,6 +485,27 @@ fn tighten(
     state.moved
 }
 
+/// How far a corner candidate lies from its corner along each axis, metres: the clearance plus
+/// 1e-3 cells, diagonally.
+pub(crate) fn corner_offset_m(clearance_m: f64, resolution_m: f64) -> f64 {
+    (clearance_m + 1e-3 * resolution_m) * std::f64::consts::FRAC_1_SQRT_2
+}
+
+/// The corner candidate of grid vertex `corner` (cell units): `offset_m` along each axis away
+/// from its one occupied cell (`away`: the signs, +1 or -1). What the tightening moves a
+/// way-point to and what the subgoal graph's any-angle layer takes as a corner point.
+#[inline]
+pub(crate) fn corner_candidate(
+    grid: &crate::grid::OccupancyGrid,
+    corner: (i64, i64),
+    away: (f64, f64),
+    offset_m: f64,
+) -> Point2<f64> {
+    let res = grid.resolution_m();
+    let at = grid.origin() + nalgebra::Vector2::new(corner.0 as f64 * res, corner.1 as f64 * res);
+    at + nalgebra::Vector2::new(away.0 * offset_m, away.1 * offset_m)
+}
+
 /// How many moves in a row may wait for the test of their segment to the next way-point.
 const CHAIN: usize = 16;
 
@@ -512,7 +533,6 @@ impl Tighten<'_> {
     ) -> [(f64, Point2<f64>); 4] {
         let mut candidates = [(f64::INFINITY, q); 4];
         let grid = self.map.grid();
-        let res = grid.resolution_m();
         let Some((ix, iy)) = cell_of(grid, q) else {
             return candidates;
         };
@@ -559,8 +579,7 @@ impl Tighten<'_> {
                 if j % 2 == 0 { 1.0 } else { -1.0 },
                 if j < 2 { 1.0 } else { -1.0 },
             );
-            let corner = grid.origin() + nalgebra::Vector2::new(cx as f64 * res, cy as f64 * res);
-            let p = corner + nalgebra::Vector2::new(sx * self.offset, sy * self.offset);
+            let p = corner_candidate(grid, (cx, cy), (sx, sy), self.offset);
             let c = cost(p);
             if c < *current.get_or_insert_with(|| cost(q)) {
                 candidates[k] = (c, p);

@@ -834,12 +834,7 @@ fn search_subgoal(
                 }))
             }
             subgoal::SubgoalOutcome::Found => {
-                let cells = ws.jps_cells.iter();
-                if cell_path(&mut ws.path, map, start, cells, goal, clearance, &mut stats) {
-                    answer = Some(pull_taut(map, clearance, &mut ws.path).map(|removed| {
-                        ws.note_pass(map, clearance, removed);
-                    }));
-                }
+                answer = pull_graph_cells(ws, map, start, goal, clearance, &mut stats);
             }
             subgoal::SubgoalOutcome::NoPath => {}
         }
@@ -898,13 +893,7 @@ fn table_path(
         if !graph.table_cells(index, route, s, t, &mut ws.jps_cells) {
             return None;
         }
-        let cells = ws.jps_cells.iter();
-        if !cell_path(&mut ws.path, map, start, cells, goal, clearance, stats) {
-            return None;
-        }
-        return Some(pull_taut(map, clearance, &mut ws.path).map(|removed| {
-            ws.note_pass(map, clearance, removed);
-        }));
+        return pull_graph_cells(ws, map, start, goal, clearance, stats);
     }
     ws.path.push(start);
     let test = |a, b| tested(stats, map, a, b, clearance);
@@ -918,6 +907,26 @@ fn table_path(
     }
     let pulled = crate::reduce::pull_layer_path(map, clearance, &mut ws.path, kinds);
     Some(pulled.map(|removed| ws.note_pass(map, clearance, removed)))
+}
+
+/// The subgoal graph's cell path in `ws.jps_cells` (searched or walked down the table) made
+/// way-points from `start` to `goal` and pulled taut; `None` when a segment fails its test (with
+/// clearance).
+fn pull_graph_cells(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    start: Point2<f64>,
+    goal: Point2<f64>,
+    clearance: f64,
+    stats: &mut SearchStats,
+) -> Option<Result<(), PlanError>> {
+    let cells = ws.jps_cells.iter();
+    if !cell_path(&mut ws.path, map, start, cells, goal, clearance, stats) {
+        return None;
+    }
+    Some(pull_taut(map, clearance, &mut ws.path).map(|removed| {
+        ws.note_pass(map, clearance, removed);
+    }))
 }
 
 /// Two preparation costs added (times and bytes; the first's mask count).

@@ -34,7 +34,7 @@ use super::{octile, SubgoalGraph};
 use crate::obstacles::ObstacleMap;
 use crate::reduce::kind;
 use crate::search::index::SearchIndex;
-use nalgebra::{Point2, Vector2};
+use nalgebra::Point2;
 use std::cmp::Reverse;
 use std::collections::BinaryHeap;
 
@@ -148,12 +148,12 @@ impl Corners {
         corners.dedup();
         points.reserve_exact(corners.len());
         // As `tighten_to_corners` places its candidates.
-        let offset = (clearance + 1e-3 * res) * std::f64::consts::FRAC_1_SQRT_2;
+        let offset = crate::reduce::corner_offset_m(clearance, res);
         let mut kinds: Vec<u8> = Vec::with_capacity(n + corners.len());
         kinds.resize(n, kind::CENTRE);
         for &(vx, vy, sx, sy) in &corners {
-            let corner = grid.origin() + Vector2::new(vx as f64 * res, vy as f64 * res);
-            let p = corner + Vector2::new(f64::from(sx) * offset, f64::from(sy) * offset);
+            let away = (f64::from(sx), f64::from(sy));
+            let p = crate::reduce::corner_candidate(grid, (vx, vy), away, offset);
             if map.point_is_free(p, clearance) {
                 points.push(p);
                 kinds.push(kind::corner(sx, sy));
