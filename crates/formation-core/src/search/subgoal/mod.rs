@@ -228,12 +228,6 @@ impl SubgoalGraph {
         let moves = |a: (i64, i64), b: (i64, i64), diagonal: bool| {
             (centre(query::split(a, b, diagonal)), centre(b))
         };
-        // Into the goal the goal's sweep proves straight first legal; diagonal first where it
-        // is legal too, as the graph search's refinement does.
-        let into_goal = |a: (i64, i64)| {
-            let (dx, dy) = ((t.0 - a.0).abs(), (t.1 - a.1).abs());
-            dx == 0 || dy == 0 || dx == dy || query::diagonal_first(index, a, t).is_some()
-        };
         kinds.clear();
         kinds.resize(path.len(), OTHER);
         let s_centre = centre(s);
@@ -261,7 +255,7 @@ impl SubgoalGraph {
                 if !layer {
                     return false;
                 }
-                moves(pb, t, into_goal(pb))
+                moves(pb, t, query::into_goal_diagonal_first(index, pb, t))
             }
         };
         push(path, kinds, mid, true, OTHER) && push(path, kinds, end, true, OTHER)
@@ -344,12 +338,7 @@ impl SubgoalGraph {
             return false;
         }
         let pb = self.coords(b);
-        // Into the goal the goal's sweep proves straight first legal; diagonal first where it
-        // is legal too, as the search's refinement does.
-        let (dx, dy) = ((t.0 - pb.0).abs(), (t.1 - pb.1).abs());
-        let diagonal =
-            dx == 0 || dy == 0 || dx == dy || query::diagonal_first(index, pb, t).is_some();
-        moves(pb, t, diagonal);
+        moves(pb, t, query::into_goal_diagonal_first(index, pb, t));
         true
     }
 

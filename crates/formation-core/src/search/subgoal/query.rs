@@ -496,9 +496,7 @@ impl SubgoalState {
             let diagonal = if u == start {
                 true
             } else if v == goal {
-                // With one kind of move the two orders are the same sequence.
-                let (dx, dy) = ((b.0 - a.0).abs(), (b.1 - a.1).abs());
-                dx == 0 || dy == 0 || dx == dy || diagonal_first(index, a, b).is_some()
+                into_goal_diagonal_first(index, a, b)
             } else {
                 match graph.edge_is_diagonal_first(u, v) {
                     Some(d) => d,
@@ -533,6 +531,14 @@ pub(super) fn split(a: (i64, i64), b: (i64, i64), diagonal: bool) -> (i64, i64) 
     } else {
         (a.0, b.1 - diag * sy)
     }
+}
+
+/// Whether the moves from subgoal `a` into the goal `t` (marked by the goal's sweep, which proves
+/// straight first legal) take their diagonal moves first: where that is legal too, so the path
+/// does not depend on the shortcut. With one kind of move the two orders are the same sequence.
+pub(super) fn into_goal_diagonal_first(index: &SearchIndex, a: (i64, i64), t: (i64, i64)) -> bool {
+    let (dx, dy) = ((t.0 - a.0).abs(), (t.1 - a.1).abs());
+    dx == 0 || dy == 0 || dx == dy || diagonal_first(index, a, t).is_some()
 }
 
 /// The octile move sequence from `a` to `b` with its diagonal moves first, walked on the mask:
