@@ -12,7 +12,8 @@
 //! `random512-40-0`), maze (`maze512-1-0`, `maze512-32-0`), game (`dao/brc202d`, `dao/den312d`,
 //! `dao/arena`: 49 x 49, the smallest, where A* itself takes tens of microseconds).
 //! Held out (other seeds and sizes of the synthetic classes, used to tune nothing):
-//! `random512-40-1`, `16room_000`, `maze512-16-0`.
+//! `random512-40-1`, `16room_000`, `maze512-16-0`, and `game/open512-0` (an open map with 16
+//! rectangles: few obstacles and long sight lines, as game maps' arenas and fields).
 //! The shared set is read from `../shared/data/movingai`; `8room_000`, `random512-40-0`,
 //! `maze512-32-0` and the held-out maps from the directory named by the environment variable `FORMATION_EXTRA_MAPS`
 //! (laid out as `maps/<set>/` and `scen/<set>/`, as `cargo run --example gen_maps` writes it).
@@ -80,7 +81,7 @@ enum Source {
     Extra,
 }
 
-const MAPS: [(Source, &str, &str); 14] = [
+const MAPS: [(Source, &str, &str); 15] = [
     (Source::Shared, "street", "Berlin_0_256"),
     (Source::Shared, "street", "Berlin_0_512"),
     (Source::Shared, "room", "32room_000"),
@@ -96,6 +97,7 @@ const MAPS: [(Source, &str, &str); 14] = [
     (Source::Extra, "random", "random512-40-1"),
     (Source::Extra, "room", "16room_000"),
     (Source::Extra, "maze", "maze512-16-0"),
+    (Source::Extra, "game", "open512-0"),
 ];
 
 /// Problems per map: those of the longest `LONGEST_BUCKETS` buckets.

@@ -12,7 +12,9 @@
 //!   32 (16) cells wide, walls 1-2 cells, as Moving AI's `maze512-32-*`;
 //! - `room/{8,16}room_000`: as Moving AI's `32room_000`, a wall on every `N`-th row and column
 //!   (rooms of `N - 1` free cells between 1-cell walls), a door of random width 1-3 in every wall of
-//!   a random spanning tree of the rooms and in 40 % of the others, and 8 % of the walls removed.
+//!   a random spanning tree of the rooms and in 40 % of the others, and 8 % of the walls removed;
+//! - `game/open512-0`: an open map with 16 solid rectangles of 8-63 cells a side at random
+//!   places, as game maps' arenas and fields (few obstacles, long sight lines).
 //!
 //! Every map is 512 x 512, `type octile`, `.` free and `@` blocked. A scenario holds problems
 //! between distinct free cells of the largest connected component, in buckets `floor(optimal / 4)`
@@ -118,6 +120,22 @@ fn random_map(rng: &mut Rng, p_blocked: f64) -> Map {
     let mut m = Map::filled(false);
     for b in m.blocked.iter_mut() {
         *b = rng.unit() < p_blocked;
+    }
+    m
+}
+
+/// An open map (as game maps' arenas and fields): `n` solid rectangles of 8-63 cells a side
+/// placed at random (they may overlap) on an empty map.
+fn open_map(rng: &mut Rng, n: usize) -> Map {
+    let mut m = Map::filled(false);
+    for _ in 0..n {
+        let (w, h) = (8 + rng.below(56), 8 + rng.below(56));
+        let (x0, y0) = (rng.below(SIDE - w), rng.below(SIDE - h));
+        for y in y0..y0 + h {
+            for x in x0..x0 + w {
+                m.set(x, y, true);
+            }
+        }
     }
     m
 }
@@ -400,7 +418,7 @@ struct Spec {
     build: fn(&mut Rng) -> Map,
 }
 
-const SPECS: [Spec; 6] = [
+const SPECS: [Spec; 7] = [
     Spec {
         set: "random",
         name: "random512-40-0",
@@ -430,6 +448,11 @@ const SPECS: [Spec; 6] = [
         set: "room",
         name: "16room_000",
         build: |r| room_map(r, 16),
+    },
+    Spec {
+        set: "game",
+        name: "open512-0",
+        build: |r| open_map(r, 16),
     },
 ];
 

@@ -149,6 +149,8 @@ pub(crate) mod kind {
     pub const CENTRE: u8 = 2;
     /// A corner point of the layer path: `CORNER | away(sx, sy)`.
     pub const CORNER: u8 = 4;
+    /// The start or the goal, when the segment between them was tested and found blocked.
+    pub const END: u8 = 8;
 
     /// A corner point's kind, its occupied cell diagonally opposite the signs `sx`, `sy` (+1 or
     /// -1: the direction away from it).
@@ -159,6 +161,12 @@ pub(crate) mod kind {
     /// Whether `k` is a corner point's kind.
     pub fn is_corner(k: u8) -> bool {
         k & CORNER != 0
+    }
+
+    /// Whether `k` is a vertex of the layer path (a centre or a corner point; [`END`] shares no
+    /// bit with them).
+    pub fn is_layer(k: u8) -> bool {
+        k & (CENTRE | CORNER) != 0
     }
 
     /// Whether a segment from the vertex of kind `k` at `p` to `q` cannot be taut at `p`: `p` is
@@ -177,7 +185,8 @@ pub(crate) mod kind {
 }
 
 /// Whether the chord from `a` to `b` (kinds `kinds`) that skips the way-point `q` is known to be
-/// blocked. The layer tested every pair of its vertices but two centres and the pairs
+/// blocked. From the start to the goal ([`kind::END`] both) it is: the search tested that segment
+/// first. The layer tested every pair of its vertices but two centres and the pairs
 /// [`kind::slack`] at a corner end, and made the free ones edges; its path is a shortest one over
 /// them. So a chord between two vertices of it that the layer tested and found free would give a
 /// shorter path: it must be blocked, unless the path through `q` is no longer than the chord
@@ -188,8 +197,12 @@ pub(crate) mod kind {
 #[inline]
 fn layer_chord_blocked(kinds: (u8, u8), a: Point2<f64>, q: Point2<f64>, b: Point2<f64>) -> bool {
     let (ka, kb) = kinds;
-    ka != kind::OTHER
-        && kb != kind::OTHER
+    // The chord from the start to the goal, tested by the search before it read the path.
+    if ka == kind::END && kb == kind::END {
+        return true;
+    }
+    kind::is_layer(ka)
+        && kind::is_layer(kb)
         && !(ka == kind::CENTRE && kb == kind::CENTRE)
         && !kind::slack(ka, a, b)
         && !kind::slack(kb, b, a)
@@ -212,9 +225,53 @@ pub(crate) fn pull_layer_path(
 ) -> Result<Option<Removed>, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
     debug_assert_eq!(path.len(), kinds.len());
-    sweep(map, clearance_m, path, None, true, Some(kinds));
-    tighten(map, clearance_m, path, Some(kinds));
-    Ok(sweep(map, clearance_m, path, None, true, Some(kinds)).1)
+    let (_, first) = sweep(map, clearance_m, path, None, true, Some(kinds));
+    let (_, tried) = tighten(map, clearance_m, path, Some(kinds));
+    Ok(second_pass(
+        map,
+        clearance_m,
+        path,
+        first,
+        tried,
+        Some(kinds),
+    ))
+}
+
+/// What both grid policies of `search` do with their cell path: string pulling (Algorithm 1),
+/// the way-points onto the corners they round, pulling again (each step never lengthens and
+/// tests every new segment). Returns where the last pull removed way-points, for
+/// [`reduce_waypoints_after`] (`None` when it removed nothing: the path is then a fixed point of
+/// Algorithm 1).
+pub(crate) fn pull_cell_path(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    path: &mut Vec<Point2<f64>>,
+) -> Result<Option<Removed>, PlanError> {
+    check_non_negative("clearance_m", clearance_m)?;
+    let (_, first) = sweep(map, clearance_m, path, None, false, None);
+    let (_, tried) = tighten(map, clearance_m, path, None);
+    Ok(second_pass(map, clearance_m, path, first, tried, None))
+}
+
+/// The pass of Algorithm 1 after the tightening, given the first pass's removals `first` and how
+/// many moves the tightening `tried` (counting those it took back, whose way-points' kinds it
+/// did not restore). When it tried none the path and its kinds are the first pass's output: if
+/// that pass removed nothing it is a fixed point (nothing to do), else the pass skips the tests
+/// the first one answered. Bit for bit the result of a fresh pass either way.
+fn second_pass(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    path: &mut Vec<Point2<f64>>,
+    first: Option<Removed>,
+    tried: usize,
+    kinds: Option<&mut Vec<u8>>,
+) -> Option<Removed> {
+    let known = match (tried, first) {
+        (0, None) => return None,
+        (0, first) => first,
+        _ => None,
+    };
+    sweep(map, clearance_m, path, known, true, kinds).1
 }
 
 /// The forward sweep of [`reduce_waypoints`], skipping the tests `known` answers (see [`Removed`]).
@@ -427,20 +484,21 @@ pub fn tighten_to_corners(
     path: &mut [Point2<f64>],
 ) -> Result<usize, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    Ok(tighten(map, clearance_m, path, None))
+    Ok(tighten(map, clearance_m, path, None).0)
 }
 
 /// [`tighten_to_corners`]; with `kinds` ([`pull_layer_path`]) corner points stay where they are
-/// and a moved way-point's kind becomes [`kind::OTHER`].
+/// and a moved way-point's kind becomes [`kind::OTHER`] (and stays so if the move is taken
+/// back). Returns the way-points moved and the moves tried (with those taken back).
 fn tighten(
     map: &ObstacleMap,
     clearance_m: f64,
     path: &mut [Point2<f64>],
     mut kinds: Option<&mut Vec<u8>>,
-) -> usize {
+) -> (usize, usize) {
     let n = path.len();
     if n < 3 {
-        return 0;
+        return (0, 0);
     }
     let mut state = Tighten {
         map,
@@ -449,6 +507,7 @@ fn tighten(
         chain: [Point2::origin(); CHAIN],
         chain_len: 0,
         moved: 0,
+        tried: 0,
     };
     for i in 1..n - 1 {
         if kinds.as_ref().is_some_and(|k| kind::is_corner(k[i])) {
@@ -471,6 +530,7 @@ fn tighten(
                     k[i] = kind::OTHER;
                 }
                 state.moved += 1;
+                state.tried += 1;
                 if both {
                     state.chain_len = 0;
                 } else {
@@ -482,7 +542,7 @@ fn tighten(
         }
     }
     state.settle(path, n - 1);
-    state.moved
+    (state.moved, state.tried)
 }
 
 /// How far a corner candidate lies from its corner along each axis, metres: the clearance plus
@@ -520,6 +580,8 @@ struct Tighten<'m> {
     chain: [Point2<f64>; CHAIN],
     chain_len: usize,
     moved: usize,
+    /// Moves made, counting those taken back.
+    tried: usize,
 }
 
 impl Tighten<'_> {

@@ -804,10 +804,10 @@ fn search_subgoal(
         answer = Some(Ok(()));
     } else if !joins_cells(index, map, start, s, goal, t, clearance, &mut stats) {
         // No mask path: the jump search below settles it.
-    } else if let Some(read) = ws
-        .subgoal
-        .table_route(index, &graph, s, t)
-        .and_then(|route| table_path(ws, map, index, &graph, route, start, s, goal, t, &mut stats))
+    } else if let Some(read) =
+        table_route(ws, map, index, &graph, (start, s), (goal, t), &mut stats).and_then(|route| {
+            table_path(ws, map, index, &graph, route, start, s, goal, t, &mut stats)
+        })
     {
         answer = Some(read);
     } else {
@@ -869,9 +869,61 @@ fn search_subgoal(
     }
 }
 
-/// The path of a route the distance table gave ([`subgoal::SubgoalState::table_route`]): read
+/// The route the distance table gives from `start` (in cell `s`) to `goal` (in cell `t`): on a
+/// graph with the any-angle layer, first a route through subgoals seen straight from both ends
+/// that is certainly no longer than the octile optimum ([`subgoal::SubgoalState::seen_route`],
+/// its segments counted as tests), else the sweeps' ([`subgoal::SubgoalState::table_route`]).
+fn table_route(
+    ws: &mut SearchWorkspace,
+    map: &ObstacleMap,
+    index: &SearchIndex,
+    graph: &SubgoalGraph,
+    (start, s): (Point2<f64>, (usize, usize)),
+    (goal, t): (Point2<f64>, (usize, usize)),
+    stats: &mut SearchStats,
+) -> Option<subgoal::CornerRoute> {
+    let grid = map.grid();
+    let clearance = index.clearance_m();
+    if graph.has_corner_layer() {
+        let limit = seen_limit_cells(grid, (start, s), (goal, t));
+        let units = (grid.to_cell_units(start), grid.to_cell_units(goal));
+        let seen = ws
+            .subgoal
+            .seen_route(graph, grid, units, limit, |c, from_start| {
+                if from_start {
+                    tested(stats, map, start, c, clearance)
+                } else {
+                    tested(stats, map, c, goal, clearance)
+                }
+            });
+        if let Some(r) = seen {
+            return Some(subgoal::CornerRoute::Seen(r.a, r.b));
+        }
+    }
+    ws.subgoal.table_route(index, graph, s, t)
+}
+
+/// The longest a route seen straight from `start` (in cell `s`) and `goal` (in cell `t`) may be
+/// to be taken without a sweep, cells: the octile distance between the cells plus the start's
+/// and the goal's distances from their centres. No path of mask moves between the cells is
+/// shorter than that octile distance, so a route within it is at most the octile optimum (with
+/// the same two end segments).
+pub(crate) fn seen_limit_cells(
+    grid: &crate::grid::OccupancyGrid,
+    (start, s): (Point2<f64>, (usize, usize)),
+    (goal, t): (Point2<f64>, (usize, usize)),
+) -> f64 {
+    let ends_m =
+        (start - grid.cell_center(s.0, s.1)).norm() + (goal - grid.cell_center(t.0, t.1)).norm();
+    let cell = |c: (usize, usize)| (c.0 as i64, c.1 as i64);
+    subgoal::octile(cell(s), cell(t)) + ends_m / grid.resolution_m()
+}
+
+/// The path of a route the distance table gave ([`subgoal::SubgoalState::table_route`] or
+/// [`subgoal::SubgoalState::seen_route`]): read
 /// from the any-angle layer and pulled knowing what the layer answers, or, without the layer,
-/// walked down the table and pulled as a searched cell path. `None` when a test of a move fails
+/// walked down the table and pulled as a searched cell path (the caller found the segment from
+/// `start` to `goal` blocked, which the pull then need not test again). `None` when a test of a move fails
 /// (with clearance) or the walk stops: the caller then takes the jump search, as for a searched
 /// path.
 #[allow(clippy::too_many_arguments)]
@@ -905,6 +957,10 @@ fn table_path(
         ws.path.push(goal);
         kinds.push(crate::reduce::kind::OTHER);
     }
+    // The caller found the segment from the start to the goal blocked (`direct_path`).
+    if let [first, .., last] = kinds.as_mut_slice() {
+        (*first, *last) = (crate::reduce::kind::END, crate::reduce::kind::END);
+    }
     let pulled = crate::reduce::pull_layer_path(map, clearance, &mut ws.path, kinds);
     Some(pulled.map(|removed| ws.note_pass(map, clearance, removed)))
 }
@@ -924,9 +980,11 @@ fn pull_graph_cells(
     if !cell_path(&mut ws.path, map, start, cells, goal, clearance, stats) {
         return None;
     }
-    Some(pull_taut(map, clearance, &mut ws.path).map(|removed| {
-        ws.note_pass(map, clearance, removed);
-    }))
+    Some(
+        crate::reduce::pull_cell_path(map, clearance, &mut ws.path).map(|removed| {
+            ws.note_pass(map, clearance, removed);
+        }),
+    )
 }
 
 /// Two preparation costs added (times and bytes; the first's mask count).
@@ -1038,20 +1096,6 @@ fn cell_path<'a>(
         path.push(goal);
     }
     clearance == 0.0 || (1..path.len()).all(|i| tested(stats, map, path[i - 1], path[i], clearance))
-}
-
-/// String pulling, then the way-points onto the corners they round, then pulling again: what both
-/// grid policies do with their cell path (each step never lengthens and tests every new segment).
-/// Where the last pull removed way-points (`None` when it removed nothing: the path is then a
-/// fixed point of Algorithm 1).
-fn pull_taut(
-    map: &ObstacleMap,
-    clearance: f64,
-    path: &mut Vec<Point2<f64>>,
-) -> Result<Option<crate::reduce::Removed>, PlanError> {
-    crate::reduce::reduce_waypoints(map, clearance, path)?;
-    crate::reduce::tighten_to_corners(map, clearance, path)?;
-    Ok(crate::reduce::reduce_waypoints_after(map, clearance, path, None)?.1)
 }
 
 /// The default policy: direct segment, then the jump search, then the lattice fallback.

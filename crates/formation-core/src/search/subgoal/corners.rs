@@ -246,12 +246,15 @@ impl Corners {
         let mut next = vec![NONE; v_count * n];
         let mut dist = vec![f64::INFINITY; v_count];
         let mut heap = BinaryHeap::new();
+        // The layer can join subgoals of different mask components, farther apart than the
+        // graph's quantum can count: no layer then (a clamped entry would be too short).
+        let top = f64::from(super::landmarks::UNREACHED - 1);
         let quantize = |d: f64| {
-            if d.is_finite() {
-                ((d / table.quantum).round() as u16).min(super::landmarks::UNREACHED - 1)
-            } else {
-                super::landmarks::UNREACHED
+            if !d.is_finite() {
+                return Some(super::landmarks::UNREACHED);
             }
+            let q = (d / table.quantum).round();
+            (q <= top).then_some(q as u16)
         };
         let mut rows = Vec::with_capacity(DistanceTable::tri(n));
         for b in 0..n {
@@ -280,7 +283,9 @@ impl Corners {
                     }
                 }
             }
-            rows.extend(dist[..=b].iter().map(|&d| quantize(d)));
+            for &d in &dist[..=b] {
+                rows.push(quantize(d)?);
+            }
         }
         table.dist = rows;
         Some(Corners {

@@ -22,7 +22,11 @@
 //!   and the path is read: down the table from `a` to `b` (each step to the neighbour on a
 //!   shortest path), or, where the any-angle layer fits (`corners` module), the layer's prepared
 //!   shortest path over corner points, pulled with the chords it proves blocked skipped
-//!   (`reduce::pull_layer_path`). A* runs only when that gives nothing.
+//!   (`reduce::pull_layer_path`). The sweeps are bounded by the best route found so far (a cell
+//!   through which no route can beat it is left out, with all the sweep reaches past it). With
+//!   the layer on a small graph, a route through subgoals seen straight from the start and the
+//!   goal comes first, taken when it is certainly no longer than the octile optimum
+//!   (`SubgoalState::seen_route`). A* runs only when all that gives nothing.
 //! - *Heuristic*: on a graph small enough that the distances between all subgoal pairs fit the
 //!   memory budget (`table` module), the goal's distance through its direct-h-reachable
 //!   subgoals (exact up to rounding; with the any-angle layer, the layer's distances, a lower
@@ -190,7 +194,9 @@ impl SubgoalGraph {
     /// moves' turning cells and ends, and the layer path's vertices, repeats dropped. Segments of
     /// moves are tested by `test` when the clearance is positive (with none, mask moves are
     /// exact); the layer's edges were tested when it was built, and `s`'s centre is joined to the
-    /// start by the caller. `false` when a test fails or the graph has no layer.
+    /// start by the caller. A [`CornerRoute::Seen`] route has no moves at its ends: its centres
+    /// are joined to the start and the goal point by segments its search tested. `false` when a
+    /// test fails or the graph has no layer.
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn corner_points(
         &self,
@@ -230,34 +236,49 @@ impl SubgoalGraph {
         };
         kinds.clear();
         kinds.resize(path.len(), OTHER);
-        let s_centre = centre(s);
-        if path.last() != Some(&s_centre) {
-            path.push(s_centre);
-            kinds.push(OTHER);
-        }
-        let (mid, end) = match route {
-            CornerRoute::Direct => moves(s, t, true),
-            CornerRoute::Through(a, b) => {
-                let (pa, pb) = (self.coords(a), self.coords(b));
-                let (m, e) = moves(s, pa, true);
-                let layer = push(path, kinds, m, true, OTHER)
-                    && push(path, kinds, e, true, CENTRE)
-                    && corners.walk(a, b, |x, y, by_moves| {
-                        if !by_moves {
-                            return push(path, kinds, corners.point(y), false, corners.kind(y));
-                        }
-                        let Some(diagonal) = self.edge_is_diagonal_first(x, y) else {
-                            return false;
-                        };
-                        let (m, e) = moves(self.coords(x), self.coords(y), diagonal);
-                        push(path, kinds, m, true, OTHER) && push(path, kinds, e, true, CENTRE)
-                    });
-                if !layer {
+        let (a, b) = match route {
+            // The segment from the start was tested by the route's search.
+            CornerRoute::Seen(a, b) => {
+                push(path, kinds, centre(self.coords(a)), false, CENTRE);
+                (a, b)
+            }
+            CornerRoute::Direct | CornerRoute::Through(..) => {
+                let s_centre = centre(s);
+                if path.last() != Some(&s_centre) {
+                    path.push(s_centre);
+                    kinds.push(OTHER);
+                }
+                let CornerRoute::Through(a, b) = route else {
+                    let (mid, end) = moves(s, t, true);
+                    return push(path, kinds, mid, true, OTHER)
+                        && push(path, kinds, end, true, OTHER);
+                };
+                let (m, e) = moves(s, self.coords(a), true);
+                if !(push(path, kinds, m, true, OTHER) && push(path, kinds, e, true, CENTRE)) {
                     return false;
                 }
-                moves(pb, t, query::into_goal_diagonal_first(index, pb, t))
+                (a, b)
             }
         };
+        let layer = corners.walk(a, b, |x, y, by_moves| {
+            if !by_moves {
+                return push(path, kinds, corners.point(y), false, corners.kind(y));
+            }
+            let Some(diagonal) = self.edge_is_diagonal_first(x, y) else {
+                return false;
+            };
+            let (m, e) = moves(self.coords(x), self.coords(y), diagonal);
+            push(path, kinds, m, true, OTHER) && push(path, kinds, e, true, CENTRE)
+        });
+        if !layer {
+            return false;
+        }
+        if let CornerRoute::Seen(..) = route {
+            // The segment into the goal was tested by the route's search.
+            return true;
+        }
+        let pb = self.coords(b);
+        let (mid, end) = moves(pb, t, query::into_goal_diagonal_first(index, pb, t));
         push(path, kinds, mid, true, OTHER) && push(path, kinds, end, true, OTHER)
     }
 
@@ -301,11 +322,10 @@ impl SubgoalGraph {
                 return true;
             }
             CornerRoute::Through(a, b) => (a, b),
+            // Only graphs with the any-angle layer take such routes.
+            CornerRoute::Seen(..) => return false,
         };
-        let entry = |u: u32, v: u32| {
-            let (hi, lo) = if u >= v { (u, v) } else { (v, u) };
-            table.dist[DistanceTable::tri(hi as usize) + lo as usize]
-        };
+        let entry = |u: u32, v: u32| table.entry(u, v);
         moves(s, self.coords(a), true);
         let mut x = a;
         for _ in 0..self.subgoal_count() {
@@ -613,6 +633,8 @@ impl SubgoalGraph {
 
     /// The sweep's stops: the subgoals, and `extra` (a cell and the id it reports) first.
     fn stops<'a>(&'a self, index: &'a SearchIndex, extra: Option<((i64, i64), u32)>) -> Stops<'a> {
+        // The sweep's step takes the extra stop for a free cell.
+        debug_assert!(extra.is_none_or(|(e, _)| index.free(e.0, e.1)));
         Stops {
             index,
             bits: &self.stops,

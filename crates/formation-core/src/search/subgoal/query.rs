@@ -1,13 +1,15 @@
 //! The query on a [`SubgoalGraph`]: start and goal joined to the graph by the sweep, A* with
 //! the landmark heuristic (re-opening closed subgoals, see the `landmarks` module), and the
-//! refinement of the graph path into mask cells.
+//! refinement of the graph path into mask cells; with the distance table, the route the table
+//! gives instead (bounded sweeps, or a route seen straight from both ends), no search.
 
 use super::landmarks::{MAX_LANDMARKS, UNREACHED};
-use super::sweep::legal;
+use super::sweep::{legal, Quadrant};
 use super::table::DistanceTable;
 use super::{octile, SubgoalGraph};
 use crate::search::heap::QuadHeap;
 use crate::search::index::SearchIndex;
+use std::cell::Cell;
 
 /// An open-list key, 16 bytes, in the order the queue pops: smallest `f` first, then largest
 /// `g` (only a tie-break), then smallest node. `f >= 0` and `g >= 0`, so their IEEE bits order
@@ -33,7 +35,43 @@ pub(crate) enum CornerRoute {
     /// The start's moves into subgoal `.0` (diagonal first), the layer's path to subgoal `.1`,
     /// its moves into the goal.
     Through(u32, u32),
+    /// The segment from the start point to subgoal `.0`'s centre, the layer's path to subgoal
+    /// `.1`, the segment from its centre to the goal point (both segments tested by
+    /// [`SubgoalState::seen_route`]).
+    Seen(u32, u32),
 }
+
+impl CornerRoute {
+    /// The order ties between routes are broken in: the moves into the goal, then by subgoals.
+    pub(super) fn rank(self) -> (u8, u32, u32) {
+        match self {
+            CornerRoute::Direct => (0, 0, 0),
+            CornerRoute::Through(a, b) => (1, a, b),
+            CornerRoute::Seen(a, b) => (2, a, b),
+        }
+    }
+}
+
+/// The route [`SubgoalState::seen_route`] found: its subgoals and its length in cells (with the
+/// table's rounded distance between them: within the table's margin of the layer path's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(crate) struct SeenRoute {
+    pub a: u32,
+    pub b: u32,
+    pub cells: f64,
+}
+
+/// Graphs with at most this many subgoals (and the any-angle layer) try
+/// [`SubgoalState::seen_route`] first: it bounds every subgoal at each query, which on larger
+/// graphs costs more than the sweeps it spares.
+pub(crate) const MAX_SEEN_SUBGOALS: usize = 256;
+
+/// How many subgoals [`SubgoalState::seen_route`] tries at most: those of least bound.
+const SEEN_CANDIDATES: usize = 4;
+
+/// [`SubgoalState::seen_route`] stops when none of this many first subgoals is seen from either
+/// end.
+const GIVE_UP_AFTER: usize = 1;
 
 /// Outcome of one graph search.
 pub(crate) enum SubgoalOutcome {
@@ -206,8 +244,13 @@ impl SubgoalState {
     /// start's and the goal's direct-h-reachable subgoals (a shortest path leaves the start and
     /// enters the goal through them: the subgoal graphs' theorem). With the any-angle layer the
     /// table holds the layer's distances, else the graph's. `None` when there is neither route or
-    /// no table. Ties go to the first found (the sweeps' order): deterministic. No search: the
-    /// table answers.
+    /// no table. Ties go to the least [`CornerRoute::rank`], whatever order the sweeps find them
+    /// in. No search: the table answers.
+    ///
+    /// Each sweep leaves out the cells through which no route can beat the best found so far
+    /// (their octile distance from its end plus the straight line to the other end exceeds it),
+    /// and every cell it would reach past them; the quadrants facing each other take turns, so
+    /// that a first route comes early.
     pub fn table_route(
         &mut self,
         index: &SearchIndex,
@@ -221,37 +264,152 @@ impl SubgoalState {
         if s == t {
             return None;
         }
-        self.connect(index, graph, s, t);
-        let goal = graph.subgoal_count() as u32 + 1;
-        let (mut best, mut route) = (f64::INFINITY, None);
-        for &a in &self.start_edges {
-            if a == goal {
-                let c = octile(s, t);
-                if c < best {
-                    (best, route) = (c, Some(CornerRoute::Direct));
-                }
+        let best = Cell::new(f64::INFINITY);
+        let mut pairing = Pairing {
+            graph,
+            table,
+            s,
+            t,
+            goal: graph.subgoal_count() as u32 + 1,
+            generation: self.generation,
+            slots: &mut self.slots,
+            starts: &mut self.start_edges,
+            goals: &mut self.goals,
+            best: &best,
+            route: None,
+        };
+        // A route through cell `q` of `c`'s sweep is at least `octile(c, q)` plus the straight
+        // line from `q` to the other end `o` (the table's distances are lengths of paths, less
+        // their rounding): once that exceeds the best route found, `q` and every cell the sweep
+        // reaches past it (the bound is monotone along it) are left out.
+        let margin = table.margin;
+        let within = |o: (i64, i64)| {
+            let best = &best;
+            move |q: (i64, i64), octile_from_end: f64| {
+                let rest = best.get() + margin - octile_from_end;
+                let (dx, dy) = ((q.0 - o.0) as f64, (q.1 - o.1) as f64);
+                rest >= 0.0 && dx * dx + dy * dy <= rest * rest
+            }
+        };
+        let (near_t, near_s) = (within(s), within(t));
+        // Both cells and their straight runs first, then the quadrants facing each other, then
+        // the start's other quadrants and the goal's: each bounded by the best route so far.
+        let goal_stops = graph.stops(index, None);
+        let start_stops = graph.stops(index, Some((t, pairing.goal)));
+        if let Some(id) = graph.id_at(t.0, t.1) {
+            pairing.add_goal(id);
+        }
+        if let Some(id) = graph.id_at(s.0, s.1) {
+            pairing.add_start(id);
+        }
+        let from_t = goal_stops.cardinal_runs(t, &near_t, &mut |b| pairing.add_goal(b));
+        let from_s = start_stops.cardinal_runs(s, &near_s, &mut |a| pairing.add_start(a));
+        let (to_s, to_t) = (quadrants_facing(t, s), quadrants_facing(s, t));
+        // The two quadrants facing each other take turns, a diagonal step each, so that the
+        // first route (and with it the bound) comes as early as it can.
+        let mut from_goal = Quadrant::new(t, &from_t, to_s[0]);
+        let mut from_start = Quadrant::new(s, &from_s, to_t[0]);
+        loop {
+            let goal_on = goal_stops.step(&mut from_goal, &near_t, &mut |b| pairing.add_goal(b));
+            let start_on =
+                start_stops.step(&mut from_start, &near_s, &mut |a| pairing.add_start(a));
+            if !(goal_on || start_on) {
+                break;
+            }
+        }
+        for &d in &to_t[1..] {
+            start_stops.quadrant(s, &from_s, d, &near_s, &mut |a| pairing.add_start(a));
+        }
+        for &d in &to_s[1..] {
+            goal_stops.quadrant(t, &from_t, d, &near_t, &mut |b| pairing.add_goal(b));
+        }
+        pairing.route
+    }
+
+    /// A route from the point `start` to the point `goal` (cell units) certainly no longer than
+    /// `limit` cells, of the form: the segment to subgoal `a`'s centre, the layer's path to
+    /// subgoal `b`, the segment from `b`'s centre; the segments are those `seen(centre,
+    /// from_start)` finds free (from the start to a subgoal's centre, or from it to the goal).
+    /// The shortest such route over the [`SEEN_CANDIDATES`] subgoals of least straight-line
+    /// bound `|start v| + |v goal|` (no route through `v` is shorter) within `limit`, taken
+    /// rising until the bound passes the best route: on an open map only the few subgoals round
+    /// the straight line cost segment tests, and a route round one obstacle is found without a
+    /// sweep. Its length counts the table's rounding margin. `None` when there is no such route,
+    /// no table, or more than [`MAX_SEEN_SUBGOALS`] subgoals.
+    pub fn seen_route(
+        &mut self,
+        graph: &SubgoalGraph,
+        grid: &crate::grid::OccupancyGrid,
+        (start, goal): ((f64, f64), (f64, f64)),
+        limit: f64,
+        mut seen: impl FnMut(nalgebra::Point2<f64>, bool) -> bool,
+    ) -> Option<SeenRoute> {
+        let table = graph.table.as_ref()?;
+        let n = graph.subgoal_count();
+        if n > MAX_SEEN_SUBGOALS {
+            return None;
+        }
+        self.next_generation();
+        let centre = |v: u32| {
+            let (x, y) = graph.coords(v);
+            (x as f64 + 0.5, y as f64 + 0.5)
+        };
+        let dist =
+            |p: (f64, f64), q: (f64, f64)| ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
+        // The `SEEN_CANDIDATES` subgoals of least bound, rising (`count` of them held).
+        let mut least = [(f64::INFINITY, 0u32); SEEN_CANDIDATES];
+        let mut count = 0;
+        for v in 0..n as u32 {
+            let c = centre(v);
+            let bound = dist(start, c) + dist(c, goal);
+            if bound > limit || count == SEEN_CANDIDATES && bound >= least[SEEN_CANDIDATES - 1].0 {
                 continue;
             }
-            let from_start = octile(s, graph.coords(a));
-            let tri_a = DistanceTable::tri(a as usize);
-            for &(b, tri_b, to_goal) in &self.goals {
-                // The pair's entry is in the row of the larger id.
-                let at = if b <= a {
-                    tri_a + b as usize
-                } else {
-                    tri_b as usize + a as usize
-                };
-                let q = table.dist[at];
-                if q == UNREACHED {
-                    continue;
+            let mut i = count.min(SEEN_CANDIDATES - 1);
+            while i > 0 && least[i - 1].0 > bound {
+                least[i] = least[i - 1];
+                i -= 1;
+            }
+            least[i] = (bound, v);
+            count = (count + 1).min(SEEN_CANDIDATES);
+        }
+        let order = &least[..count];
+        let (starts, goals) = (&mut self.start_edges, &mut self.goals);
+        let mut best: Option<SeenRoute> = None;
+        let offer = |best: &mut Option<SeenRoute>, a: u32, b: u32, ends: f64| {
+            if let Some(d) = table.length(a, b) {
+                let cells = ends + d;
+                if best.is_none_or(|r| cells < r.cells || cells == r.cells && (a, b) < (r.a, r.b)) {
+                    *best = Some(SeenRoute { a, b, cells });
                 }
-                let c = from_start + f64::from(q) * table.quantum + to_goal;
-                if c < best {
-                    (best, route) = (c, Some(CornerRoute::Through(a, b)));
+            }
+        };
+        for (i, &(bound, v)) in order.iter().enumerate() {
+            // The subgoals nearest the straight line seen from neither end: more than one
+            // obstacle is in the way, and a route short enough is unlikely.
+            if best.is_some_and(|r| bound - table.margin > r.cells)
+                || i == GIVE_UP_AFTER && starts.is_empty() && goals.is_empty()
+            {
+                break;
+            }
+            let c = centre(v);
+            let (from_start, to_goal) = (dist(start, c), dist(c, goal));
+            let (x, y) = graph.coords(v);
+            let point = grid.cell_center(x as usize, y as usize);
+            if seen(point, true) {
+                starts.push(v);
+                for &(b, _, b_to_goal) in goals.iter() {
+                    offer(&mut best, v, b, from_start + b_to_goal);
+                }
+            }
+            if seen(point, false) {
+                goals.push((v, DistanceTable::tri(v as usize) as u32, to_goal));
+                for &a in starts.iter() {
+                    offer(&mut best, a, v, dist(start, centre(a)) + to_goal);
                 }
             }
         }
-        route
+        best.filter(|r| r.cells + table.margin <= limit)
     }
 
     /// Joins cells `s` and `t` (both in the mask) to the graph: the subgoals that reach the goal
@@ -514,6 +672,97 @@ impl SubgoalState {
             }
         }
         SubgoalOutcome::Found
+    }
+}
+
+/// The four diagonals, the one facing from `c` towards `o` first (either, where `o` is level with
+/// `c`), then the two beside it, then the opposite one.
+fn quadrants_facing(c: (i64, i64), o: (i64, i64)) -> [(i64, i64); 4] {
+    let d = (
+        if o.0 >= c.0 { 1 } else { -1 },
+        if o.1 >= c.1 { 1 } else { -1 },
+    );
+    [d, (-d.0, d.1), (d.0, -d.1), (-d.0, -d.1)]
+}
+
+/// The table's route being found ([`SubgoalState::table_route`]): the start's and the goal's
+/// direct-h-reachable subgoals seen so far, each new one paired with every one of the other
+/// side's, and the best route yet.
+struct Pairing<'a> {
+    graph: &'a SubgoalGraph,
+    table: &'a DistanceTable,
+    s: (i64, i64),
+    t: (i64, i64),
+    /// The goal's id (as the start's sweep reports it).
+    goal: u32,
+    generation: u32,
+    /// Marks who is listed: `SEEN` on the start's side, `TO_GOAL` on the goal's.
+    slots: &'a mut [Slot],
+    starts: &'a mut Vec<u32>,
+    /// As in [`SubgoalState`]: id, where its table row starts, octile distance to the goal.
+    goals: &'a mut Vec<(u32, u32, f64)>,
+    /// The best route's length (read by the sweeps' bounds).
+    best: &'a Cell<f64>,
+    route: Option<CornerRoute>,
+}
+
+impl Pairing<'_> {
+    /// Whether `v` was not yet listed on the side `flag` names (and marks it).
+    fn first_time(&mut self, v: u32, flag: u32) -> bool {
+        let slot = &mut self.slots[v as usize];
+        let held = if slot.stamp >> 3 == self.generation {
+            slot.stamp & 7
+        } else {
+            0
+        };
+        slot.stamp = self.generation << 3 | held | flag;
+        held & flag == 0
+    }
+
+    /// Takes `route` if it is shorter than the best, or as short and first in [`CornerRoute::rank`]
+    /// (so the choice does not depend on the order the sweeps find routes in).
+    fn offer(&mut self, cost: f64, route: CornerRoute) {
+        let best = self.best.get();
+        if cost < best || cost == best && self.route.is_some_and(|r| route.rank() < r.rank()) {
+            self.best.set(cost);
+            self.route = Some(route);
+        }
+    }
+
+    /// A stop of the start's sweep: the goal (the moves into it) or a subgoal.
+    fn add_start(&mut self, a: u32) {
+        if a == self.goal {
+            self.offer(octile(self.s, self.t), CornerRoute::Direct);
+            return;
+        }
+        if !self.first_time(a, SEEN) {
+            return;
+        }
+        self.starts.push(a);
+        let from_start = octile(self.s, self.graph.coords(a));
+        for i in 0..self.goals.len() {
+            let (b, _, to_goal) = self.goals[i];
+            if let Some(d) = self.table.length(a, b) {
+                self.offer(from_start + d + to_goal, CornerRoute::Through(a, b));
+            }
+        }
+    }
+
+    /// A stop of the goal's sweep (or the goal's own cell).
+    fn add_goal(&mut self, b: u32) {
+        if !self.first_time(b, TO_GOAL) {
+            return;
+        }
+        let to_goal = octile(self.graph.coords(b), self.t);
+        let tri_b = DistanceTable::tri(b as usize);
+        self.goals.push((b, tri_b as u32, to_goal));
+        for i in 0..self.starts.len() {
+            let a = self.starts[i];
+            let from_start = octile(self.s, self.graph.coords(a));
+            if let Some(d) = self.table.length(a, b) {
+                self.offer(from_start + d + to_goal, CornerRoute::Through(a, b));
+            }
+        }
     }
 }
 

@@ -8,6 +8,7 @@
 
 use super::SubgoalGraph;
 use crate::search::index::SearchIndex;
+use std::f64::consts::SQRT_2;
 
 /// Cardinal and diagonal unit moves.
 pub(super) const CARDINALS: [(i64, i64); 4] = [(1, 0), (0, 1), (-1, 0), (0, -1)];
@@ -59,6 +60,16 @@ impl StopBits {
 
     pub fn bytes(&self) -> usize {
         (self.rows.capacity() + self.cols.capacity()) * 8
+    }
+
+    /// Whether cell `(x, y)` is a stop (a cell outside the map is).
+    #[inline]
+    pub fn is_stop(&self, x: i64, y: i64) -> bool {
+        if x < 0 || y < 0 || x as usize >= self.width || y as usize >= self.height {
+            return true;
+        }
+        let (x, y) = (x as usize, y as usize);
+        self.rows[y * self.words_per_row + x / 64] >> (x % 64) & 1 == 1
     }
 
     /// The first stop cell strictly after `(x, y)` along the cardinal direction `(dx, dy)`, as
@@ -130,13 +141,13 @@ pub(super) struct Stops<'a> {
     pub extra: Option<((i64, i64), u32)>,
 }
 
-/// Where a straight run of a sweep ends: at a subgoal (its cell: the id is looked up only for
-/// a visit), at the extra stop (its id), or at a cell out of the mask or the map.
+/// Where a straight run of a sweep ends: at the cell after its last free step (a subgoal, or a
+/// cell out of the mask or the map: told apart only when it matters, by the subgoal's id), or at
+/// the extra stop (its id).
 #[derive(Clone, Copy)]
 enum End {
-    Subgoal((i64, i64)),
+    Cell((i64, i64)),
     Extra(u32),
-    Blocked,
 }
 
 impl Stops<'_> {
@@ -155,92 +166,198 @@ impl Stops<'_> {
                 return (k - 1, End::Extra(id));
             }
         }
-        let end = at(steps + 1);
-        // The run ends at a subgoal (in the mask) or at a cell out of it (or of the map).
-        if self.index.free(end.0, end.1) {
-            (steps, End::Subgoal(end))
-        } else {
-            (steps, End::Blocked)
-        }
+        (steps, End::Cell(at(steps + 1)))
     }
 
-    /// The id of the stop a straight run ended at, if any.
+    /// Visits the stop a run ended at when `keep` accepts its cell (`octile`: the cell's octile
+    /// distance from the sweep's centre); whether the run ended at a stop (visited or not).
     #[inline]
-    fn id(&self, end: End) -> Option<u32> {
+    fn reach(&self, end: End, octile: f64, keep: &impl Keep, visit: &mut impl FnMut(u32)) -> bool {
         match end {
-            End::Subgoal((x, y)) => self.graph.id_at(x, y),
-            End::Extra(id) => Some(id),
-            End::Blocked => None,
-        }
-    }
-
-    /// Free steps from `p` along the diagonal `d` before a blocked move or a stop cell, and the
-    /// stop's id when the run ends at one.
-    #[inline]
-    fn diagonal(&self, (x, y): (i64, i64), (dx, dy): (i64, i64)) -> (i64, Option<u32>) {
-        let (mut cx, mut cy, mut k) = (x, y, 0);
-        loop {
-            if !legal(self.index, cx, cy, dx, dy) {
-                return (k, None);
-            }
-            cx += dx;
-            cy += dy;
-            if let Some((e, id)) = self.extra {
-                if (cx, cy) == e {
-                    return (k, Some(id));
+            // A stop cell in the mask is a subgoal; out of it, no cell is.
+            End::Cell(c) => match self.graph.id_at(c.0, c.1) {
+                Some(id) => {
+                    if keep(c, octile) {
+                        visit(id);
+                    }
+                    true
                 }
+                None => false,
+            },
+            End::Extra(id) => {
+                if self.extra.is_some_and(|(e, _)| keep(e, octile)) {
+                    visit(id);
+                }
+                true
             }
-            if let Some(id) = self.graph.id_at(cx, cy) {
-                return (k, Some(id));
-            }
-            k += 1;
         }
     }
 
     /// The direct-h-reachable stops of `s` (the paper's sweep): `visit` gets each one's id (an
     /// id may come more than once).
     pub fn direct_h_reachable(&self, s: (i64, i64), visit: &mut impl FnMut(u32)) {
-        // The straight runs from `s`, by direction of `CARDINALS`: each also bounds the side runs
-        // of the two diagonals beside it.
+        let all = |_: (i64, i64), _: f64| true;
+        let from_s = self.cardinal_runs(s, &all, visit);
+        for d in DIAGONALS {
+            self.quadrant(s, &from_s, d, &all, visit);
+        }
+    }
+
+    /// The straight runs from `s`, by direction of [`CARDINALS`]: their free steps (each bounds
+    /// the side runs of the two diagonals beside it, see [`Stops::quadrant`]). `visit` gets
+    /// the stops they end at whose cells `keep` accepts.
+    pub fn cardinal_runs(
+        &self,
+        s: (i64, i64),
+        keep: &impl Keep,
+        visit: &mut impl FnMut(u32),
+    ) -> [i64; 4] {
         let mut from_s = [0i64; 4];
         for (steps, c) in from_s.iter_mut().zip(CARDINALS) {
             let (j, end) = self.straight(s, c);
             *steps = j;
-            if let Some(id) = self.id(end) {
+            self.reach(end, (j + 1) as f64, keep, visit);
+        }
+        from_s
+    }
+
+    /// The stops of `s`'s sweep in the quadrant of diagonal `d`, bounded by the straight runs
+    /// `from_s` ([`Stops::cardinal_runs`]): `visit` gets those whose cells `keep` accepts.
+    pub fn quadrant(
+        &self,
+        s: (i64, i64),
+        from_s: &[i64; 4],
+        d: (i64, i64),
+        keep: &impl Keep,
+        visit: &mut impl FnMut(u32),
+    ) {
+        let mut walk = Quadrant::new(s, from_s, d);
+        while self.step(&mut walk, keep, visit) {}
+    }
+
+    /// One diagonal step of a [`Quadrant`] walk and the side runs from the cell it reaches;
+    /// `false` once the quadrant is done (then and after, nothing is visited).
+    #[inline]
+    pub fn step(&self, walk: &mut Quadrant, keep: &impl Keep, visit: &mut impl FnMut(u32)) -> bool {
+        if walk.done {
+            return false;
+        }
+        let ((x, y), (dx, dy)) = (walk.at, walk.d);
+        // The move's two corner cells (no corner cutting), where the last side runs did not
+        // settle them.
+        let corner = |k: usize, (cx, cy): (i64, i64)| match walk.first[k] {
+            FIRST_FREE => true,
+            FIRST_BLOCKED => false,
+            _ => self.index.free(cx, cy),
+        };
+        let (x, y) = if corner(0, (x + dx, y)) && corner(1, (x, y + dy)) {
+            (x + dx, y + dy)
+        } else {
+            walk.done = true;
+            return false;
+        };
+        walk.at = (x, y);
+        walk.steps += 1;
+        let octile = walk.steps as f64 * SQRT_2;
+        // The diagonal ends at a stop (the extra one first), or where its cell is out of the
+        // mask: a stop cell that is no subgoal.
+        let stop = match self.extra {
+            Some((e, id)) if (x, y) == e => Some(id),
+            _ if self.bits.is_stop(x, y) => match self.graph.id_at(x, y) {
+                Some(id) => Some(id),
+                None => {
+                    walk.done = true;
+                    return false;
+                }
+            },
+            _ => None,
+        };
+        if let Some(id) = stop {
+            if keep((x, y), octile) {
                 visit(id);
+            }
+            walk.done = true;
+            return false;
+        }
+        if !keep((x, y), octile) {
+            walk.done = true;
+            return false;
+        }
+        // A side whose bound is below 0 can neither visit nor lower it again: once both are,
+        // the rest of the diagonal only walks to its end.
+        for (k, side) in [(dx, 0), (0, dy)].into_iter().enumerate() {
+            let m = &mut walk.max[k];
+            if *m < 0 {
+                walk.first[k] = FIRST_UNKNOWN;
+                continue;
+            }
+            let (mut j, end) = self.straight((x, y), side);
+            // The run's first cell is free when it takes a step or ends at a stop in the mask.
+            let mut first = if j > 0 { FIRST_FREE } else { FIRST_BLOCKED };
+            if j <= *m && self.reach(end, octile + (j + 1) as f64, keep, visit) {
+                first = FIRST_FREE;
+                j -= 1;
+            }
+            walk.first[k] = first;
+            if j < *m {
+                *m = j;
             }
         }
-        for (dx, dy) in DIAGONALS {
-            let sides = [(dx, 0), (0, dy)];
-            // `CARDINALS` is (1, 0), (0, 1), (-1, 0), (0, -1).
-            let mut max = [from_s[(1 - dx) as usize], from_s[(2 - dy) as usize]];
-            let (diag, hit) = self.diagonal(s, (dx, dy));
-            if let Some(id) = hit {
-                visit(id);
-            }
-            for i in 1..=diag {
-                // A side whose bound is below 0 can neither visit nor lower it again: once both
-                // are, the rest of the diagonal only walks (its end was visited above).
-                if max[0] < 0 && max[1] < 0 {
-                    break;
+        true
+    }
+}
+
+/// Which cells a sweep keeps: `keep(q, octile)` with `octile` the octile distance of cell `q`
+/// from the sweep's centre.
+///
+/// It must be monotone along a quadrant: when it refuses a cell of the diagonal it refuses every
+/// cell the sweep reaches from there on (the diagonal's later cells and the side runs from
+/// them), so the walk stops there. `octile` plus any distance from `q` that is 1-Lipschitz (each
+/// move changes it by at most the move's length) compared with a bound is.
+pub(super) trait Keep: Fn((i64, i64), f64) -> bool {}
+impl<F: Fn((i64, i64), f64) -> bool> Keep for F {}
+
+/// What a [`Quadrant`] walk knows of the first cell of a side run from its last diagonal cell
+/// (the corner cell of the next diagonal move).
+const FIRST_UNKNOWN: u8 = 0;
+const FIRST_FREE: u8 = 1;
+const FIRST_BLOCKED: u8 = 2;
+
+/// A quadrant of a sweep walked a diagonal step at a time ([`Stops::step`]), so that two sweeps
+/// can take turns.
+pub(super) struct Quadrant {
+    /// The last diagonal cell reached.
+    at: (i64, i64),
+    d: (i64, i64),
+    /// The bounds of the two side runs (along `(d.0, 0)` and `(0, d.1)`): a run longer than its
+    /// bound is not h-reachable past it.
+    max: [i64; 2],
+    /// The first cells of the last side runs ([`FIRST_UNKNOWN`] and the others).
+    first: [u8; 2],
+    /// Diagonal steps taken.
+    steps: i64,
+    done: bool,
+}
+
+impl Quadrant {
+    /// The walk of the quadrant of diagonal `(dx, dy)` of the sweep from `s` whose straight runs
+    /// are `from_s` ([`Stops::cardinal_runs`]).
+    pub fn new(s: (i64, i64), from_s: &[i64; 4], (dx, dy): (i64, i64)) -> Self {
+        // `CARDINALS` is (1, 0), (0, 1), (-1, 0), (0, -1).
+        Quadrant {
+            at: s,
+            d: (dx, dy),
+            max: [from_s[(1 - dx) as usize], from_s[(2 - dy) as usize]],
+            // A straight run from `s` with a free step starts with a free cell.
+            first: [(1 - dx) as usize, (2 - dy) as usize].map(|c| {
+                if from_s[c] > 0 {
+                    FIRST_FREE
+                } else {
+                    FIRST_UNKNOWN
                 }
-                let p = (s.0 + i * dx, s.1 + i * dy);
-                for (side, m) in sides.iter().zip(max.iter_mut()) {
-                    if *m < 0 {
-                        continue;
-                    }
-                    let (mut j, end) = self.straight(p, *side);
-                    if j <= *m {
-                        if let Some(id) = self.id(end) {
-                            visit(id);
-                            j -= 1;
-                        }
-                    }
-                    if j < *m {
-                        *m = j;
-                    }
-                }
-            }
+            }),
+            steps: 0,
+            done: false,
         }
     }
 }

@@ -40,6 +40,20 @@ impl DistanceTable {
         v * (v + 1) / 2
     }
 
+    /// The entry of the pair `u`, `v` (in the row of the larger id), in quanta.
+    #[inline]
+    pub fn entry(&self, u: u32, v: u32) -> u16 {
+        let (hi, lo) = (u.max(v) as usize, u.min(v) as usize);
+        self.dist[Self::tri(hi) + lo]
+    }
+
+    /// The distance between `u` and `v` the table holds, `None` when they are not connected.
+    #[inline]
+    pub fn length(&self, u: u32, v: u32) -> Option<f64> {
+        let q = self.entry(u, v);
+        (q != UNREACHED).then(|| f64::from(q) * self.quantum)
+    }
+
     /// Distances by one Dijkstra per subgoal on the graph (`offsets`, `targets`, `cost`).
     pub fn build(
         n: usize,

@@ -264,3 +264,381 @@ fn layer_walks_match_their_table_and_the_graph() {
         "{pairs} pairs, {shorter} shorter"
     );
 }
+
+/// The direct-h-reachable stops of `s` by the sweep's definition, one cell at a time (no stop
+/// bits, no run skipping): the reference the bit-parallel sweep is held against. `extra` is
+/// one more stop (a cell and the id it reports).
+fn reference_sweep(
+    index: &SearchIndex,
+    graph: &SubgoalGraph,
+    s: (i64, i64),
+    extra: Option<((i64, i64), u32)>,
+) -> Vec<u32> {
+    let stop = |c: (i64, i64)| match extra {
+        Some((e, id)) if c == e => Some(id),
+        _ => graph.id_at(c.0, c.1),
+    };
+    // Free steps from `p` along `d` (no corner cutting) before a stop or a blocked move, and the
+    // stop it ends at.
+    let run = |p: (i64, i64), (dx, dy): (i64, i64)| {
+        let (mut c, mut k) = (p, 0);
+        loop {
+            if !legal(index, c.0, c.1, dx, dy) {
+                return (k, None);
+            }
+            c = (c.0 + dx, c.1 + dy);
+            if let Some(id) = stop(c) {
+                return (k, Some(id));
+            }
+            k += 1;
+        }
+    };
+    let mut out = Vec::new();
+    let mut from_s = [0i64; 4];
+    for (steps, d) in from_s.iter_mut().zip(CARDINALS) {
+        let (j, hit) = run(s, d);
+        *steps = j;
+        out.extend(hit);
+    }
+    for (dx, dy) in DIAGONALS {
+        let mut max = [from_s[(1 - dx) as usize], from_s[(2 - dy) as usize]];
+        let (diag, hit) = run(s, (dx, dy));
+        out.extend(hit);
+        for i in 1..=diag {
+            let p = (s.0 + i * dx, s.1 + i * dy);
+            for (side, m) in [(dx, 0), (0, dy)].into_iter().zip(max.iter_mut()) {
+                if *m < 0 {
+                    continue;
+                }
+                let (mut j, hit) = run(p, side);
+                if j <= *m {
+                    if let Some(id) = hit {
+                        out.push(id);
+                        j -= 1;
+                    }
+                }
+                *m = (*m).min(j);
+            }
+        }
+    }
+    out.sort_unstable();
+    out
+}
+
+/// Random maps of every kind the tests use (open rectangles, dense random cells, widths on both
+/// sides of a word), with their masks at a clearance.
+fn sweep_maps(next: &mut impl FnMut() -> u64) -> Vec<(ObstacleMap, SearchIndex)> {
+    let mut maps = Vec::new();
+    for (trial, clearance_m) in [0.0, 0.0, 0.3, 0.0, 0.7, 0.0, 0.0, 0.3]
+        .into_iter()
+        .enumerate()
+    {
+        let (w, h) = [
+            (44, 40),
+            (64, 30),
+            (65, 41),
+            (130, 24),
+            (50, 50),
+            (160, 120),
+            (70, 66),
+            (33, 90),
+        ][trial];
+        let cells = match trial % 3 {
+            0 => rectangles(next, w, h, 3 + trial),
+            1 => (0..w * h).map(|_| next() % 100 < 20).collect(),
+            _ => (0..w * h).map(|_| next() % 100 < 2).collect(),
+        };
+        let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let (index, _) = SearchIndex::prepare(&map, clearance_m).unwrap();
+        maps.push((map, index));
+    }
+    maps
+}
+
+/// The bit-parallel sweep visits exactly the stops of the cell-by-cell reference (as multisets),
+/// with and without an extra stop.
+#[test]
+fn sweep_visits_what_the_definition_gives() {
+    let mut next = crate::test_rng::xorshift(0x005e_ed0f_5ee9);
+    let mut sweeps = 0usize;
+    for (_, index) in sweep_maps(&mut next) {
+        let (graph, _) = SubgoalGraph::build(&index, Bounds::Landmarks(0));
+        let free: Vec<(i64, i64)> = (0..index.width * index.height)
+            .map(|i| ((i % index.width) as i64, (i / index.width) as i64))
+            .filter(|&(x, y)| index.free(x, y))
+            .collect();
+        let goal = graph.subgoal_count() as u32 + 1;
+        for _ in 0..400 {
+            let s = free[next() as usize % free.len()];
+            let extra = (next() % 2 == 0).then(|| (free[next() as usize % free.len()], goal));
+            let mut got = Vec::new();
+            graph
+                .stops(&index, extra)
+                .direct_h_reachable(s, &mut |v| got.push(v));
+            got.sort_unstable();
+            assert_eq!(
+                got,
+                reference_sweep(&index, &graph, s, extra),
+                "{s:?} {extra:?}"
+            );
+            sweeps += 1;
+        }
+    }
+    assert_eq!(sweeps, 3200);
+}
+
+/// The table's route, found by sweeps bounded by the best route so far, costs exactly the least
+/// over every pair of the start's and the goal's full direct-h-reachable sets (and the moves
+/// straight into the goal where the start's sweep reaches it), on maps with and without the
+/// any-angle layer and with clearance.
+#[test]
+fn bounded_table_route_is_the_best_pair_of_the_full_sweeps() {
+    let mut next = crate::test_rng::xorshift(0x7ab1_e5ee_d00d);
+    let (mut routes, mut through) = (0usize, 0usize);
+    for (trial, clearance_m) in [0.0, 0.0, 0.3, 0.0, 0.7, 0.0].into_iter().enumerate() {
+        let (w, h) = (44 + trial * 5, 40);
+        // Rooms of rectangles, dense random cells, and a nearly open map (where the bound
+        // leaves out whole quadrants).
+        let cells = match trial % 3 {
+            0 => rectangles(&mut next, w, h, 5 + trial),
+            1 => (0..w * h).map(|_| next() % 100 < 2).collect(),
+            _ => (0..w * h).map(|_| next() % 100 < 20).collect(),
+        };
+        let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let (index, _) = SearchIndex::prepare(&map, clearance_m).unwrap();
+        let (mut graph, _) = SubgoalGraph::build(&index, Bounds::Table);
+        if trial % 2 == 0 {
+            graph.add_corners(&map, &index);
+        }
+        let table = graph.table.clone().expect("forced");
+        let n = graph.subgoal_count() as u32;
+        let goal = n + 1;
+        let mut state = SubgoalState::default();
+        state.ensure(&graph);
+        let free: Vec<(usize, usize)> = (0..w * h)
+            .filter(|&i| index.free((i % w) as i64, (i / w) as i64))
+            .map(|i| (i % w, i / w))
+            .collect();
+        let cost = |s: (i64, i64), t: (i64, i64), a: u32, b: u32| -> f64 {
+            let (hi, lo) = (a.max(b) as usize, a.min(b) as usize);
+            let q = table.dist[DistanceTable::tri(hi) + lo];
+            if q == super::landmarks::UNREACHED {
+                return f64::INFINITY;
+            }
+            octile(s, graph.coords(a)) + f64::from(q) * table.quantum + octile(graph.coords(b), t)
+        };
+        for _ in 0..300 {
+            let (s, t) = (
+                free[next() as usize % free.len()],
+                free[next() as usize % free.len()],
+            );
+            if s == t {
+                continue;
+            }
+            let (si, ti) = ((s.0 as i64, s.1 as i64), (t.0 as i64, t.1 as i64));
+            let (mut from_s, mut into_t) = (Vec::new(), Vec::new());
+            from_s.extend(graph.id_at(si.0, si.1));
+            into_t.extend(graph.id_at(ti.0, ti.1));
+            graph
+                .stops(&index, Some((ti, goal)))
+                .direct_h_reachable(si, &mut |v| from_s.push(v));
+            graph
+                .stops(&index, None)
+                .direct_h_reachable(ti, &mut |v| into_t.push(v));
+            // The least cost, ties to the least rank: the route whatever the sweeps' order.
+            let mut best = (f64::INFINITY, None);
+            let mut offer = |c: f64, r: CornerRoute| {
+                let better = match best.1 {
+                    None => c.is_finite(),
+                    Some(b) => c < best.0 || c == best.0 && r.rank() < CornerRoute::rank(b),
+                };
+                if better {
+                    best = (c, Some(r));
+                }
+            };
+            for &a in &from_s {
+                if a == goal {
+                    offer(octile(si, ti), CornerRoute::Direct);
+                    continue;
+                }
+                for &b in &into_t {
+                    offer(cost(si, ti, a, b), CornerRoute::Through(a, b));
+                }
+            }
+            // The sets paired are the definition's.
+            for (got, c, extra) in [(&from_s, si, Some((ti, goal))), (&into_t, ti, None)] {
+                let mut want = reference_sweep(&index, &graph, c, extra);
+                want.extend(graph.id_at(c.0, c.1));
+                want.sort_unstable();
+                let mut got = got.clone();
+                got.sort_unstable();
+                assert_eq!(got, want);
+            }
+            let route = state.table_route(&index, &graph, s, t);
+            assert_eq!(route, best.1, "trial {trial}: {s:?} -> {t:?}");
+            let best = best.0;
+            let got = match route {
+                None => f64::INFINITY,
+                Some(CornerRoute::Direct) => octile(si, ti),
+                Some(CornerRoute::Through(a, b)) => {
+                    assert!(from_s.contains(&a) && into_t.contains(&b), "{s:?} {t:?}");
+                    through += 1;
+                    cost(si, ti, a, b)
+                }
+                Some(CornerRoute::Seen(..)) => panic!("only `seen_route` gives such routes"),
+            };
+            assert_eq!(
+                got.to_bits(),
+                best.to_bits(),
+                "trial {trial}: {s:?} -> {t:?}: {got} vs the full sweeps' {best}"
+            );
+            routes += usize::from(got.is_finite());
+        }
+    }
+    assert!(
+        routes > 1_000 && through > routes / 2,
+        "{routes} routes, {through} through"
+    );
+}
+
+/// A route `seen_route` gives joins the start and the goal point to its subgoals' centres by
+/// free segments (the exact test, with clearance), is as long as it says (the two segments and
+/// the table's entry, in cells, at cell sizes other than 1 m and origins off zero), is at most
+/// the octile optimum between the cells (Dijkstra on the mask) plus the end segments under the
+/// limit the search gives it, has a layer walk, and is the route its rule defines: the best pair
+/// over the 4 subgoals of least straight-line bound within the limit, none when the first is
+/// seen from neither end. With no room it gives none. On these maps it finds one for many
+/// problems.
+#[test]
+fn seen_routes_are_free_short_enough_and_as_defined() {
+    let mut next = crate::test_rng::xorshift(0x05ee_4007);
+    let (mut found, mut asked) = (0usize, 0usize);
+    for (trial, (res, clearance_m)) in
+        [(1.0, 0.0), (0.5, 0.0), (2.5, 0.0), (1.0, 0.3), (0.05, 0.02)]
+            .into_iter()
+            .enumerate()
+    {
+        let (w, h) = (48 + 6 * trial, 52);
+        let cells = rectangles(&mut next, w, h, 4 + trial);
+        let origin = Point2::new(-3.25 * trial as f64, 7.5);
+        let grid = OccupancyGrid::new(w, h, res, origin, &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let (index, _) = SearchIndex::prepare(&map, clearance_m).unwrap();
+        let (mut graph, _) = SubgoalGraph::build(&index, Bounds::Table);
+        graph.add_corners(&map, &index);
+        assert!(graph.has_corner_layer(), "trial {trial}");
+        let (corners, table) = (
+            graph.corners.as_ref().unwrap(),
+            graph.table.as_ref().unwrap(),
+        );
+        let n = graph.subgoal_count() as u32;
+        let mut state = SubgoalState::default();
+        state.ensure(&graph);
+        let free: Vec<(usize, usize)> = (0..w * h)
+            .map(|i| (i % w, i / w))
+            .filter(|&(x, y)| index.free(x as i64, y as i64))
+            .collect();
+        let point = |next: &mut dyn FnMut() -> u64| loop {
+            let (x, y) = free[next() as usize % free.len()];
+            let jitter = |r: u64| (r % 1000) as f64 / 1000.0 * 0.8 - 0.4;
+            let p = grid.cell_center(x, y)
+                + nalgebra::Vector2::new(jitter(next()), jitter(next())) * res;
+            if map.point_is_free(p, clearance_m) {
+                return (p, (x, y));
+            }
+        };
+        let centre = |v: u32| {
+            let (x, y) = graph.coords(v);
+            grid.cell_center(x as usize, y as usize)
+        };
+        let entry = |a: u32, b: u32| {
+            let (hi, lo) = (a.max(b) as usize, a.min(b) as usize);
+            table.dist[DistanceTable::tri(hi) + lo]
+        };
+        for _ in 0..60 {
+            let (start, s) = point(&mut next);
+            let dist = dijkstra(&index, (s.0 as i64, s.1 as i64));
+            for _ in 0..5 {
+                let (goal, t) = point(&mut next);
+                let ends = ((start - grid.cell_center(s.0, s.1)).norm()
+                    + (goal - grid.cell_center(t.0, t.1)).norm())
+                    / res;
+                let limit = crate::search::seen_limit_cells(&grid, (start, s), (goal, t));
+                let units = (grid.to_cell_units(start), grid.to_cell_units(goal));
+                let free_to = |c: Point2<f64>, from_start: bool| {
+                    let (a, b) = if from_start { (start, c) } else { (c, goal) };
+                    map.segment_is_free(a, b, clearance_m)
+                };
+                assert_eq!(state.seen_route(&graph, &grid, units, 0.0, free_to), None);
+                asked += 1;
+                // The rule, by brute force: candidates by bound (ids break ties), the first
+                // seen from neither end ends it, the best pair over the rest.
+                let bound = |v: u32| ((start - centre(v)).norm() + (centre(v) - goal).norm()) / res;
+                let mut order: Vec<u32> = (0..n).filter(|&v| bound(v) <= limit).collect();
+                order.sort_by(|&a, &b| bound(a).total_cmp(&bound(b)).then(a.cmp(&b)));
+                order.truncate(4);
+                let seen: Vec<(bool, bool)> = order
+                    .iter()
+                    .map(|&v| (free_to(centre(v), true), free_to(centre(v), false)))
+                    .collect();
+                let mut want: Option<(f64, u32, u32)> = None;
+                if !order.is_empty() && (seen[0].0 || seen[0].1) {
+                    let from = |k: usize| {
+                        order
+                            .iter()
+                            .zip(&seen)
+                            .filter(move |(_, s)| if k == 0 { s.0 } else { s.1 })
+                    };
+                    for (&a, _) in from(0) {
+                        for (&b, _) in from(1) {
+                            let q = entry(a, b);
+                            if q == super::landmarks::UNREACHED {
+                                continue;
+                            }
+                            let c = ((start - centre(a)).norm() + (centre(b) - goal).norm()) / res
+                                + f64::from(q) * table.quantum;
+                            if want.is_none_or(|w| c < w.0) {
+                                want = Some((c, a, b));
+                            }
+                        }
+                    }
+                }
+                let want = want.filter(|w| w.0 + table.margin <= limit);
+                let got = state.seen_route(&graph, &grid, units, limit, free_to);
+                // (The rule computes in cell units, this in metres: the same up to rounding.)
+                assert!(
+                    match (got, want) {
+                        (Some(r), Some(w)) => (r.cells - w.0).abs() < 1e-9,
+                        (g, w) => g.is_none() && w.is_none(),
+                    },
+                    "trial {trial}: {start} -> {goal}: {got:?} vs {want:?}"
+                );
+                let Some(r) = got else {
+                    continue;
+                };
+                let (ca, cb) = (centre(r.a), centre(r.b));
+                assert!(free_to(ca, true) && free_to(cb, false), "trial {trial}");
+                let length = ((start - ca).norm() + (cb - goal).norm()) / res
+                    + f64::from(entry(r.a, r.b)) * table.quantum;
+                assert!(
+                    (r.cells - length).abs() < 1e-9,
+                    "trial {trial}: {} vs {length}",
+                    r.cells
+                );
+                // At most the octile optimum between the cells plus the end segments.
+                let optimum = dist[t.1 * w + t.0] + ends;
+                assert!(
+                    r.cells + table.margin <= optimum + 1e-9,
+                    "trial {trial}: {} > {optimum}",
+                    r.cells
+                );
+                assert!(corners.walk(r.a, r.b, |_, _, _| true), "trial {trial}");
+                found += 1;
+            }
+        }
+    }
+    // 876 of 1500 when written.
+    assert!(found > asked / 4, "{found} of {asked}");
+}
