@@ -325,21 +325,20 @@ impl SubgoalGraph {
             // Only graphs with the any-angle layer take such routes.
             CornerRoute::Seen(..) => return false,
         };
-        let entry = |u: u32, v: u32| table.entry(u, v);
         moves(s, self.coords(a), true);
         let mut x = a;
         for _ in 0..self.subgoal_count() {
             if x == b {
                 break;
             }
-            let (px, dx) = (self.coords(x), entry(x, b));
+            let (px, dx) = (self.coords(x), table.entry(x, b));
             let (from, to) = (
                 self.offsets[x as usize] as usize,
                 self.offsets[x as usize + 1] as usize,
             );
             let mut best = (f64::INFINITY, x);
             for &v in &self.targets[from..to] {
-                let dv = entry(v, b);
+                let dv = table.entry(v, b);
                 if dv < dx {
                     let c = octile(px, self.coords(v)) + f64::from(dv) * table.quantum;
                     if c < best.0 {

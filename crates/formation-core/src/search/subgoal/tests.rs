@@ -207,14 +207,10 @@ fn layer_walks_match_their_table_and_the_graph() {
         let corners = graph.corners.as_ref().unwrap();
         let table = graph.table.as_ref().unwrap();
         let n = graph.subgoal_count() as u32;
-        let entry = |t: &DistanceTable, a: u32, b: u32| {
-            let (hi, lo) = (a.max(b) as usize, a.min(b) as usize);
-            t.dist[DistanceTable::tri(hi) + lo]
-        };
         for a in 0..n {
             for b in 0..n {
-                let on_graph = entry(&graph_table, a, b);
-                let on_layer = entry(table, a, b);
+                let on_graph = graph_table.entry(a, b);
+                let on_layer = table.entry(a, b);
                 let mut length = 0.0;
                 let walked =
                     corners.walk(a, b, |x, y, by_moves| {
@@ -553,10 +549,6 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
             let (x, y) = graph.coords(v);
             grid.cell_center(x as usize, y as usize)
         };
-        let entry = |a: u32, b: u32| {
-            let (hi, lo) = (a.max(b) as usize, a.min(b) as usize);
-            table.dist[DistanceTable::tri(hi) + lo]
-        };
         for _ in 0..60 {
             let (start, s) = point(&mut next);
             let dist = dijkstra(&index, (s.0 as i64, s.1 as i64));
@@ -593,7 +585,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     };
                     for (&a, _) in from(0) {
                         for (&b, _) in from(1) {
-                            let q = entry(a, b);
+                            let q = table.entry(a, b);
                             if q == super::landmarks::UNREACHED {
                                 continue;
                             }
@@ -621,7 +613,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                 let (ca, cb) = (centre(r.a), centre(r.b));
                 assert!(free_to(ca, true) && free_to(cb, false), "trial {trial}");
                 let length = ((start - ca).norm() + (cb - goal).norm()) / res
-                    + f64::from(entry(r.a, r.b)) * table.quantum;
+                    + f64::from(table.entry(r.a, r.b)) * table.quantum;
                 assert!(
                     (r.cells - length).abs() < 1e-9,
                     "trial {trial}: {} vs {length}",
