@@ -38,8 +38,11 @@ const EXACT_STRETCH_CELLS: f64 = 2.0;
 const MAX_EXACT_STRETCH_CELLS: f64 = 32.0;
 
 /// With no clearance, a segment whose extent along its minor axis is at most this (cells) is
-/// tested by runs alone, without sphere tracing.
-const RUNS_ONLY_MINOR_CELLS: f64 = 6.0;
+/// tested by runs alone, without sphere tracing: a line costs about 35 instructions, less than
+/// the tracing's short steps and exact stretches beside obstacles (on the movingai example's
+/// arena, 21 % fewer instructions for the whole query than with 6 cells). Past it, a long
+/// segment across open space is cheaper traced (open512-0: 22 % fewer than with no bound).
+const RUNS_ONLY_MINOR_CELLS: f64 = 64.0;
 
 /// How far along a segment from its ends [`ObstacleMap::segment_blocked_at_ends`] looks for an
 /// occupied cell, cells (plus the clearance): less than one cell, so from a way-point just off
@@ -144,6 +147,17 @@ impl ObstacleMap {
     /// Whether a disc of radius `clearance_m` centred at `p` stays clear of every occupied square
     /// (touching counts as blocked).
     pub fn point_is_free(&self, p: Point2<f64>, clearance_m: f64) -> bool {
+        // Every point of a cell is at least its free radius from all obstacles: past the
+        // clearance (and the margin) the disc is free with no walk. Else the exact test.
+        let (u, v) = self.grid.to_cell_units(p);
+        let c = clearance_m / self.grid.resolution_m();
+        if u.is_finite() && v.is_finite() && c >= 0.0 {
+            if let Some(r) = self.free_radius_at(floor_i64(u), floor_i64(v)) {
+                if r - c - SKIP_MARGIN_CELLS > 0.0 {
+                    return true;
+                }
+            }
+        }
         self.segment_is_free(p, p, clearance_m)
     }
 
@@ -246,6 +260,63 @@ mod tests {
                 }
             }
         }
+    }
+
+    /// The point test (with its shortcut through the free radius) answers as the brute-force
+    /// distance to every occupied square and the outside does, away from the slack's band, on
+    /// random maps, points (some on cell edges and corners) and clearances; it also agrees with
+    /// the segment test of the point.
+    #[test]
+    fn point_test_agrees_with_brute_force() {
+        let mut next = crate::test_rng::xorshift(0x9017_0003);
+        let mut unit = || (next() % 1_000_000) as f64 / 1_000_000.0;
+        let (mut free, mut blocked, mut shortcut) = (0, 0, 0);
+        for trial in 0..30 {
+            let (w, h) = (20 + trial % 7, 17 + trial % 5);
+            let res = [1.0, 0.5, 0.05][trial % 3];
+            let origin = Point2::new(-2.0 * trial as f64, 3.0);
+            let density = [0.03, 0.1, 0.25][trial % 3];
+            let cells: Vec<bool> = (0..w * h).map(|_| unit() < density).collect();
+            let grid = OccupancyGrid::new(w, h, res, origin, &cells).unwrap();
+            let map = ObstacleMap::new(&grid);
+            for k in 0..300 {
+                let (mut u, mut v) = (unit() * w as f64, unit() * h as f64);
+                if k % 5 == 0 {
+                    (u, v) = (u.round(), v.round());
+                } else if k % 5 == 1 {
+                    u = u.round();
+                }
+                let c = [0.0, unit() * 0.6, unit() * 3.0][k % 3];
+                let mut nearest = f64::INFINITY;
+                for jy in -1..=h as i64 {
+                    for jx in -1..=w as i64 {
+                        if grid.is_occupied(jx, jy) {
+                            let dx = (jx as f64 - u).max(u - (jx + 1) as f64).max(0.0);
+                            let dy = (jy as f64 - v).max(v - (jy + 1) as f64).max(0.0);
+                            nearest = nearest.min((dx * dx + dy * dy).sqrt());
+                        }
+                    }
+                }
+                let p = origin + nalgebra::Vector2::new(u, v) * res;
+                let got = map.point_is_free(p, c * res);
+                assert_eq!(got, map.segment_is_free(p, p, c * res), "{p} {c}");
+                if (nearest - c).abs() < 1e-5 {
+                    continue;
+                }
+                assert_eq!(got, nearest > c, "{p} {c} trial {trial}");
+                let r = map.free_radius_at(floor_i64(u), floor_i64(v));
+                shortcut += usize::from(r.is_some_and(|r| r - c - SKIP_MARGIN_CELLS > 0.0));
+                if got {
+                    free += 1;
+                } else {
+                    blocked += 1;
+                }
+            }
+        }
+        assert!(
+            free > 1500 && blocked > 1500 && shortcut > 1000,
+            "{free} free, {blocked} blocked, {shortcut} by the free radius"
+        );
     }
 
     /// The run test answers as the cell-by-cell supercover walk does, on random maps and

@@ -18,14 +18,14 @@ impl ObstacleMap {
             return false;
         }
         let (du, dv) = (u1 - u0, v1 - v0);
-        let len = (du * du + dv * dv).sqrt();
-        // Multiplying by the inverse keeps a division off the walk's dependency chain.
-        let inv_len = 1.0 / len;
         // With no clearance, a segment that crosses few lines of its minor axis costs a few run
         // lookups whatever its length: cheaper than tracing it, most of all along a wall.
         if c == 0.0 && du.abs().min(dv.abs()) <= RUNS_ONLY_MINOR_CELLS {
             return self.runs_are_free(&Seg { u0, v0, u1, v1 });
         }
+        let len = (du * du + dv * dv).sqrt();
+        // Multiplying by the inverse keeps a division off the walk's dependency chain.
+        let inv_len = 1.0 / len;
         // Sphere tracing on the distance transform: every point within `D - c` of a point whose
         // cell is `D` from all obstacles is free, so skip that stretch without looking at cells.
         // Where the free radius is small, test the next stretch exactly cell by cell. `D` is read
@@ -76,6 +76,7 @@ impl ObstacleMap {
     /// already pulled taut, whose way-points sit at the corners they round. `false` proves
     /// nothing. At most two cell reads and segment-square tests. A cell outside the map counts
     /// as occupied, as it does for the segment test.
+    #[inline]
     pub(crate) fn segment_blocked_at_ends(
         &self,
         a: Point2<f64>,
@@ -137,21 +138,18 @@ impl ObstacleMap {
     /// minor axis (rows for a shallow segment, columns for a steep one), each group a run along
     /// the major axis that the free-run tables settle in one lookup per [`RUN_CAP`] cells. A
     /// segment along a wall costs a lookup per row it crosses, not one per cell.
+    #[inline(always)]
     pub(super) fn runs_are_free(&self, seg: &Seg) -> bool {
-        let (w, h) = (self.grid.width() as i64, self.grid.height() as i64);
+        let (w, h) = (self.grid.width(), self.grid.height());
         let (du, dv) = (seg.u1 - seg.u0, seg.v1 - seg.v0);
         if du.abs() >= dv.abs() {
-            lines(seg.u0, seg.v0, seg.u1, seg.v1, |iy, lo, hi| {
-                iy >= 0 && iy < h && lo >= 0 && hi < w && {
-                    let row = (iy * w) as usize;
-                    free_run(lo, hi, |ix| self.run_x[row + ix as usize])
-                }
+            lines(seg.u0, seg.v0, seg.u1, seg.v1, (w, h), |iy, lo, hi| {
+                let row = iy * w;
+                free_run(lo, hi, |ix| self.run_x[row + ix])
             })
         } else {
-            lines(seg.v0, seg.u0, seg.v1, seg.u1, |ix, lo, hi| {
-                ix >= 0 && ix < w && lo >= 0 && hi < h && {
-                    free_run(lo, hi, |iy| self.run_y[(iy * w + ix) as usize])
-                }
+            lines(seg.v0, seg.u0, seg.v1, seg.u1, (h, w), |ix, lo, hi| {
+                free_run(lo, hi, |iy| self.run_y[iy * w + ix])
             })
         }
     }
@@ -174,14 +172,14 @@ impl ObstacleMap {
 /// Whether cells `lo..=hi` of one line are all free, given `run(k)`: the free run starting at
 /// cell `k` of the line (0 when occupied, [`RUN_CAP`] for "at least that many").
 #[inline]
-fn free_run(lo: i64, hi: i64, run: impl Fn(i64) -> u8) -> bool {
+fn free_run(lo: usize, hi: usize, run: impl Fn(usize) -> u8) -> bool {
     let mut k = lo;
     loop {
         let r = run(k);
         if r == 0 {
             return false;
         }
-        k += i64::from(r);
+        k += usize::from(r);
         if k > hi {
             return true;
         }
@@ -191,55 +189,84 @@ fn free_run(lo: i64, hi: i64, run: impl Fn(i64) -> u8) -> bool {
     }
 }
 
-/// The supercover of a segment grouped in lines across the major axis `a` (|da| >= |db|): for
-/// each unit line `j` of `b` that the segment's closed neighbourhood meets (from the start's side
-/// on), the range `lo..=hi` of `a` cells it covers in that line, given to `visit` until it
-/// returns `false`. Every cell whose closed square meets the segment is in some range (each range
-/// widened by [`SLACK_CELLS`] against rounding), so `true` means the supercover is all accepted.
+/// The supercover of a segment grouped in lines across the major axis `a` (|da| >= |db|), on a
+/// map `size.0` cells along `a` and `size.1` lines: for each unit line `j` of `b` that the
+/// segment's closed neighbourhood meets (from the start's side on), the range `lo..=hi` of `a`
+/// cells it covers in that line, given to `visit` until it returns `false`. Every cell whose
+/// closed square meets the segment is in some range (each range widened by [`SLACK_CELLS`]
+/// against rounding), so `true` means the supercover is all accepted. `false` at once when a
+/// cell of it is off the map (outside counts as occupied), so `visit` gets only cells on it.
 #[inline]
-fn lines(a0: f64, b0: f64, a1: f64, b1: f64, mut visit: impl FnMut(i64, i64, i64) -> bool) -> bool {
+fn lines(
+    a0: f64,
+    b0: f64,
+    a1: f64,
+    b1: f64,
+    size: (usize, usize),
+    mut visit: impl FnMut(usize, usize, usize) -> bool,
+) -> bool {
     let (da, db) = (a1 - a0, b1 - b0);
     let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
     let (bmin, bmax) = if b0 <= b1 { (b0, b1) } else { (b1, b0) };
-    // Saturating: a far-off end (1e300 cells) must not wrap round to a cell index.
-    let first = ceil_i64(bmin - SLACK_CELLS).saturating_sub(1);
-    let last = floor_i64(bmax + SLACK_CELLS);
+    // The cells run from `ceil(min - slack) - 1` to `floor(max + slack)` on both axes: all on the
+    // map exactly when these hold (written so that NaN fails them).
+    let on_map = amin - SLACK_CELLS > 0.0
+        && amax + SLACK_CELLS < size.0 as f64
+        && bmin - SLACK_CELLS > 0.0
+        && bmax + SLACK_CELLS < size.1 as f64;
+    if !on_map {
+        return false;
+    }
+    // From here every value converted lies in (0, size), where truncating is flooring.
+    let low_cell = |x: f64| {
+        let y = x - SLACK_CELLS;
+        let t = y as i64;
+        (t - i64::from(t as f64 == y)) as usize // ceil(y) - 1
+    };
+    let high_cell = |x: f64| (x + SLACK_CELLS) as i64 as usize;
+    let (cmin, cmax) = (low_cell(amin), high_cell(amax));
+    let (first, last) = (low_cell(bmin), high_cell(bmax));
     // A segment that moves less than the slack across the lines covers its whole `a` range in
     // each (a superset, and no division by a vanishing `db`).
-    let flat = db.abs() <= SLACK_CELLS;
-    let inv_slope = if flat { 0.0 } else { da / db };
-    let range = |j: i64| {
-        let (lo, hi) = if flat {
-            (amin, amax)
-        } else {
-            // Where the segment enters and leaves the line, widened by the slack.
-            let x = a0 + (j as f64 - SLACK_CELLS - b0) * inv_slope;
-            let y = a0 + ((j + 1) as f64 + SLACK_CELLS - b0) * inv_slope;
-            let (lo, hi) = if x <= y { (x, y) } else { (y, x) };
-            (lo.clamp(amin, amax), hi.clamp(amin, amax))
-        };
-        (
-            ceil_i64(lo - SLACK_CELLS).saturating_sub(1),
-            floor_i64(hi + SLACK_CELLS),
-        )
+    if db.abs() <= SLACK_CELLS {
+        return (first..=last).all(|j| visit(j, cmin, cmax));
+    }
+    // Line `j` holds the part of the segment with `b` in `[j - slack, j + 1 + slack]`: its `a`
+    // values lie between `at(j)` and `at(j + 1) + across`, clamped to the segment's own. `at`
+    // advances by one addition a line (a half-unit rounding each, next to the formula's own
+    // rounding of `b` times the slope; the test against the cell walk holds it to the cells).
+    let inv_slope = da / db;
+    let at = |j: usize| a0 + (j as i64 as f64 - SLACK_CELLS - b0) * inv_slope;
+    let across = 2.0 * SLACK_CELLS * inv_slope;
+    // Plain comparisons (no NaN here): one instruction each, where `min` and `clamp` take more.
+    let (lo_of, hi_of) = (
+        |x: f64, y: f64| if x < y { x } else { y },
+        |x: f64, y: f64| if x > y { x } else { y },
+    );
+    let range = |x: f64, y: f64| {
+        let (lo, hi) = (lo_of(x, y), hi_of(x, y));
+        let clamp = |x: f64| lo_of(hi_of(x, amin), amax);
+        (low_cell(clamp(lo)), high_cell(clamp(hi)))
     };
     if db >= 0.0 {
-        let mut j = first;
-        while j <= last {
-            let (lo, hi) = range(j);
+        let mut here = at(first);
+        for j in first..=last {
+            let next = here + inv_slope;
+            let (lo, hi) = range(here, next + across);
             if !visit(j, lo, hi) {
                 return false;
             }
-            j += 1;
+            here = next;
         }
     } else {
-        let mut j = last;
-        while j >= first {
-            let (lo, hi) = range(j);
+        let mut above = at(last + 1);
+        for j in (first..=last).rev() {
+            let here = above - inv_slope;
+            let (lo, hi) = range(here, above + across);
             if !visit(j, lo, hi) {
                 return false;
             }
-            j -= 1;
+            above = here;
         }
     }
     true
