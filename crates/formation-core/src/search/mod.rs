@@ -886,10 +886,9 @@ fn table_route(
     let clearance = index.clearance_m();
     if graph.has_corner_layer() {
         let limit = seen_limit_cells(grid, (start, s), (goal, t));
-        let units = (grid.to_cell_units(start), grid.to_cell_units(goal));
         let seen = ws
             .subgoal
-            .seen_route(graph, grid, units, limit, |c, from_start| {
+            .seen_route(graph, grid, (start, goal), limit, |c, from_start| {
                 if from_start {
                     tested(stats, map, start, c, clearance)
                 } else {

@@ -304,6 +304,12 @@ impl Corners {
         self.points[v as usize]
     }
 
+    /// The subgoals' centres, metres (the first vertices), by subgoal id.
+    #[inline]
+    pub fn subgoal_points(&self) -> &[Point2<f64>] {
+        &self.points[..self.subgoals]
+    }
+
     /// Vertex `v`'s `reduce::kind`.
     #[inline]
     pub fn kind(&self, v: u32) -> u8 {

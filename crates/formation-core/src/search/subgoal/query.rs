@@ -9,6 +9,7 @@ use super::table::DistanceTable;
 use super::{octile, SubgoalGraph};
 use crate::search::heap::QuadHeap;
 use crate::search::index::SearchIndex;
+use nalgebra::Point2;
 use std::cell::Cell;
 
 /// An open-list key, 16 bytes, in the order the queue pops: smallest `f` first, then largest
@@ -326,7 +327,7 @@ impl SubgoalState {
         pairing.route
     }
 
-    /// A route from the point `start` to the point `goal` (cell units) certainly no longer than
+    /// A route from the point `start` to the point `goal` (metres) certainly no longer than
     /// `limit` cells, of the form: the segment to subgoal `a`'s centre, the layer's path to
     /// subgoal `b`, the segment from `b`'s centre; the segments are those `seen(centre,
     /// from_start)` finds free (from the start to a subgoal's centre, or from it to the goal).
@@ -340,28 +341,30 @@ impl SubgoalState {
         &mut self,
         graph: &SubgoalGraph,
         grid: &crate::grid::OccupancyGrid,
-        (start, goal): ((f64, f64), (f64, f64)),
+        (start, goal): (Point2<f64>, Point2<f64>),
         limit: f64,
-        mut seen: impl FnMut(nalgebra::Point2<f64>, bool) -> bool,
+        mut seen: impl FnMut(Point2<f64>, bool) -> bool,
     ) -> Option<SeenRoute> {
-        let table = graph.table.as_ref()?;
-        let n = graph.subgoal_count();
-        if n > MAX_SEEN_SUBGOALS {
+        let (Some(table), Some(corners)) = (graph.table.as_ref(), graph.corners.as_ref()) else {
+            return None;
+        };
+        let centres = corners.subgoal_points();
+        if centres.len() > MAX_SEEN_SUBGOALS {
             return None;
         }
         self.next_generation();
-        let centre = |v: u32| {
-            let (x, y) = graph.coords(v);
-            (x as f64 + 0.5, y as f64 + 0.5)
-        };
-        let dist =
-            |p: (f64, f64), q: (f64, f64)| ((p.0 - q.0).powi(2) + (p.1 - q.1).powi(2)).sqrt();
+        let per_m = 1.0 / grid.resolution_m();
+        let cells = |p: Point2<f64>, q: Point2<f64>| (p - q).norm() * per_m;
+        // The bounds first, in a loop with no branch, then the choice, which mostly compares one
+        // bound and moves on.
+        let mut bounds = [0.0_f64; MAX_SEEN_SUBGOALS];
+        for (bound, &c) in bounds.iter_mut().zip(centres) {
+            *bound = ((start - c).norm() + (c - goal).norm()) * per_m;
+        }
         // The `SEEN_CANDIDATES` subgoals of least bound, rising (`count` of them held).
         let mut least = [(f64::INFINITY, 0u32); SEEN_CANDIDATES];
         let mut count = 0;
-        for v in 0..n as u32 {
-            let c = centre(v);
-            let bound = dist(start, c) + dist(c, goal);
+        for (v, &bound) in bounds[..centres.len()].iter().enumerate() {
             if bound > limit || count == SEEN_CANDIDATES && bound >= least[SEEN_CANDIDATES - 1].0 {
                 continue;
             }
@@ -370,7 +373,7 @@ impl SubgoalState {
                 least[i] = least[i - 1];
                 i -= 1;
             }
-            least[i] = (bound, v);
+            least[i] = (bound, v as u32);
             count = (count + 1).min(SEEN_CANDIDATES);
         }
         let order = &least[..count];
@@ -392,20 +395,18 @@ impl SubgoalState {
             {
                 break;
             }
-            let c = centre(v);
-            let (from_start, to_goal) = (dist(start, c), dist(c, goal));
-            let (x, y) = graph.coords(v);
-            let point = grid.cell_center(x as usize, y as usize);
-            if seen(point, true) {
+            let c = centres[v as usize];
+            if seen(c, true) {
                 starts.push(v);
                 for &(b, _, b_to_goal) in goals.iter() {
-                    offer(&mut best, v, b, from_start + b_to_goal);
+                    offer(&mut best, v, b, cells(start, c) + b_to_goal);
                 }
             }
-            if seen(point, false) {
+            if seen(c, false) {
+                let to_goal = cells(c, goal);
                 goals.push((v, DistanceTable::tri(v as usize) as u32, to_goal));
                 for &a in starts.iter() {
-                    offer(&mut best, a, v, dist(start, centre(a)) + to_goal);
+                    offer(&mut best, a, v, cells(start, centres[a as usize]) + to_goal);
                 }
             }
         }

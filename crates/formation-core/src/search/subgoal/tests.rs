@@ -558,12 +558,14 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     + (goal - grid.cell_center(t.0, t.1)).norm())
                     / res;
                 let limit = crate::search::seen_limit_cells(&grid, (start, s), (goal, t));
-                let units = (grid.to_cell_units(start), grid.to_cell_units(goal));
                 let free_to = |c: Point2<f64>, from_start: bool| {
                     let (a, b) = if from_start { (start, c) } else { (c, goal) };
                     map.segment_is_free(a, b, clearance_m)
                 };
-                assert_eq!(state.seen_route(&graph, &grid, units, 0.0, free_to), None);
+                assert_eq!(
+                    state.seen_route(&graph, &grid, (start, goal), 0.0, free_to),
+                    None
+                );
                 asked += 1;
                 // The rule, by brute force: candidates by bound (ids break ties), the first
                 // seen from neither end ends it, the best pair over the rest.
@@ -598,8 +600,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     }
                 }
                 let want = want.filter(|w| w.0 + table.margin <= limit);
-                let got = state.seen_route(&graph, &grid, units, limit, free_to);
-                // (The rule computes in cell units, this in metres: the same up to rounding.)
+                let got = state.seen_route(&graph, &grid, (start, goal), limit, free_to);
                 assert!(
                     match (got, want) {
                         (Some(r), Some(w)) => (r.cells - w.0).abs() < 1e-9,
