@@ -199,7 +199,9 @@ impl OccupancyGrid {
         if !(u >= 0.0 && v >= 0.0) {
             return None;
         }
-        let (ix, iy) = (u.floor(), v.floor());
+        // Truncating is flooring here (`u`, `v` >= 0), without a libm call; past the i64 range
+        // it saturates, still outside the map.
+        let (ix, iy) = ((u as i64) as f64, (v as i64) as f64);
         // The top and right edges of the map still belong to the last cell.
         let ix = if ix == self.width as f64 && u == ix {
             ix - 1.0
