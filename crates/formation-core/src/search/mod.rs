@@ -870,9 +870,10 @@ fn search_subgoal(
 }
 
 /// The route the distance table gives from `start` (in cell `s`) to `goal` (in cell `t`): on a
-/// graph with the any-angle layer, first a route through subgoals seen straight from both ends
-/// that is certainly no longer than the octile optimum ([`subgoal::SubgoalState::seen_route`],
-/// its segments counted as tests), else the sweeps' ([`subgoal::SubgoalState::table_route`]).
+/// graph with the any-angle layer, first a route seen straight from both ends that is certainly
+/// no longer than the octile optimum, round one corner point ([`subgoal::round_route`]) or
+/// through subgoals ([`subgoal::SubgoalState::seen_route`]), their segments counted as tests;
+/// else the sweeps' ([`subgoal::SubgoalState::table_route`]).
 fn table_route(
     ws: &mut SearchWorkspace,
     map: &ObstacleMap,
@@ -886,6 +887,16 @@ fn table_route(
     let clearance = index.clearance_m();
     if graph.has_corner_layer() {
         let limit = seen_limit_cells(grid, (start, s), (goal, t));
+        let round = subgoal::round_route(graph, grid, (start, goal), limit, |c, from_start| {
+            if from_start {
+                tested(stats, map, start, c, clearance)
+            } else {
+                tested(stats, map, c, goal, clearance)
+            }
+        });
+        if let Some((v, _)) = round {
+            return Some(subgoal::CornerRoute::Round(v));
+        }
         let seen = ws
             .subgoal
             .seen_route(graph, grid, (start, goal), limit, |c, from_start| {

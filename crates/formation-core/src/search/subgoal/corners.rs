@@ -310,6 +310,12 @@ impl Corners {
         &self.points[..self.subgoals]
     }
 
+    /// The corner points, metres: vertex `subgoals + i` is the `i`-th.
+    #[inline]
+    pub fn corner_points(&self) -> &[Point2<f64>] {
+        &self.points[self.subgoals..]
+    }
+
     /// Vertex `v`'s `reduce::kind`.
     #[inline]
     pub fn kind(&self, v: u32) -> u8 {

@@ -24,8 +24,9 @@
 //!   shortest path over corner points, pulled with the chords it proves blocked skipped
 //!   (`reduce::pull_layer_path`). The sweeps are bounded by the best route found so far (a cell
 //!   through which no route can beat it is left out, with all the sweep reaches past it). With
-//!   the layer on a small graph, a route through subgoals seen straight from the start and the
-//!   goal comes first, taken when it is certainly no longer than the octile optimum
+//!   the layer on a small graph, routes seen straight from the start and the goal come first,
+//!   each taken when it is certainly no longer than the octile optimum: round one corner point
+//!   (`query::round_route`, where corners are dense), then through subgoals
 //!   (`SubgoalState::seen_route`). A* runs only when all that gives nothing.
 //! - *Heuristic*: on a graph small enough that the distances between all subgoal pairs fit the
 //!   memory budget (`table` module), the goal's distance through its direct-h-reachable
@@ -52,7 +53,7 @@ use super::index::{PrepareStats, SearchIndex};
 use crate::obstacles::ObstacleMap;
 use corners::Corners;
 use landmarks::Landmarks;
-pub(crate) use query::{CornerRoute, SubgoalOutcome, SubgoalState};
+pub(crate) use query::{round_route, CornerRoute, SubgoalOutcome, SubgoalState};
 use std::cmp::Ordering;
 use std::f64::consts::SQRT_2;
 use std::time::Instant;
@@ -237,6 +238,10 @@ impl SubgoalGraph {
         kinds.clear();
         kinds.resize(path.len(), OTHER);
         let (a, b) = match route {
+            // Both segments were tested by the route's search.
+            CornerRoute::Round(v) => {
+                return push(path, kinds, corners.point(v), false, corners.kind(v));
+            }
             // The segment from the start was tested by the route's search.
             CornerRoute::Seen(a, b) => {
                 push(path, kinds, centre(self.coords(a)), false, CENTRE);
@@ -323,7 +328,7 @@ impl SubgoalGraph {
             }
             CornerRoute::Through(a, b) => (a, b),
             // Only graphs with the any-angle layer take such routes.
-            CornerRoute::Seen(..) => return false,
+            CornerRoute::Seen(..) | CornerRoute::Round(_) => return false,
         };
         moves(s, self.coords(a), true);
         let mut x = a;

@@ -40,6 +40,9 @@ pub(crate) enum CornerRoute {
     /// `.1`, the segment from its centre to the goal point (both segments tested by
     /// [`SubgoalState::seen_route`]).
     Seen(u32, u32),
+    /// The segment from the start point to the layer's vertex `.0` (a corner point), the
+    /// segment from it to the goal point (both tested by [`round_route`]).
+    Round(u32),
 }
 
 impl CornerRoute {
@@ -49,6 +52,7 @@ impl CornerRoute {
             CornerRoute::Direct => (0, 0, 0),
             CornerRoute::Through(a, b) => (1, a, b),
             CornerRoute::Seen(a, b) => (2, a, b),
+            CornerRoute::Round(v) => (3, v, 0),
         }
     }
 }
@@ -73,6 +77,75 @@ const SEEN_CANDIDATES: usize = 4;
 /// [`SubgoalState::seen_route`] stops when none of this many first subgoals is seen from either
 /// end.
 const GIVE_UP_AFTER: usize = 1;
+
+/// A route from the point `start` to the point `goal` (metres) round one corner point `q` of the
+/// any-angle layer: the segment to `q` and the segment from it, both of which `seen(q,
+/// from_start)` finds free, certainly no longer than `limit` cells. `q` is the first, by rising
+/// `|start q| + |q goal|` (the route's length) and then id, of the [`ROUND_CANDIDATES`] corner
+/// points of least length within `limit` that is seen from both ends: so the shortest such route
+/// over them. The route is taut where it bends (the corner point is just off its corner), so the
+/// pull that follows has nothing to test. Its returned length is in cells. `None` when there is
+/// no such route, no layer, or more than [`MAX_SEEN_SUBGOALS`] corner points.
+pub(crate) fn round_route(
+    graph: &SubgoalGraph,
+    grid: &crate::grid::OccupancyGrid,
+    (start, goal): (Point2<f64>, Point2<f64>),
+    limit: f64,
+    mut seen: impl FnMut(Point2<f64>, bool) -> bool,
+) -> Option<(u32, f64)> {
+    let corners = graph.corners.as_ref()?;
+    let points = corners.corner_points();
+    let cells = grid.width() * grid.height();
+    if points.len() > MAX_SEEN_SUBGOALS || cells > ROUND_CELLS_PER_CORNER * points.len() {
+        return None;
+    }
+    let per_m = 1.0 / grid.resolution_m();
+    let first = graph.subgoal_count() as u32;
+    // The route can be taut at corner point `q` only with the start and the goal each in one of
+    // the two quadrants beside its corner, not the same one (else the segments are not both
+    // tangent to the corner's obstacle there, and a shorter route passes elsewhere): a few sign
+    // tests, before the square roots.
+    let mut least = [(f64::INFINITY, 0u32); ROUND_CANDIDATES];
+    let mut count = 0;
+    for (i, &q) in points.iter().enumerate() {
+        let k = corners.kind(first + i as u32);
+        let sx = if k & 1 != 0 { 1.0 } else { -1.0 };
+        let sy = if k & 2 != 0 { 1.0 } else { -1.0 };
+        let (a, b) = (start - q, goal - q);
+        let (ax, ay, bx, by) = (a.x * sx, a.y * sy, b.x * sx, b.y * sy);
+        // Beside the corner: the two signs differ; in different quadrants: `x` signs differ.
+        if !(ax * ay < 0.0 && bx * by < 0.0 && (ax > 0.0) != (bx > 0.0)) {
+            continue;
+        }
+        let length = (a.norm() + b.norm()) * per_m;
+        if length > limit || count == ROUND_CANDIDATES && length >= least[ROUND_CANDIDATES - 1].0 {
+            continue;
+        }
+        let mut k = count.min(ROUND_CANDIDATES - 1);
+        while k > 0 && least[k - 1].0 > length {
+            least[k] = least[k - 1];
+            k -= 1;
+        }
+        least[k] = (length, i as u32);
+        count = (count + 1).min(ROUND_CANDIDATES);
+    }
+    least[..count].iter().find_map(|&(length, i)| {
+        let q = points[i as usize];
+        (seen(q, true) && seen(q, false)).then_some((first + i, length))
+    })
+}
+
+/// How many corner points [`round_route`] tries at most: those of least route length. On the
+/// movingai example's arena the query takes 11.2 k instructions without the route, 9.3 k
+/// trying 2, 8.6 k trying 4.
+const ROUND_CANDIDATES: usize = 4;
+
+/// [`round_route`] is tried only on maps with at most this many cells per corner point. Where
+/// obstacles are sparser a long route crosses several of them and one corner seldom takes it:
+/// on the bench's open512-0 (4 096 cells per corner point) the route was never found and its
+/// tests took 4 % more instructions (the third seed's map: 10 %); on maze512-32-0 (about 1 000)
+/// 6 % more. Arena has 37.
+const ROUND_CELLS_PER_CORNER: usize = 256;
 
 /// Outcome of one graph search.
 pub(crate) enum SubgoalOutcome {

@@ -483,7 +483,9 @@ fn bounded_table_route_is_the_best_pair_of_the_full_sweeps() {
                     through += 1;
                     cost(si, ti, a, b)
                 }
-                Some(CornerRoute::Seen(..)) => panic!("only `seen_route` gives such routes"),
+                Some(CornerRoute::Seen(..) | CornerRoute::Round(_)) => {
+                    panic!("only `seen_route` and `round_route` give such routes")
+                }
             };
             assert_eq!(
                 got.to_bits(),
@@ -506,11 +508,11 @@ fn bounded_table_route_is_the_best_pair_of_the_full_sweeps() {
 /// limit the search gives it, has a layer walk, and is the route its rule defines: the best pair
 /// over the 4 subgoals of least straight-line bound within the limit, none when the first is
 /// seen from neither end. With no room it gives none. On these maps it finds one for many
-/// problems.
+/// problems. The same for `round_route`, on the same problems (`check_round_route`).
 #[test]
 fn seen_routes_are_free_short_enough_and_as_defined() {
     let mut next = crate::test_rng::xorshift(0x05ee_4007);
-    let (mut found, mut asked) = (0usize, 0usize);
+    let (mut found, mut asked, mut rounds) = (0usize, 0usize, 0usize);
     for (trial, (res, clearance_m)) in
         [(1.0, 0.0), (0.5, 0.0), (2.5, 0.0), (1.0, 0.3), (0.05, 0.02)]
             .into_iter()
@@ -566,7 +568,18 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     state.seen_route(&graph, &grid, (start, goal), 0.0, free_to),
                     None
                 );
+                assert_eq!(
+                    round_route(&graph, &grid, (start, goal), 0.0, free_to),
+                    None
+                );
                 asked += 1;
+                rounds += check_round_route(&graph, &grid, (start, goal), limit, &free_to, res)
+                    .inspect(|&length| {
+                        // At most the octile optimum between the cells plus the end segments.
+                        let optimum = dist[t.1 * w + t.0] + ends;
+                        assert!(length <= optimum + 1e-9, "{length} > {optimum}");
+                    })
+                    .is_some() as usize;
                 // The rule, by brute force: candidates by bound (ids break ties), the first
                 // seen from neither end ends it, the best pair over the rest.
                 let bound = |v: u32| ((start - centre(v)).norm() + (centre(v) - goal).norm()) / res;
@@ -632,6 +645,64 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
             }
         }
     }
-    // 876 of 1500 when written.
+    // 876 of 1500 when written; round routes 468.
     assert!(found > asked / 4, "{found} of {asked}");
+    assert!(rounds > asked / 8, "{rounds} round routes of {asked}");
+}
+
+/// Checks `round_route` from `start` to `goal` under `limit` against its rule, by brute force:
+/// of the corner points where both ends lie in the two quadrants beside the corner (one in
+/// each: the quadrants next to its occupied cell's, which lies diagonally behind the point),
+/// within the limit, the 4 of least `|start q| + |q goal|` (ids break ties), the first seen from
+/// both ends. Its segments are free and its length (cells) is what it says. Returns the length.
+fn check_round_route(
+    graph: &SubgoalGraph,
+    grid: &OccupancyGrid,
+    (start, goal): (Point2<f64>, Point2<f64>),
+    limit: f64,
+    free_to: &impl Fn(Point2<f64>, bool) -> bool,
+    res: f64,
+) -> Option<f64> {
+    let corners = graph.corners.as_ref().unwrap();
+    let n = graph.subgoal_count() as u32;
+    let points = corners.corner_points();
+    let length = |q: Point2<f64>| ((start - q).norm() + (q - goal).norm()) / res;
+    let side = |k: u8, q: Point2<f64>, p: Point2<f64>| {
+        // The occupied cell is behind `q` against its away signs.
+        let (ax, ay) = (k & 1 != 0, k & 2 != 0);
+        let (east, north) = (p.x > q.x, p.y > q.y);
+        let off_axes = p.x != q.x && p.y != q.y;
+        match (off_axes, east == ax, north == ay) {
+            (true, true, false) => Some(0),
+            (true, false, true) => Some(1),
+            _ => None,
+        }
+    };
+    let mut order: Vec<(f64, u32)> = (0..points.len() as u32)
+        .filter(|&i| {
+            let (k, q) = (corners.kind(n + i), points[i as usize]);
+            matches!((side(k, q, start), side(k, q, goal)), (Some(a), Some(b)) if a != b)
+        })
+        .map(|i| (length(points[i as usize]), i))
+        .filter(|&(l, _)| l <= limit)
+        .collect();
+    order.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)));
+    order.truncate(4);
+    let want = order.iter().find(|&&(_, i)| {
+        let q = points[i as usize];
+        free_to(q, true) && free_to(q, false)
+    });
+    let got = round_route(graph, grid, (start, goal), limit, free_to);
+    match (got, want) {
+        (Some((v, l)), Some(&(wl, i))) => {
+            assert_eq!(v, n + i, "{start} -> {goal}");
+            assert!((l - wl).abs() < 1e-9, "{l} vs {wl}");
+            let q = corners.point(v);
+            assert!(free_to(q, true) && free_to(q, false));
+            assert!((l - length(q)).abs() < 1e-9);
+            Some(l)
+        }
+        (None, None) => None,
+        (g, w) => panic!("{start} -> {goal}: {g:?} vs {w:?}"),
+    }
 }
