@@ -103,20 +103,22 @@ pub(crate) fn round_route(
     let first = graph.subgoal_count() as u32;
     // The route can be taut at corner point `q` only with the start and the goal each in one of
     // the two quadrants beside its corner, not the same one (else the segments are not both
-    // tangent to the corner's obstacle there, and a shorter route passes elsewhere): a few sign
-    // tests, before the square roots.
+    // tangent to the corner's obstacle there, and a shorter route passes elsewhere). That is:
+    // `q` strictly inside the box of the start and the goal, its corner turned across the line
+    // between them (its away signs' product opposite to that of the line's direction). A few
+    // comparisons, before the square roots.
+    let (x0, x1) = (start.x.min(goal.x), start.x.max(goal.x));
+    let (y0, y1) = (start.y.min(goal.y), start.y.max(goal.y));
+    let turned =
+        |k: u8| ((k & 1 != 0) == (k & 2 != 0)) != ((goal.x - start.x) * (goal.y - start.y) > 0.0);
     let mut least = [(f64::INFINITY, 0u32); ROUND_CANDIDATES];
     let mut count = 0;
     for (i, &q) in points.iter().enumerate() {
-        let k = corners.kind(first + i as u32);
-        let sx = if k & 1 != 0 { 1.0 } else { -1.0 };
-        let sy = if k & 2 != 0 { 1.0 } else { -1.0 };
-        let (a, b) = (start - q, goal - q);
-        let (ax, ay, bx, by) = (a.x * sx, a.y * sy, b.x * sx, b.y * sy);
-        // Beside the corner: the two signs differ; in different quadrants: `x` signs differ.
-        if !(ax * ay < 0.0 && bx * by < 0.0 && (ax > 0.0) != (bx > 0.0)) {
+        if !(q.x > x0 && q.x < x1 && q.y > y0 && q.y < y1 && turned(corners.kind(first + i as u32)))
+        {
             continue;
         }
+        let (a, b) = (start - q, goal - q);
         let length = (a.norm() + b.norm()) * per_m;
         if length > limit || count == ROUND_CANDIDATES && length >= least[ROUND_CANDIDATES - 1].0 {
             continue;
