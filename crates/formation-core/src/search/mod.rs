@@ -313,8 +313,9 @@ pub struct SearchWorkspace {
     jps: jps::JpsState,
     jps_cells: Vec<(usize, usize)>,
     /// The subgoal graph of `index`, built on the first [`Children::Subgoal`] or
-    /// [`Children::Auto`] query.
-    subgoals: Option<SubgoalGraph>,
+    /// [`Children::Auto`] query; boxed, so a query moves a pointer, not the struct, when it
+    /// takes the graph out beside the workspace.
+    subgoals: Option<Box<SubgoalGraph>>,
     subgoal: subgoal::SubgoalState,
     /// The (map id, clearance bits) whose graph [`Children::Auto`] found too dense.
     dense: Option<(u64, u64)>,
@@ -453,7 +454,10 @@ impl SearchWorkspace {
                 .map(|(i, j)| i.bytes() + j.bytes())
                 .sum::<usize>()
             + self.spare.capacity() * size_of::<(SearchIndex, index::JumpTable)>()
-            + self.subgoals.as_ref().map_or(0, SubgoalGraph::bytes)
+            + self
+                .subgoals
+                .as_ref()
+                .map_or(0, |g| g.bytes() + size_of::<SubgoalGraph>())
             + self.subgoal.bytes()
             + self.jps.bytes()
             + self.jps_cells.capacity() * size_of::<(usize, usize)>()
@@ -564,7 +568,7 @@ impl SearchWorkspace {
             self.subgoals = None;
             let (graph, stats) = SubgoalGraph::prepare(index);
             self.subgoal.ensure(&graph);
-            self.subgoals = Some(graph);
+            self.subgoals = Some(Box::new(graph));
             built = Some(stats);
         }
         if layer {
@@ -577,7 +581,7 @@ impl SearchWorkspace {
     /// The subgoal graph cached by the last [`Children::Subgoal`] or [`Children::Auto`] query,
     /// if any (none when `Auto` found it dense).
     pub fn subgoal_graph(&self) -> Option<&SubgoalGraph> {
-        self.subgoals.as_ref()
+        self.subgoals.as_deref()
     }
 
     fn ensure_lattice(&mut self) {
