@@ -185,6 +185,7 @@ impl FormationWorkspace {
 /// [`PlanError::FormationBlocked`] when a robot cannot pass even at `q = 0`.
 ///
 /// [`Pose`]: crate::smooth::Pose
+/// [`plan_reference_between`]: crate::plan::plan_reference_between
 pub fn plan_formation(
     map: &ObstacleMap,
     formation: &Formation,
