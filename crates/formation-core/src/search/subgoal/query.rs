@@ -111,30 +111,57 @@ pub(crate) fn round_route(
     let (y0, y1) = (start.y.min(goal.y), start.y.max(goal.y));
     let turned =
         |k: u8| ((k & 1 != 0) == (k & 2 != 0)) != ((goal.x - start.x) * (goal.y - start.y) > 0.0);
-    let mut least = [(f64::INFINITY, 0u32); ROUND_CANDIDATES];
-    let mut count = 0;
+    let mut least = Least::<ROUND_CANDIDATES>::new();
     for (i, &q) in points.iter().enumerate() {
         if !(q.x > x0 && q.x < x1 && q.y > y0 && q.y < y1 && turned(corners.kind(first + i as u32)))
         {
             continue;
         }
-        let (a, b) = (start - q, goal - q);
-        let length = (a.norm() + b.norm()) * per_m;
-        if length > limit || count == ROUND_CANDIDATES && length >= least[ROUND_CANDIDATES - 1].0 {
-            continue;
+        let length = ((start - q).norm() + (q - goal).norm()) * per_m;
+        if length <= limit {
+            least.offer(length, i as u32);
         }
-        let mut k = count.min(ROUND_CANDIDATES - 1);
-        while k > 0 && least[k - 1].0 > length {
-            least[k] = least[k - 1];
-            k -= 1;
-        }
-        least[k] = (length, i as u32);
-        count = (count + 1).min(ROUND_CANDIDATES);
     }
-    least[..count].iter().find_map(|&(length, i)| {
+    least.held().iter().find_map(|&(length, i)| {
         let q = points[i as usize];
         (seen(q, true) && seen(q, false)).then_some((first + i, length))
     })
+}
+
+/// The `K` entries of least value offered so far, rising; of equal values the one offered first
+/// comes first.
+struct Least<const K: usize> {
+    items: [(f64, u32); K],
+    count: usize,
+}
+
+impl<const K: usize> Least<K> {
+    fn new() -> Self {
+        Least {
+            items: [(f64::INFINITY, 0); K],
+            count: 0,
+        }
+    }
+
+    /// Keeps `(value, id)` if it is among the `K` least so far (mostly one comparison).
+    #[inline]
+    fn offer(&mut self, value: f64, id: u32) {
+        if self.count == K && value >= self.items[K - 1].0 {
+            return;
+        }
+        let mut i = self.count.min(K - 1);
+        while i > 0 && self.items[i - 1].0 > value {
+            self.items[i] = self.items[i - 1];
+            i -= 1;
+        }
+        self.items[i] = (value, id);
+        self.count = (self.count + 1).min(K);
+    }
+
+    /// The entries held, least first.
+    fn held(&self) -> &[(f64, u32)] {
+        &self.items[..self.count]
+    }
 }
 
 /// How many corner points [`round_route`] tries at most: those of least route length. On the
@@ -436,22 +463,14 @@ impl SubgoalState {
         for (bound, &c) in bounds.iter_mut().zip(centres) {
             *bound = ((start - c).norm() + (c - goal).norm()) * per_m;
         }
-        // The `SEEN_CANDIDATES` subgoals of least bound, rising (`count` of them held).
-        let mut least = [(f64::INFINITY, 0u32); SEEN_CANDIDATES];
-        let mut count = 0;
+        // The `SEEN_CANDIDATES` subgoals of least bound, rising.
+        let mut least = Least::<SEEN_CANDIDATES>::new();
         for (v, &bound) in bounds[..centres.len()].iter().enumerate() {
-            if bound > limit || count == SEEN_CANDIDATES && bound >= least[SEEN_CANDIDATES - 1].0 {
-                continue;
+            if bound <= limit {
+                least.offer(bound, v as u32);
             }
-            let mut i = count.min(SEEN_CANDIDATES - 1);
-            while i > 0 && least[i - 1].0 > bound {
-                least[i] = least[i - 1];
-                i -= 1;
-            }
-            least[i] = (bound, v as u32);
-            count = (count + 1).min(SEEN_CANDIDATES);
         }
-        let order = &least[..count];
+        let order = least.held();
         let (starts, goals) = (&mut self.start_edges, &mut self.goals);
         let mut best: Option<SeenRoute> = None;
         let offer = |best: &mut Option<SeenRoute>, a: u32, b: u32, ends: f64| {
