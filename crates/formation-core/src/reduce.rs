@@ -169,6 +169,15 @@ pub(crate) mod kind {
         k & (CENTRE | CORNER) != 0
     }
 
+    /// A corner point's away signs (+1 or -1 each, see [`corner`]) from its kind.
+    #[inline]
+    pub fn away(k: u8) -> (f64, f64) {
+        (
+            if k & 1 != 0 { 1.0 } else { -1.0 },
+            if k & 2 != 0 { 1.0 } else { -1.0 },
+        )
+    }
+
     /// Whether a segment from the vertex of kind `k` at `p` to `q` cannot be taut at `p`: `p` is
     /// a corner point and `q` lies in the quadrant of its occupied cell or the one diagonally
     /// away, so the line through them has the two sides of its corner on either side. The layer
@@ -176,8 +185,7 @@ pub(crate) mod kind {
     #[inline]
     pub fn slack(k: u8, p: Point2<f64>, q: Point2<f64>) -> bool {
         is_corner(k) && {
-            let sx = if k & 1 != 0 { 1.0 } else { -1.0 };
-            let sy = if k & 2 != 0 { 1.0 } else { -1.0 };
+            let (sx, sy) = away(k);
             let r = q - p;
             (r.x * sx) * (r.y * sy) > 0.0
         }

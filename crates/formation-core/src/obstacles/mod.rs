@@ -151,8 +151,10 @@ impl ObstacleMap {
         // clearance (and the margin) the disc is free with no walk. Else the exact test.
         let (u, v) = self.grid.to_cell_units(p);
         let c = clearance_m / self.grid.resolution_m();
-        if u.is_finite() && v.is_finite() && c >= 0.0 {
-            if let Some(r) = self.free_radius_at(floor_i64(u), floor_i64(v)) {
+        let (w, h) = (self.grid.width() as f64, self.grid.height() as f64);
+        // On the map (so truncating is flooring, and no far-off value is converted).
+        if u >= 0.0 && u < w && v >= 0.0 && v < h && c >= 0.0 {
+            if let Some(r) = self.free_radius_at(u as i64, v as i64) {
                 if r - c - SKIP_MARGIN_CELLS > 0.0 {
                     return true;
                 }
@@ -317,6 +319,47 @@ mod tests {
             free > 1500 && blocked > 1500 && shortcut > 1000,
             "{free} free, {blocked} blocked, {shortcut} by the free radius"
         );
+    }
+
+    /// Ends off the map, on its border or far off (where a segment's length overflows) are
+    /// blocked at once, with and without clearance, in either order, and the point test of a
+    /// far-off point says so too (no overflow, no endless walk); a nearly flat segment inside the
+    /// map still answers as the cell walk does.
+    #[test]
+    fn far_off_and_border_ends_are_blocked() {
+        let grid = OccupancyGrid::new(20, 10, 1.0, Point2::origin(), &[false; 200]).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let inner = Point2::new(0.5, 0.5);
+        let far = [
+            Point2::new(1e300, 0.5),
+            Point2::new(-1e300, 0.5),
+            Point2::new(1e300, 1e300),
+            Point2::new(1e200, 300.0),
+            Point2::new(-1e20, 0.5),
+            Point2::new(0.0, 5.0),
+            Point2::new(20.0, 5.0),
+            Point2::new(3.0, 10.0),
+        ];
+        for p in far {
+            for c in [0.0, 0.25] {
+                assert!(!map.segment_is_free(inner, p, c), "{p} {c}");
+                assert!(!map.segment_is_free(p, inner, c), "{p} {c}");
+                assert!(!map.point_is_free(p, c), "{p} {c}");
+            }
+        }
+        assert!(!map.segment_is_free(inner, Point2::new(1.5, 0.5), 1e300));
+        assert!(!map.point_is_free(Point2::new(10.0, 5.0), 1e300));
+        for db in [0.9e-6, 1.1e-6, 2e-6, 1e-5] {
+            let seg = Seg {
+                u0: 0.5,
+                v0: 4.0,
+                u1: 19.5,
+                v1: 4.0 + db,
+            };
+            let walk = supercover(&seg, |ix, iy| !grid.is_occupied(ix, iy));
+            assert_eq!(map.runs_are_free(&seg), walk, "{db}");
+            assert!(walk);
+        }
     }
 
     /// The run test answers as the cell-by-cell supercover walk does, on random maps and

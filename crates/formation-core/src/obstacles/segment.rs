@@ -19,9 +19,18 @@ impl ObstacleMap {
         }
         let (du, dv) = (u1 - u0, v1 - v0);
         // With no clearance, a segment that crosses few lines of its minor axis costs a few run
-        // lookups whatever its length: cheaper than tracing it, most of all along a wall.
+        // lookups whatever its length: cheaper than tracing it, most of all along a wall. (The
+        // run test rejects ends off the map by itself.)
         if c == 0.0 && du.abs().min(dv.abs()) <= RUNS_ONLY_MINOR_CELLS {
             return self.runs_are_free(&Seg { u0, v0, u1, v1 });
+        }
+        // An end off the map or on its border touches the outside, which counts as occupied, and
+        // so does a disc wider than the map. (This also keeps far-off ends and clearances, whose
+        // lengths and reaches would overflow, out of the tracing.)
+        let (w, h) = (self.grid.width() as f64, self.grid.height() as f64);
+        let inside = |u: f64, v: f64| u > 0.0 && u < w && v > 0.0 && v < h;
+        if !(inside(u0, v0) && inside(u1, v1)) || c > w + h {
+            return false;
         }
         let len = (du * du + dv * dv).sqrt();
         // Multiplying by the inverse keeps a division off the walk's dependency chain.
@@ -296,7 +305,7 @@ pub(super) fn strips(
 ) -> bool {
     let (da, db) = (a1 - a0, b1 - b0);
     let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
-    // Saturating, as in `lines`: a far-off end must not wrap round to a cell index.
+    // Saturating: a far-off end must not wrap round to a cell index.
     let first = ceil_i64(amin - SLACK_CELLS).saturating_sub(1);
     let last = floor_i64(amax + SLACK_CELLS);
     // One division per segment, not two per strip; SLACK_CELLS covers the different rounding.

@@ -891,25 +891,18 @@ fn table_route(
     let clearance = index.clearance_m();
     if graph.has_corner_layer() {
         let limit = seen_limit_cells(grid, (start, s), (goal, t));
-        let round = subgoal::round_route(graph, grid, (start, goal), limit, |c, from_start| {
-            if from_start {
-                tested(stats, map, start, c, clearance)
-            } else {
-                tested(stats, map, c, goal, clearance)
-            }
-        });
+        // The segment from the start to `c`, or from `c` to the goal.
+        let mut end_test = |c, from_start| {
+            let (a, b) = if from_start { (start, c) } else { (c, goal) };
+            tested(stats, map, a, b, clearance)
+        };
+        let round = subgoal::round_route(graph, grid, (start, goal), limit, &mut end_test);
         if let Some((v, _)) = round {
             return Some(subgoal::CornerRoute::Round(v));
         }
         let seen = ws
             .subgoal
-            .seen_route(graph, grid, (start, goal), limit, |c, from_start| {
-                if from_start {
-                    tested(stats, map, start, c, clearance)
-                } else {
-                    tested(stats, map, c, goal, clearance)
-                }
-            });
+            .seen_route(graph, grid, (start, goal), limit, &mut end_test);
         if let Some(r) = seen {
             return Some(subgoal::CornerRoute::Seen(r.a, r.b));
         }
@@ -933,8 +926,8 @@ pub(crate) fn seen_limit_cells(
     subgoal::octile(cell(s), cell(t)) + ends_m / grid.resolution_m()
 }
 
-/// The path of a route the distance table gave ([`subgoal::SubgoalState::table_route`] or
-/// [`subgoal::SubgoalState::seen_route`]): read
+/// The path of a route the distance table gave ([`subgoal::SubgoalState::table_route`],
+/// [`subgoal::SubgoalState::seen_route`] or [`subgoal::round_route`]): read
 /// from the any-angle layer and pulled knowing what the layer answers, or, without the layer,
 /// walked down the table and pulled as a searched cell path (the caller found the segment from
 /// `start` to `goal` blocked, which the pull then need not test again). `None` when a test of a move fails

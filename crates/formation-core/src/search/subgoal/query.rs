@@ -67,7 +67,8 @@ pub(crate) struct SeenRoute {
 }
 
 /// Graphs with at most this many subgoals (and the any-angle layer) try
-/// [`SubgoalState::seen_route`] first: it bounds every subgoal at each query, which on larger
+/// [`SubgoalState::seen_route`] first, and layers with at most this many corner points
+/// [`round_route`]: each bounds every subgoal (corner point) at each query, which on larger
 /// graphs costs more than the sweeps it spares.
 pub(crate) const MAX_SEEN_SUBGOALS: usize = 256;
 
@@ -82,10 +83,14 @@ const GIVE_UP_AFTER: usize = 1;
 /// any-angle layer: the segment to `q` and the segment from it, both of which `seen(q,
 /// from_start)` finds free, certainly no longer than `limit` cells. `q` is the first, by rising
 /// `|start q| + |q goal|` (the route's length) and then id, of the [`ROUND_CANDIDATES`] corner
-/// points of least length within `limit` that is seen from both ends: so the shortest such route
-/// over them. The route is taut where it bends (the corner point is just off its corner), so the
-/// pull that follows has nothing to test. Its returned length is in cells. `None` when there is
-/// no such route, no layer, or more than [`MAX_SEEN_SUBGOALS`] corner points.
+/// points of least length within `limit` where the route is taut, that is seen from both ends:
+/// so the shortest such route over them. Taut at `q`: the start and the goal in the two
+/// quadrants beside its corner, one in each, and the line between them passing on the side of
+/// its occupied cell (else the route bends away from the obstacle and a shorter one passes
+/// elsewhere). So the pull that follows has nothing to test. It is not always the shortest
+/// route: one round a single corner can go round an obstacle the long way where a route over two
+/// corners would be shorter (still within `limit`). Its returned length is in cells. `None` when
+/// there is no such route, no layer, or more than [`MAX_SEEN_SUBGOALS`] corner points.
 pub(crate) fn round_route(
     graph: &SubgoalGraph,
     grid: &crate::grid::OccupancyGrid,
@@ -101,19 +106,26 @@ pub(crate) fn round_route(
     }
     let per_m = 1.0 / grid.resolution_m();
     let first = graph.subgoal_count() as u32;
-    // The route can be taut at corner point `q` only with the start and the goal each in one of
-    // the two quadrants beside its corner, not the same one (else the segments are not both
-    // tangent to the corner's obstacle there, and a shorter route passes elsewhere). That is:
-    // `q` strictly inside the box of the start and the goal, its corner turned across the line
-    // between them (its away signs' product opposite to that of the line's direction). A few
-    // comparisons, before the square roots.
+    // Taut at `q` (see above): `q` strictly inside the box of the start and the goal (then each
+    // end is in a quadrant beside the corner exactly when its corner is turned across the line
+    // between them: its away signs' product opposite to that of the line's direction), and the
+    // line on the side of the occupied cell, which lies against the away signs from `q`. A few
+    // comparisons and one cross product, before the square roots.
     let (x0, x1) = (start.x.min(goal.x), start.x.max(goal.x));
     let (y0, y1) = (start.y.min(goal.y), start.y.max(goal.y));
-    let turned =
-        |k: u8| ((k & 1 != 0) == (k & 2 != 0)) != ((goal.x - start.x) * (goal.y - start.y) > 0.0);
+    let line = goal - start;
+    let taut = |k: u8, q: Point2<f64>| {
+        let (sx, sy) = crate::reduce::kind::away(k);
+        ((sx > 0.0) == (sy > 0.0)) != (line.x * line.y > 0.0)
+            && line.perp(&(q - start)) * line.perp(&nalgebra::Vector2::new(-sx, -sy)) < 0.0
+    };
     let mut least = Least::<ROUND_CANDIDATES>::new();
     for (i, &q) in points.iter().enumerate() {
-        if !(q.x > x0 && q.x < x1 && q.y > y0 && q.y < y1 && turned(corners.kind(first + i as u32)))
+        if !(q.x > x0
+            && q.x < x1
+            && q.y > y0
+            && q.y < y1
+            && taut(corners.kind(first + i as u32), q))
         {
             continue;
         }

@@ -645,16 +645,17 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
             }
         }
     }
-    // 876 of 1500 when written; round routes 468.
+    // 876 of 1500 when written; round routes 218.
     assert!(found > asked / 4, "{found} of {asked}");
-    assert!(rounds > asked / 8, "{rounds} round routes of {asked}");
+    assert!(rounds > asked / 10, "{rounds} round routes of {asked}");
 }
 
 /// Checks `round_route` from `start` to `goal` under `limit` against its rule, by brute force:
 /// of the corner points where both ends lie in the two quadrants beside the corner (one in
-/// each: the quadrants next to its occupied cell's, which lies diagonally behind the point),
-/// within the limit, the 4 of least `|start q| + |q goal|` (ids break ties), the first seen from
-/// both ends. Its segments are free and its length (cells) is what it says. Returns the length.
+/// each: the quadrants next to its occupied cell's, which lies diagonally behind the point) and
+/// the route turns towards the occupied cell, within the limit, the 4 of least `|start q| + |q
+/// goal|` (ids break ties), the first seen from both ends. Its segments are free and its length
+/// (cells) is what it says. Returns the length.
 fn check_round_route(
     graph: &SubgoalGraph,
     grid: &OccupancyGrid,
@@ -678,10 +679,20 @@ fn check_round_route(
             _ => None,
         }
     };
+    // The route turns towards the occupied cell at `q`: the cell on the inside of the turn.
+    let wraps = |k: u8, q: Point2<f64>| {
+        let inward = -nalgebra::Vector2::new(
+            if k & 1 != 0 { 1.0 } else { -1.0 },
+            if k & 2 != 0 { 1.0 } else { -1.0 },
+        );
+        let (into, out) = (q - start, goal - q);
+        into.perp(&out) * into.perp(&inward) > 0.0
+    };
     let mut order: Vec<(f64, u32)> = (0..points.len() as u32)
         .filter(|&i| {
             let (k, q) = (corners.kind(n + i), points[i as usize]);
             matches!((side(k, q, start), side(k, q, goal)), (Some(a), Some(b)) if a != b)
+                && wraps(k, q)
         })
         .map(|i| (length(points[i as usize]), i))
         .filter(|&(l, _)| l <= limit)
