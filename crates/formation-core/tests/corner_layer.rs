@@ -43,7 +43,7 @@ fn octile_length(map: &ObstacleMap, s: Point2<f64>, g: Point2<f64>) -> f64 {
 /// Clearance 0: the layer's paths against the exact any-angle oracle. The layer's path between
 /// two subgoals is shortest over its corner points (each 1e-3 cells off its corner), and only the
 /// joins of the start and goal to it are pulled by Algorithm 1, so the stated factors are tight:
-/// median within 1.002 of the optimum and every path within 1.04 (measured 1.00000 and 1.02795
+/// median within 1.002 of the optimum and every path within 1.04 (measured 1.00000 and 1.02523
 /// here, the worst where a start joins the layer through a subgoal behind it); the jump search's
 /// octile paths pulled the same way are held to 1.02 in the median only (`any_angle_oracle.rs`).
 #[test]
