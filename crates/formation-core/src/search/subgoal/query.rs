@@ -177,8 +177,9 @@ impl<const K: usize> Least<K> {
 }
 
 /// How many corner points [`round_route`] tries at most: those of least route length. On the
-/// movingai example's arena the query takes 11.2 k instructions without the route, 9.3 k
-/// trying 2, 8.6 k trying 4.
+/// movingai example's arena, measured before the turn condition (which made every count a
+/// little lower), the query took 11.2 k instructions without the route, 9.3 k trying 2, 8.6 k
+/// trying 4.
 const ROUND_CANDIDATES: usize = 4;
 
 /// [`round_route`] is tried only on maps with at most this many cells per corner point. Where
