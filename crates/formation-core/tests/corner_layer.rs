@@ -189,3 +189,81 @@ fn layer_paths_at_other_cell_sizes_and_origins() {
     }
     assert!(planned >= 200, "{planned}");
 }
+
+/// Open maps (2-4 solid blocks of 6-37 cells a side on 184-223 cells a side: sparse enough
+/// that the graph keeps its lower bound on the octile optimum, which certifies routes seen from
+/// both ends beyond the octile distance between the cells). Queries from corner to corner,
+/// close to the diagonal, where that distance is the straight line's length and only the bound
+/// certifies a route round a block, and random ones: every path collision-free by the oracles
+/// and never longer than the octile optimum (the exact 8-connected search's length).
+#[test]
+fn certified_routes_on_open_maps_stay_within_the_octile_optimum() {
+    let mut rng = Rng(0x0be7_0a11);
+    let mut ratios = Vec::new();
+    for _ in 0..8 {
+        let (w, h) = (184 + rng.below(40), 184 + rng.below(40));
+        let mut cells = vec![false; w * h];
+        for b in 0..2 + rng.below(3) {
+            // Across a diagonal (the main one, then the other), where the long queries run.
+            let (bw, bh) = (6 + rng.below(32), 6 + rng.below(32));
+            let along = 0.15 + 0.7 * rng.unit();
+            let (cx, cy) = (
+                along * w as f64,
+                if b % 2 == 0 { along } else { 1.0 - along } * h as f64,
+            );
+            let jitter = |rng: &mut Rng, c: f64, side: usize, size: usize| {
+                (c + rng.range(-8.0, 8.0) - side as f64 / 2.0).clamp(8.0, (size - side - 8) as f64)
+                    as usize
+            };
+            let (x0, y0) = (jitter(&mut rng, cx, bw, w), jitter(&mut rng, cy, bh, h));
+            for y in y0..y0 + bh {
+                cells[y * w + x0..y * w + x0 + bw].fill(true);
+            }
+        }
+        let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let mut ws = SearchWorkspace::new(w, h).unwrap();
+        for k in 0..12 {
+            let near = |rng: &mut Rng, x: usize, y: usize| loop {
+                let p = Point2::new(
+                    x as f64 + rng.range(-6.0, 6.0),
+                    y as f64 + rng.range(-6.0, 6.0),
+                );
+                let (cx, cy) = (p.x.floor() as i64, p.y.floor() as i64);
+                if cx >= 0 && cy >= 0 && cx < w as i64 && cy < h as i64 && !grid.is_occupied(cx, cy)
+                {
+                    return p;
+                }
+            };
+            let (s, g) = match k % 3 {
+                0 => (near(&mut rng, 7, 7), near(&mut rng, w - 7, h - 7)),
+                1 => (near(&mut rng, w - 7, 7), near(&mut rng, 7, h - 7)),
+                _ => (free_point(&mut rng, &grid), free_point(&mut rng, &grid)),
+            };
+            search(&mut ws, &map, s, g, &SearchOptions::default()).unwrap();
+            let graph = ws.subgoal_graph().expect("the subgoal graph");
+            assert!(
+                graph.has_corner_layer() && graph.has_optimum_bound(),
+                "{w} x {h}"
+            );
+            let path = ws.path();
+            assert_eq!((path[0], *path.last().unwrap()), (s, g));
+            assert!(path.windows(2).all(|seg| visible(&grid, seg[0], seg[1])));
+            assert!(path_is_oracle_free(&grid, path, 0.0));
+            let len = polyline_length(path);
+            let octile = octile_length(&map, s, g);
+            assert!(
+                len <= octile + 1e-9,
+                "{len} longer than the octile optimum {octile}"
+            );
+            ratios.push(len / octile);
+        }
+    }
+    // Any-angle paths: clearly below the octile optimum in the median.
+    ratios.sort_by(f64::total_cmp);
+    assert!(
+        ratios[ratios.len() / 2] < 0.995,
+        "median {}",
+        ratios[ratios.len() / 2]
+    );
+}

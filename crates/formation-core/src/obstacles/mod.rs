@@ -407,6 +407,124 @@ mod tests {
         );
     }
 
+    /// Whether the segment between points on the half-cell lattice (`2 * p` integer, cell
+    /// units) meets the open interior of an occupied square: exact, in integers. The segment is
+    /// `p + t d`, `t` in `[0, 1]`; it meets the open square `(x, x + 1) x (y, y + 1)` when the
+    /// open `t` intervals of both axes and `[0, 1]` share a point.
+    fn crosses_an_interior_exactly(grid: &OccupancyGrid, p: (i64, i64), q: (i64, i64)) -> bool {
+        // A fraction `n / d` with `d > 0`; `less(a, b)` is `a < b`.
+        let less = |a: (i64, i64), b: (i64, i64)| a.0 * b.1 < b.0 * a.1;
+        let open_interval = |p: i64, d: i64, lo: i64| -> Option<((i64, i64), (i64, i64))> {
+            // Doubled units: the square's side is `lo..lo + 2`.
+            if d == 0 {
+                return (p > lo && p < lo + 2).then_some(((-1, 1), (2, 1)));
+            }
+            let (a, b) = (((lo - p) * d.signum()), ((lo + 2 - p) * d.signum()));
+            let den = d.abs();
+            Some(if a < b {
+                ((a, den), (b, den))
+            } else {
+                ((b, den), (a, den))
+            })
+        };
+        let (du, dv) = (q.0 - p.0, q.1 - p.1);
+        for y in 0..grid.height() as i64 {
+            for x in 0..grid.width() as i64 {
+                if !grid.is_occupied(x, y) {
+                    continue;
+                }
+                let (Some(iu), Some(iv)) =
+                    (open_interval(p.0, du, 2 * x), open_interval(p.1, dv, 2 * y))
+                else {
+                    continue;
+                };
+                let lo = if less(iu.0, iv.0) { iv.0 } else { iu.0 };
+                let hi = if less(iu.1, iv.1) { iu.1 } else { iv.1 };
+                if less(lo, hi) && less(lo, (1, 1)) && less((0, 1), hi) {
+                    return true;
+                }
+            }
+        }
+        false
+    }
+
+    /// The interior test answers as the exact integer oracle does on segments between cell
+    /// centres and grid points (what the lower bound on the octile optimum tests), short and
+    /// long (so both the run test and the tracing answer), through corners, along borders and
+    /// diagonal pinches; and the ordinary segment test never passes one it blocks.
+    #[test]
+    fn interior_test_agrees_with_exact_rationals() {
+        let mut next = crate::test_rng::xorshift(0x1e57_0b0d);
+        let (mut free, mut blocked, mut touching) = (0, 0, 0);
+        for trial in 0..24 {
+            let (w, h) = if trial % 3 == 0 { (160, 120) } else { (31, 23) };
+            let density = [0.03, 0.12, 0.3][trial % 3];
+            let mut cells: Vec<bool> = (0..w * h)
+                .map(|_| next() % 1000 < (density * 1000.0) as u64)
+                .collect();
+            if trial % 3 == 0 {
+                // Solid blocks, some touching at corners only.
+                for _ in 0..12 {
+                    let (x0, y0) = (
+                        (next() % (w as u64 - 20)) as usize,
+                        (next() % (h as u64 - 20)) as usize,
+                    );
+                    let (bw, bh) = (4 + (next() % 14) as usize, 4 + (next() % 14) as usize);
+                    for y in y0..y0 + bh {
+                        for x in x0..x0 + bw {
+                            cells[y * w + x] = true;
+                        }
+                    }
+                    let (cx, cy) = (x0 + bw, y0 + bh);
+                    if cx + 3 < w && cy + 3 < h {
+                        cells[cy * w + cx] = true;
+                    }
+                }
+            }
+            let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+            let map = ObstacleMap::new(&grid);
+            // Half-lattice points at least half a cell inside the map (doubled units).
+            let mut point = || {
+                let corner = next() % 2 == 0;
+                let (x, y) = (1 + next() % (w as u64 - 1), 1 + next() % (h as u64 - 1));
+                if corner {
+                    (2 * x as i64, 2 * y as i64)
+                } else {
+                    (2 * x as i64 - 1, 2 * y as i64 - 1)
+                }
+            };
+            for k in 0..300 {
+                let p = point();
+                let mut q = point();
+                if k % 5 == 0 {
+                    q.1 = p.1; // along a row (a border when both are grid points)
+                } else if k % 5 == 1 {
+                    let d = (q.0 - p.0).abs().min(2 * h as i64 - 2 - p.1);
+                    q = (p.0 + d * (q.0 - p.0).signum(), p.1 + d); // a diagonal, through corners
+                }
+                let crosses = crosses_an_interior_exactly(&grid, p, q);
+                let half = |p: (i64, i64)| (p.0 as f64 / 2.0, p.1 as f64 / 2.0);
+                let (a, b) = (half(p), half(q));
+                assert_eq!(
+                    map.segment_misses_interiors(a, b),
+                    !crosses,
+                    "{a:?} {b:?} on trial {trial}"
+                );
+                let strict = map.segment_is_free(Point2::new(a.0, a.1), Point2::new(b.0, b.1), 0.0);
+                assert!(!(strict && crosses), "{a:?} {b:?}");
+                match (crosses, strict) {
+                    (true, _) => blocked += 1,
+                    (false, true) => free += 1,
+                    (false, false) => touching += 1,
+                }
+            }
+        }
+        assert!(
+            free > 500 && blocked > 500 && touching > 200,
+            "{free} free, {blocked} blocked, {touching} touching"
+        );
+    }
+
     /// The quick proof of blockage at a segment's ends never calls a free segment blocked (the
     /// exact test is the oracle), and it does prove some, with and without clearance: random
     /// segments between points just off cell corners, as a pulled path's way-points are.

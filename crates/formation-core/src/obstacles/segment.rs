@@ -24,6 +24,36 @@ impl ObstacleMap {
         if c == 0.0 && du.abs().min(dv.abs()) <= RUNS_ONLY_MINOR_CELLS {
             return self.runs_are_free(&Seg { u0, v0, u1, v1 });
         }
+        self.trace(Seg { u0, v0, u1, v1 }, c, |seg| {
+            self.exact_segment_is_free(seg, c)
+        })
+    }
+
+    /// Whether the segment from `a` to `b` (cell units) crosses no occupied square's interior:
+    /// it may run along their borders and through their corners (each square shrunk by
+    /// [`SLACK_CELLS`], so that rounding never blocks a segment that only touches). A path that
+    /// touches obstacles is a limit of free ones, so this is the test of lower bounds on path
+    /// lengths (`search::subgoal::optimum`). `false` when an end is not more than the slack
+    /// inside the map, or not finite.
+    pub(crate) fn segment_misses_interiors(&self, a: (f64, f64), b: (f64, f64)) -> bool {
+        let seg = Seg {
+            u0: a.0,
+            v0: a.1,
+            u1: b.0,
+            v1: b.1,
+        };
+        if (seg.u1 - seg.u0).abs().min((seg.v1 - seg.v0).abs()) <= RUNS_ONLY_MINOR_CELLS {
+            return self.runs_pass::<true>(&seg);
+        }
+        self.trace(seg, 0.0, |seg| self.runs_pass::<true>(seg))
+    }
+
+    /// The tracing of a disc of radius `c` (cells) along `seg`, with `exact` the exact test of a
+    /// stretch where the free radius is small (the caller's, by the disc and squares it means).
+    #[inline(always)]
+    fn trace(&self, seg: Seg, c: f64, exact: impl Fn(&Seg) -> bool) -> bool {
+        let Seg { u0, v0, u1, v1 } = seg;
+        let (du, dv) = (u1 - u0, v1 - v0);
         // An end off the map or on its border touches the outside, which counts as occupied, and
         // so does a disc wider than the map. (This also keeps far-off ends and clearances, whose
         // lengths and reaches would overflow, out of the tracing.)
@@ -65,7 +95,7 @@ impl ObstacleMap {
                     u1: if t1 >= 1.0 { u1 } else { u0 + t1 * du },
                     v1: if t1 >= 1.0 { v1 } else { v0 + t1 * dv },
                 };
-                if !self.exact_segment_is_free(&seg, c) {
+                if !exact(&seg) {
                     return false;
                 }
                 if t1 >= 1.0 {
@@ -149,16 +179,23 @@ impl ObstacleMap {
     /// segment along a wall costs a lookup per row it crosses, not one per cell.
     #[inline(always)]
     pub(super) fn runs_are_free(&self, seg: &Seg) -> bool {
+        self.runs_pass::<false>(seg)
+    }
+
+    /// [`ObstacleMap::runs_are_free`], of the squares shrunk by the slack when `SHRUNK` (see
+    /// [`lines`]): what the segment crosses the interior of.
+    #[inline(always)]
+    fn runs_pass<const SHRUNK: bool>(&self, seg: &Seg) -> bool {
         let (w, h) = (self.grid.width(), self.grid.height());
         let (du, dv) = (seg.u1 - seg.u0, seg.v1 - seg.v0);
         if du.abs() >= dv.abs() {
-            lines(seg.u0, seg.v0, seg.u1, seg.v1, (w, h), |iy, lo, hi| {
+            lines::<SHRUNK>(seg.u0, seg.v0, seg.u1, seg.v1, (w, h), |iy, lo, hi| {
                 let row = iy * w;
-                free_run(lo, hi, |ix| self.run_x[row + ix])
+                (SHRUNK && lo > hi) || free_run(lo, hi, |ix| self.run_x[row + ix])
             })
         } else {
-            lines(seg.v0, seg.u0, seg.v1, seg.u1, (h, w), |ix, lo, hi| {
-                free_run(lo, hi, |iy| self.run_y[iy * w + ix])
+            lines::<SHRUNK>(seg.v0, seg.u0, seg.v1, seg.u1, (h, w), |ix, lo, hi| {
+                (SHRUNK && lo > hi) || free_run(lo, hi, |iy| self.run_y[iy * w + ix])
             })
         }
     }
@@ -203,10 +240,13 @@ fn free_run(lo: usize, hi: usize, run: impl Fn(usize) -> u8) -> bool {
 /// segment's closed neighbourhood meets (from the start's side on), the range `lo..=hi` of `a`
 /// cells it covers in that line, given to `visit` until it returns `false`. Every cell whose
 /// closed square meets the segment is in some range (each range widened by [`SLACK_CELLS`]
-/// against rounding), so `true` means the supercover is all accepted. `false` at once when a
-/// cell of it is off the map (outside counts as occupied), so `visit` gets only cells on it.
+/// against rounding), so `true` means the supercover is all accepted. `SHRUNK`: the squares
+/// shrink by the slack instead, so a range holds the cells whose interior the segment crosses
+/// (a range may then be empty, `lo > hi`), and a segment that only touches a square's border or
+/// corner is not given it. `false` at once when
+/// a cell of it is off the map (outside counts as occupied), so `visit` gets only cells on it.
 #[inline]
-fn lines(
+fn lines<const SHRUNK: bool>(
     a0: f64,
     b0: f64,
     a1: f64,
@@ -214,30 +254,33 @@ fn lines(
     size: (usize, usize),
     mut visit: impl FnMut(usize, usize, usize) -> bool,
 ) -> bool {
+    let slack = if SHRUNK { -SLACK_CELLS } else { SLACK_CELLS };
     let (da, db) = (a1 - a0, b1 - b0);
     let (amin, amax) = if a0 <= a1 { (a0, a1) } else { (a1, a0) };
     let (bmin, bmax) = if b0 <= b1 { (b0, b1) } else { (b1, b0) };
     // The cells run from `ceil(min - slack) - 1` to `floor(max + slack)` on both axes: all on the
     // map exactly when these hold (written so that NaN fails them).
-    let on_map = amin - SLACK_CELLS > 0.0
-        && amax + SLACK_CELLS < size.0 as f64
-        && bmin - SLACK_CELLS > 0.0
-        && bmax + SLACK_CELLS < size.1 as f64;
+    // (Shrunk squares too ask the ends to keep the slack from the border.)
+    let border = slack.abs();
+    let on_map = amin - border > 0.0
+        && amax + border < size.0 as f64
+        && bmin - border > 0.0
+        && bmax + border < size.1 as f64;
     if !on_map {
         return false;
     }
     // From here every value converted lies in (0, size), where truncating is flooring.
     let low_cell = |x: f64| {
-        let y = x - SLACK_CELLS;
+        let y = x - slack;
         let t = y as i64;
         (t - i64::from(t as f64 == y)) as usize // ceil(y) - 1
     };
-    let high_cell = |x: f64| (x + SLACK_CELLS) as i64 as usize;
+    let high_cell = |x: f64| (x + slack) as i64 as usize;
     let (cmin, cmax) = (low_cell(amin), high_cell(amax));
     let (first, last) = (low_cell(bmin), high_cell(bmax));
     // A segment that moves less than the slack across the lines covers its whole `a` range in
     // each (a superset, and no division by a vanishing `db`).
-    if db.abs() <= SLACK_CELLS {
+    if db.abs() <= slack.abs() {
         return (first..=last).all(|j| visit(j, cmin, cmax));
     }
     // Line `j` holds the part of the segment with `b` in `[j - slack, j + 1 + slack]`: its `a`
@@ -245,8 +288,8 @@ fn lines(
     // advances by one addition a line (a half-unit rounding each, next to the formula's own
     // rounding of `b` times the slope; the test against the cell walk holds it to the cells).
     let inv_slope = da / db;
-    let at = |j: usize| a0 + (j as i64 as f64 - SLACK_CELLS - b0) * inv_slope;
-    let across = 2.0 * SLACK_CELLS * inv_slope;
+    let at = |j: usize| a0 + (j as i64 as f64 - slack - b0) * inv_slope;
+    let across = 2.0 * slack * inv_slope;
     // Plain comparisons (no NaN here): one instruction each, where `min` and `clamp` take more.
     let (lo_of, hi_of) = (
         |x: f64, y: f64| if x < y { x } else { y },

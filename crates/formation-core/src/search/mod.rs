@@ -889,6 +889,7 @@ fn table_route(
 ) -> Option<subgoal::CornerRoute> {
     let grid = map.grid();
     let clearance = index.clearance_m();
+    let cell = |c: (usize, usize)| (c.0 as i64, c.1 as i64);
     if graph.has_corner_layer() {
         let limit = seen_limit_cells(grid, (start, s), (goal, t));
         // The segment from the start to `c`, or from `c` to the goal.
@@ -900,11 +901,38 @@ fn table_route(
         if let Some((v, _)) = round {
             return Some(subgoal::CornerRoute::Round(v));
         }
-        let seen = ws
-            .subgoal
-            .seen_route(graph, grid, (start, goal), limit, &mut end_test);
+        // Routes through subgoals are tried up to the limit, or, where the lower bound on the
+        // octile optimum may certify longer ones, whatever their length, over more subgoals,
+        // the first found taken to the bound.
+        use subgoal::{CERTIFIED_CANDIDATES, GIVE_UP_AFTER, SEEN_CANDIDATES};
+        let ends = (start, goal);
+        let seen = if graph.has_optimum_bound() {
+            ws.subgoal
+                .seen_route::<CERTIFIED_CANDIDATES, GIVE_UP_AFTER, true>(
+                    graph,
+                    grid,
+                    ends,
+                    f64::INFINITY,
+                    &mut end_test,
+                )
+        } else {
+            ws.subgoal
+                .seen_route::<SEEN_CANDIDATES, GIVE_UP_AFTER, false>(
+                    graph,
+                    grid,
+                    ends,
+                    limit,
+                    &mut end_test,
+                )
+        };
         if let Some(r) = seen {
-            return Some(subgoal::CornerRoute::Seen(r.a, r.b));
+            // Within the limit, or no mask path between the cells is shorter than the route
+            // less the end segments (which the limit counts beyond the cells' octile distance).
+            let cells = r.cells + graph.table_margin();
+            let ends = limit - subgoal::octile(cell(s), cell(t));
+            if cells <= limit || graph.certifies(map, s, t, cells - ends) {
+                return Some(subgoal::CornerRoute::Seen(r.a, r.b));
+            }
         }
     }
     ws.subgoal.table_route(index, graph, s, t)

@@ -45,6 +45,7 @@
 
 mod corners;
 mod landmarks;
+mod optimum;
 mod query;
 mod sweep;
 mod table;
@@ -53,7 +54,11 @@ use super::index::{PrepareStats, SearchIndex};
 use crate::obstacles::ObstacleMap;
 use corners::Corners;
 use landmarks::Landmarks;
-pub(crate) use query::{round_route, CornerRoute, SubgoalOutcome, SubgoalState};
+use optimum::OptimumBound;
+pub(crate) use query::{
+    round_route, CornerRoute, SubgoalOutcome, SubgoalState, CERTIFIED_CANDIDATES, GIVE_UP_AFTER,
+    SEEN_CANDIDATES,
+};
 use std::cmp::Ordering;
 use std::f64::consts::SQRT_2;
 use std::time::Instant;
@@ -126,6 +131,9 @@ pub struct SubgoalGraph {
     /// With the table, where it fits: the any-angle layer (`corners` module), whose distances
     /// the table then holds.
     corners: Option<Corners>,
+    /// With the layer, on a small graph searched with no clearance: the lower bound on the
+    /// octile optimum that certifies routes seen from both ends (`optimum` module).
+    optimum: Option<OptimumBound>,
     /// Whether [`SubgoalGraph::add_corners`] ran (the layer is tried once).
     corners_tried: bool,
 }
@@ -144,7 +152,7 @@ pub(crate) enum Bounds {
 }
 
 #[inline]
-pub(super) fn octile(a: (i64, i64), b: (i64, i64)) -> f64 {
+pub(crate) fn octile(a: (i64, i64), b: (i64, i64)) -> f64 {
     let (dx, dy) = ((a.0 - b.0).abs() as f64, (a.1 - b.1).abs() as f64);
     dx.max(dy) + (SQRT_2 - 1.0) * dx.min(dy)
 }
@@ -178,11 +186,63 @@ impl SubgoalGraph {
             self.corners = Corners::build(map, index, self, &mut table, room);
             self.table = Some(table);
         }
+        let sparse =
+            index.width * index.height >= optimum::MIN_CELLS_PER_SUBGOAL * self.subgoal_count();
+        if self.corners.is_some() && self.subgoal_count() <= query::MAX_SEEN_SUBGOALS && sparse {
+            let room = self.room(index) - path_room as f64;
+            self.optimum = OptimumBound::build(map, index, self, room);
+        }
         Some(PrepareStats {
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
             bytes: self.bytes().saturating_sub(before),
             mask_cells: index.mask_cells(),
         })
+    }
+
+    /// The distance table's rounding margin (0 without a table).
+    pub(crate) fn table_margin(&self) -> f64 {
+        self.table.as_ref().map_or(0.0, |t| t.margin)
+    }
+
+    /// Whether the graph has the lower bound on the octile optimum that certifies routes seen
+    /// from both ends (the `optimum` module): on sparse maps searched with no clearance, with
+    /// the any-angle layer.
+    ///
+    /// ```
+    /// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+    /// use formation_core::search::{search, SearchOptions, SearchWorkspace};
+    /// use nalgebra::Point2;
+    /// // One block in an open 128 x 128 map: 4 subgoals, far sparser than one per 2048 cells.
+    /// let mut cells = vec![false; 128 * 128];
+    /// for y in 50..70 {
+    ///     cells[y * 128 + 50..y * 128 + 70].fill(true);
+    /// }
+    /// let grid = OccupancyGrid::new(128, 128, 1.0, Point2::origin(), &cells).unwrap();
+    /// let map = ObstacleMap::new(&grid);
+    /// let mut ws = SearchWorkspace::new(128, 128).unwrap();
+    /// let (s, g) = (Point2::new(2.5, 2.5), Point2::new(125.5, 125.5));
+    /// search(&mut ws, &map, s, g, &SearchOptions::default()).unwrap();
+    /// let graph = ws.subgoal_graph().unwrap();
+    /// assert!(graph.has_corner_layer() && graph.has_optimum_bound());
+    /// ```
+    pub fn has_optimum_bound(&self) -> bool {
+        self.optimum.is_some()
+    }
+
+    /// Whether no mask path from the centre of cell `s` to that of cell `t` is shorter than
+    /// `need` cells, by the lower bound of the `optimum` module; `false` without it, or when it
+    /// proves nothing.
+    pub(crate) fn certifies(
+        &self,
+        map: &ObstacleMap,
+        s: (usize, usize),
+        t: (usize, usize),
+        need: f64,
+    ) -> bool {
+        let centre = |c: (usize, usize)| (c.0 as f64 + 0.5, c.1 as f64 + 0.5);
+        self.optimum
+            .as_ref()
+            .is_some_and(|b| b.certifies(map, centre(s), centre(t), need))
     }
 
     /// Whether the graph has the any-angle layer (the `corners` module).
@@ -414,6 +474,7 @@ impl SubgoalGraph {
             landmarks: Landmarks::default(),
             table: None,
             corners: None,
+            optimum: None,
             corners_tried: false,
         };
         graph.stops = StopBits::new(index, |x, y| graph.is_subgoal(x, y));
@@ -675,6 +736,7 @@ impl SubgoalGraph {
             + self.landmarks.bytes()
             + self.table.as_ref().map_or(0, DistanceTable::bytes)
             + self.corners.as_ref().map_or(0, Corners::bytes)
+            + self.optimum.as_ref().map_or(0, OptimumBound::bytes)
     }
 
     /// Whether cell `(ix, iy)` is a subgoal.

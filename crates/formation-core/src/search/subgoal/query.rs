@@ -73,11 +73,22 @@ pub(crate) struct SeenRoute {
 pub(crate) const MAX_SEEN_SUBGOALS: usize = 256;
 
 /// How many subgoals [`SubgoalState::seen_route`] tries at most: those of least bound.
-const SEEN_CANDIDATES: usize = 4;
+pub(crate) const SEEN_CANDIDATES: usize = 4;
 
 /// [`SubgoalState::seen_route`] stops when none of this many first subgoals is seen from either
 /// end.
-const GIVE_UP_AFTER: usize = 1;
+pub(crate) const GIVE_UP_AFTER: usize = 1;
+
+/// How many subgoals [`SubgoalState::seen_route`] tries at most where the graph has the lower
+/// bound on the octile optimum (`optimum` module), whatever their bound, stopping at the first
+/// route: the bound then decides whether it is taken, and a first route seen is mostly within
+/// it (any-angle routes run a few percent below the octile optimum, the bound at most about
+/// `2 - sqrt 2` per bend below it). Measured on the three seeds' open512-0 (callgrind,
+/// instructions per query against the sweeps alone: 83.9 k, 101.5 k, 96.4 k): 4 gave 84.6 k,
+/// 102.9 k, 96.9 k (the third seed's route lies past the fourth subgoal); 8 gives 45.3 k,
+/// 103.9 k, 98.2 k; 16 without the early give-up 45.7 k, 86.2 k, 107.6 k (the second seed's
+/// routes run far round blocks across the diagonal, past every subgoal near the line).
+pub(crate) const CERTIFIED_CANDIDATES: usize = 8;
 
 /// A route from the point `start` to the point `goal` (metres) round one corner point `q` of the
 /// any-angle layer: the segment to `q` and the segment from it, both of which `seen(q,
@@ -442,22 +453,24 @@ impl SubgoalState {
         pairing.route
     }
 
-    /// A route from the point `start` to the point `goal` (metres) certainly no longer than
-    /// `limit` cells, of the form: the segment to subgoal `a`'s centre, the layer's path to
-    /// subgoal `b`, the segment from `b`'s centre; the segments are those `seen(centre,
-    /// from_start)` finds free (from the start to a subgoal's centre, or from it to the goal).
-    /// The shortest such route over the [`SEEN_CANDIDATES`] subgoals of least straight-line
-    /// bound `|start v| + |v goal|` (no route through `v` is shorter) within `limit`, taken
-    /// rising until the bound passes the best route: on an open map only the few subgoals round
-    /// the straight line cost segment tests, and a route round one obstacle is found without a
-    /// sweep. Its length counts the table's rounding margin. `None` when there is no such route,
-    /// no table, or more than [`MAX_SEEN_SUBGOALS`] subgoals.
-    pub fn seen_route(
+    /// A route from the point `start` to the point `goal` (metres) of the form: the segment to
+    /// subgoal `a`'s centre, the layer's path to subgoal `b`, the segment from `b`'s centre; the
+    /// segments are those `seen(centre, from_start)` finds free (from the start to a subgoal's
+    /// centre, or from it to the goal). The shortest such route over the `K` subgoals of least
+    /// straight-line bound `|start v| + |v goal|` (no route through `v` is shorter) within `cap`
+    /// cells, taken rising until the bound passes the best route, and given up when none of the
+    /// first `GIVE_UP` is seen from either end: on an open map only the few subgoals round the
+    /// straight line cost segment tests, and a route round one obstacle is found without a
+    /// sweep. With `FIRST`, the first route found instead of the best (the caller's choices:
+    /// [`SEEN_CANDIDATES`], [`CERTIFIED_CANDIDATES`], [`GIVE_UP_AFTER`]). Its length is the table's (up to its rounding margin), and the caller takes
+    /// it only where it is certainly no longer than the octile optimum. `None` when there is no
+    /// such route, no table, or more than [`MAX_SEEN_SUBGOALS`] subgoals.
+    pub fn seen_route<const K: usize, const GIVE_UP: usize, const FIRST: bool>(
         &mut self,
         graph: &SubgoalGraph,
         grid: &crate::grid::OccupancyGrid,
         (start, goal): (Point2<f64>, Point2<f64>),
-        limit: f64,
+        cap: f64,
         mut seen: impl FnMut(Point2<f64>, bool) -> bool,
     ) -> Option<SeenRoute> {
         let (Some(table), Some(corners)) = (graph.table.as_ref(), graph.corners.as_ref()) else {
@@ -477,9 +490,9 @@ impl SubgoalState {
             *bound = ((start - c).norm() + (c - goal).norm()) * per_m;
         }
         // The `SEEN_CANDIDATES` subgoals of least bound, rising.
-        let mut least = Least::<SEEN_CANDIDATES>::new();
+        let mut least = Least::<K>::new();
         for (v, &bound) in bounds[..centres.len()].iter().enumerate() {
-            if bound <= limit {
+            if bound <= cap {
                 least.offer(bound, v as u32);
             }
         }
@@ -497,8 +510,8 @@ impl SubgoalState {
         for (i, &(bound, v)) in order.iter().enumerate() {
             // The subgoals nearest the straight line seen from neither end: more than one
             // obstacle is in the way, and a route short enough is unlikely.
-            if best.is_some_and(|r| bound - table.margin > r.cells)
-                || i == GIVE_UP_AFTER && starts.is_empty() && goals.is_empty()
+            if best.is_some_and(|r| FIRST || bound - table.margin > r.cells)
+                || i == GIVE_UP && starts.is_empty() && goals.is_empty()
             {
                 break;
             }
@@ -517,7 +530,7 @@ impl SubgoalState {
                 }
             }
         }
-        best.filter(|r| r.cells + table.margin <= limit)
+        best
     }
 
     /// Joins cells `s` and `t` (both in the mask) to the graph: the subgoals that reach the goal

@@ -565,7 +565,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     map.segment_is_free(a, b, clearance_m)
                 };
                 assert_eq!(
-                    state.seen_route(&graph, &grid, (start, goal), 0.0, free_to),
+                    state.seen_route::<4, 1, false>(&graph, &grid, (start, goal), 0.0, free_to),
                     None
                 );
                 assert_eq!(
@@ -613,7 +613,10 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     }
                 }
                 let want = want.filter(|w| w.0 + table.margin <= limit);
-                let got = state.seen_route(&graph, &grid, (start, goal), limit, free_to);
+                // The caller takes the route within the limit (or certified: not here).
+                let got = state
+                    .seen_route::<4, 1, false>(&graph, &grid, (start, goal), limit, free_to)
+                    .filter(|r| r.cells + table.margin <= limit);
                 assert!(
                     match (got, want) {
                         (Some(r), Some(w)) => (r.cells - w.0).abs() < 1e-9,
@@ -716,4 +719,63 @@ fn check_round_route(
         (None, None) => None,
         (g, w) => panic!("{start} -> {goal}: {g:?} vs {w:?}"),
     }
+}
+
+/// The lower bound on the octile optimum (`optimum` module) never certifies more than the
+/// optimum (Dijkstra on the mask), on maps of rectangles and of scattered cells (grazing lines,
+/// diagonal pinches, rectangles touching at corners), for pairs of cells whose straight segment
+/// is blocked; and it is close to it: within 2 cells on at least 60 % of such pairs (the bound
+/// loses `2 - sqrt 2` per bend), where the octile distance between the cells is mostly further.
+#[test]
+fn optimum_bound_never_exceeds_the_octile_optimum() {
+    let mut next = crate::test_rng::xorshift(0x0b7e_5eed);
+    let (mut pairs, mut close, mut octile_close) = (0usize, 0usize, 0usize);
+    for trial in 0..12 {
+        let (w, h) = (40 + 2 * trial, 36);
+        let cells: Vec<bool> = if trial % 2 == 0 {
+            rectangles(&mut next, w, h, 6 + trial)
+        } else {
+            let density = [4, 10, 20][trial / 2 % 3];
+            (0..w * h).map(|_| next() % 100 < density).collect()
+        };
+        let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let (index, _) = SearchIndex::prepare(&map, 0.0).unwrap();
+        let (graph, _) = SubgoalGraph::build(&index, Bounds::Table);
+        let Some(bound) = OptimumBound::build(&map, &index, &graph, f64::INFINITY) else {
+            continue; // more corners than it takes
+        };
+        let free: Vec<(i64, i64)> = (0..(w * h) as i64)
+            .map(|i| (i % w as i64, i / w as i64))
+            .filter(|&(x, y)| index.free(x, y))
+            .collect();
+        let centre = |c: (i64, i64)| (c.0 as f64 + 0.5, c.1 as f64 + 0.5);
+        for _ in 0..12 {
+            let s = free[next() as usize % free.len()];
+            let dist = dijkstra(&index, s);
+            for _ in 0..25 {
+                let t = free[next() as usize % free.len()];
+                let optimum = dist[(t.1 * w as i64 + t.0) as usize];
+                let (ps, pt) = (centre(s), centre(t));
+                if !optimum.is_finite() || map.segment_misses_interiors(ps, pt) {
+                    continue;
+                }
+                pairs += 1;
+                for over in [1e-6, 1e-3, 0.3] {
+                    assert!(
+                        !bound.certifies(&map, ps, pt, optimum + over),
+                        "trial {trial}: {s:?} -> {t:?} certified above its optimum {optimum}"
+                    );
+                }
+                close += bound.certifies(&map, ps, pt, optimum - 2.0) as usize;
+                octile_close += (octile(s, t) >= optimum - 2.0) as usize;
+            }
+        }
+    }
+    assert!(pairs > 1000, "{pairs} pairs");
+    assert!(close * 10 >= pairs * 6, "{close} of {pairs} within 2 cells");
+    assert!(
+        octile_close < close,
+        "{octile_close} of {pairs} by the octile distance"
+    );
 }
