@@ -194,8 +194,12 @@ fn layer_paths_at_other_cell_sizes_and_origins() {
 /// that the graph keeps its lower bound on the octile optimum, which certifies routes seen from
 /// both ends beyond the octile distance between the cells). Queries from corner to corner,
 /// close to the diagonal, where that distance is the straight line's length and only the bound
-/// certifies a route round a block, and random ones: every path collision-free by the oracles
-/// and never longer than the octile optimum (the exact 8-connected search's length).
+/// certifies a route round a block, and random ones: the whole query where the bound applies,
+/// every path collision-free by the oracles and never longer than the octile optimum (the exact
+/// 8-connected search's length). A wrong certificate would seldom show here (a pulled any-angle
+/// path runs well below the octile optimum): the unit test
+/// `optimum_bound_never_exceeds_the_octile_optimum` holds the certified routes' table lengths to
+/// the optimum.
 #[test]
 fn certified_routes_on_open_maps_stay_within_the_octile_optimum() {
     let mut rng = Rng(0x0be7_0a11);

@@ -902,13 +902,12 @@ fn table_route(
             return Some(subgoal::CornerRoute::Round(v));
         }
         // Routes through subgoals are tried up to the limit, or, where the lower bound on the
-        // octile optimum may certify longer ones, whatever their length, over more subgoals,
-        // the first found taken to the bound.
+        // octile optimum may certify longer ones, whatever their length, over more subgoals.
         use subgoal::{CERTIFIED_CANDIDATES, GIVE_UP_AFTER, SEEN_CANDIDATES};
         let ends = (start, goal);
         let seen = if graph.has_optimum_bound() {
             ws.subgoal
-                .seen_route::<CERTIFIED_CANDIDATES, GIVE_UP_AFTER, true>(
+                .seen_route::<CERTIFIED_CANDIDATES, GIVE_UP_AFTER>(
                     graph,
                     grid,
                     ends,
@@ -916,14 +915,13 @@ fn table_route(
                     &mut end_test,
                 )
         } else {
-            ws.subgoal
-                .seen_route::<SEEN_CANDIDATES, GIVE_UP_AFTER, false>(
-                    graph,
-                    grid,
-                    ends,
-                    limit,
-                    &mut end_test,
-                )
+            ws.subgoal.seen_route::<SEEN_CANDIDATES, GIVE_UP_AFTER>(
+                graph,
+                grid,
+                ends,
+                limit,
+                &mut end_test,
+            )
         };
         if let Some(r) = seen {
             // Within the limit, or no mask path between the cells is shorter than the route

@@ -3,14 +3,17 @@
 //! occupied squares' interiors taken out, over the convex corners of the occupied cells,
 //! prepared once per map between all corner pairs.
 //!
-//! - *Why it bounds*: a grid path is a path in that plane, and its length is its octile-norm
+//! - *Why it bounds*: a grid path (no corner cutting) never passes a diagonal pinch (a grid
+//!   point with two diagonally opposite occupied cells), so it is a path in the plane without
+//!   the occupied interiors and without the pinch points, and its length is its octile-norm
 //!   length. A shortest path there can be taken taut, bending only at convex corners (exactly
-//!   one of the four cells round the grid point occupied, the outside counting as occupied): in
-//!   its homotopy class the Euclidean-taut path is shortest in every norm, as every path of the
-//!   class crosses the extension of each of its segments past the corner it bends at (the
-//!   triangle inequality then gives the rest). So no grid path between two cell centres is
-//!   shorter than the shortest path over the corners whose segments cross no occupied
-//!   interior ([`ObstacleMap::segment_misses_interiors`]).
+//!   one of the four cells round the grid point occupied; none lies on the map's border, where
+//!   two are outside): in its homotopy class the Euclidean-taut path is shortest in every norm,
+//!   as every path of the class crosses the extension of each of its segments past the corner
+//!   it bends at (the triangle inequality then gives the rest). So no grid path between two
+//!   cell centres is shorter than the shortest path over the corners whose segments cross no
+//!   occupied interior ([`ObstacleMap::segment_misses_interiors`]; a segment through a pinch
+//!   passes it, which only lowers the bound).
 //! - *What for*: a route seen straight from both ends (`SubgoalState::seen_route`) is taken
 //!   without the sweeps only when it is certainly no longer than the octile optimum. The octile
 //!   distance between the cells is a lower bound too, but near a diagonal it is the straight
@@ -91,18 +94,23 @@ impl OptimumBound {
         if n == 0 || bytes as f64 > room {
             return None;
         }
-        // The dense graph's edge lengths (infinite where the segment crosses an interior), then
-        // Dijkstra from every corner on it.
-        let mut edge = vec![f64::INFINITY; n * n];
+        // The dense graph's edges (a bit per pair: the segment crosses no interior), then
+        // Dijkstra from every corner on it. (At most 512 corners: 32 KB of bits and 2 MB of
+        // distances while it is built, n^3 steps, about 0.4 s at 484 corners.)
+        let mut sees = vec![0u64; (n * n).div_ceil(64)];
         for a in 0..n {
-            edge[a * n + a] = 0.0;
             for b in 0..a {
                 if map.segment_misses_interiors(points[a], points[b]) {
-                    let d = norm(points[a], points[b]);
-                    (edge[a * n + b], edge[b * n + a]) = (d, d);
+                    for e in [a * n + b, b * n + a] {
+                        sees[e / 64] |= 1 << (e % 64);
+                    }
                 }
             }
         }
+        let edge = |a: usize, b: usize| {
+            let e = a * n + b;
+            (sees[e / 64] >> (e % 64) & 1 == 1).then(|| norm(points[a], points[b]))
+        };
         let mut all = vec![f64::INFINITY; n * n];
         let mut done = vec![false; n];
         for source in 0..n {
@@ -118,9 +126,10 @@ impl OptimumBound {
                 };
                 done[u] = true;
                 for v in 0..n {
-                    let through = row[u] + edge[u * n + v];
-                    if through < row[v] {
-                        row[v] = through;
+                    if let Some(d) = edge(u, v) {
+                        if row[u] + d < row[v] {
+                            row[v] = row[u] + d;
+                        }
                     }
                 }
             }

@@ -461,11 +461,11 @@ impl SubgoalState {
     /// cells, taken rising until the bound passes the best route, and given up when none of the
     /// first `GIVE_UP` is seen from either end: on an open map only the few subgoals round the
     /// straight line cost segment tests, and a route round one obstacle is found without a
-    /// sweep. With `FIRST`, the first route found instead of the best (the caller's choices:
-    /// [`SEEN_CANDIDATES`], [`CERTIFIED_CANDIDATES`], [`GIVE_UP_AFTER`]). Its length is the table's (up to its rounding margin), and the caller takes
+    /// sweep (the caller's choices: [`SEEN_CANDIDATES`] or [`CERTIFIED_CANDIDATES`], and
+    /// [`GIVE_UP_AFTER`]). Its length is the table's (up to its rounding margin), and the caller takes
     /// it only where it is certainly no longer than the octile optimum. `None` when there is no
     /// such route, no table, or more than [`MAX_SEEN_SUBGOALS`] subgoals.
-    pub fn seen_route<const K: usize, const GIVE_UP: usize, const FIRST: bool>(
+    pub fn seen_route<const K: usize, const GIVE_UP: usize>(
         &mut self,
         graph: &SubgoalGraph,
         grid: &crate::grid::OccupancyGrid,
@@ -489,7 +489,7 @@ impl SubgoalState {
         for (bound, &c) in bounds.iter_mut().zip(centres) {
             *bound = ((start - c).norm() + (c - goal).norm()) * per_m;
         }
-        // The `SEEN_CANDIDATES` subgoals of least bound, rising.
+        // The `K` subgoals of least bound, rising.
         let mut least = Least::<K>::new();
         for (v, &bound) in bounds[..centres.len()].iter().enumerate() {
             if bound <= cap {
@@ -510,7 +510,7 @@ impl SubgoalState {
         for (i, &(bound, v)) in order.iter().enumerate() {
             // The subgoals nearest the straight line seen from neither end: more than one
             // obstacle is in the way, and a route short enough is unlikely.
-            if best.is_some_and(|r| FIRST || bound - table.margin > r.cells)
+            if best.is_some_and(|r| bound - table.margin > r.cells)
                 || i == GIVE_UP && starts.is_empty() && goals.is_empty()
             {
                 break;

@@ -565,7 +565,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     map.segment_is_free(a, b, clearance_m)
                 };
                 assert_eq!(
-                    state.seen_route::<4, 1, false>(&graph, &grid, (start, goal), 0.0, free_to),
+                    state.seen_route::<4, 1>(&graph, &grid, (start, goal), 0.0, free_to),
                     None
                 );
                 assert_eq!(
@@ -615,7 +615,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                 let want = want.filter(|w| w.0 + table.margin <= limit);
                 // The caller takes the route within the limit (or certified: not here).
                 let got = state
-                    .seen_route::<4, 1, false>(&graph, &grid, (start, goal), limit, free_to)
+                    .seen_route::<4, 1>(&graph, &grid, (start, goal), limit, free_to)
                     .filter(|r| r.cells + table.margin <= limit);
                 assert!(
                     match (got, want) {
@@ -724,12 +724,16 @@ fn check_round_route(
 /// The lower bound on the octile optimum (`optimum` module) never certifies more than the
 /// optimum (Dijkstra on the mask), on maps of rectangles and of scattered cells (grazing lines,
 /// diagonal pinches, rectangles touching at corners), for pairs of cells whose straight segment
-/// is blocked; and it is close to it: within 2 cells on at least 60 % of such pairs (the bound
-/// loses `2 - sqrt 2` per bend), where the octile distance between the cells is mostly further.
+/// is blocked and pairs whose segment only touches (the bound's own straight test); and it is
+/// close to it: within 2 cells on at least 60 % of the blocked pairs (the bound loses
+/// `2 - sqrt 2` per bend), where the octile distance between the cells is mostly further. The
+/// routes seen from both ends (`seen_route` over 8 subgoals, no cap) that it certifies are no
+/// longer than the optimum, by their table length, and it certifies some.
 #[test]
 fn optimum_bound_never_exceeds_the_octile_optimum() {
     let mut next = crate::test_rng::xorshift(0x0b7e_5eed);
     let (mut pairs, mut close, mut octile_close) = (0usize, 0usize, 0usize);
+    let (mut certified, mut touching) = (0usize, 0usize);
     for trial in 0..12 {
         let (w, h) = (40 + 2 * trial, 36);
         let cells: Vec<bool> = if trial % 2 == 0 {
@@ -741,10 +745,13 @@ fn optimum_bound_never_exceeds_the_octile_optimum() {
         let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
         let map = ObstacleMap::new(&grid);
         let (index, _) = SearchIndex::prepare(&map, 0.0).unwrap();
-        let (graph, _) = SubgoalGraph::build(&index, Bounds::Table);
+        let (mut graph, _) = SubgoalGraph::build(&index, Bounds::Table);
+        graph.add_corners(&map, &index);
         let Some(bound) = OptimumBound::build(&map, &index, &graph, f64::INFINITY) else {
             continue; // more corners than it takes
         };
+        let mut state = SubgoalState::default();
+        state.ensure(&graph);
         let free: Vec<(i64, i64)> = (0..(w * h) as i64)
             .map(|i| (i % w as i64, i / w as i64))
             .filter(|&(x, y)| index.free(x, y))
@@ -757,25 +764,57 @@ fn optimum_bound_never_exceeds_the_octile_optimum() {
                 let t = free[next() as usize % free.len()];
                 let optimum = dist[(t.1 * w as i64 + t.0) as usize];
                 let (ps, pt) = (centre(s), centre(t));
-                if !optimum.is_finite() || map.segment_misses_interiors(ps, pt) {
+                if !optimum.is_finite() || s == t {
                     continue;
                 }
-                pairs += 1;
                 for over in [1e-6, 1e-3, 0.3] {
                     assert!(
                         !bound.certifies(&map, ps, pt, optimum + over),
                         "trial {trial}: {s:?} -> {t:?} certified above its optimum {optimum}"
                     );
                 }
+                let point = |p: (f64, f64)| Point2::new(p.0, p.1);
+                if map.segment_misses_interiors(ps, pt) {
+                    touching += !map.segment_is_free(point(ps), point(pt), 0.0) as usize;
+                    continue;
+                }
+                pairs += 1;
                 close += bound.certifies(&map, ps, pt, optimum - 2.0) as usize;
                 octile_close += (octile(s, t) >= optimum - 2.0) as usize;
+                let Some(table) = graph.table.as_ref() else {
+                    continue;
+                };
+                let free_to = |c: Point2<f64>, from_start: bool| {
+                    let (a, b) = if from_start {
+                        (point(ps), c)
+                    } else {
+                        (c, point(pt))
+                    };
+                    map.segment_is_free(a, b, 0.0)
+                };
+                let ends = (point(ps), point(pt));
+                let seen = state.seen_route::<8, 1>(&graph, &grid, ends, f64::INFINITY, free_to);
+                if let Some(r) = seen {
+                    let cells = r.cells + table.margin;
+                    if bound.certifies(&map, ps, pt, cells) {
+                        certified += 1;
+                        assert!(
+                            cells <= optimum + 1e-9,
+                            "trial {trial}: {cells} > {optimum}"
+                        );
+                    }
+                }
             }
         }
     }
-    assert!(pairs > 1000, "{pairs} pairs");
+    assert!(
+        pairs > 1000 && touching > 20,
+        "{pairs} pairs, {touching} touching"
+    );
     assert!(close * 10 >= pairs * 6, "{close} of {pairs} within 2 cells");
     assert!(
         octile_close < close,
         "{octile_close} of {pairs} by the octile distance"
     );
+    assert!(certified > 100, "{certified} certified");
 }
