@@ -40,6 +40,30 @@ fn octile_length(map: &ObstacleMap, s: Point2<f64>, g: Point2<f64>) -> f64 {
         .length_m
 }
 
+/// Checks a clearance-0 path from `s` to `g`: its ends, every segment clear of the occupied
+/// interiors and every square (the oracles), no longer than the octile optimum. Its length and
+/// that optimum.
+fn check_free_within_octile(
+    grid: &OccupancyGrid,
+    map: &ObstacleMap,
+    path: &[Point2<f64>],
+    s: Point2<f64>,
+    g: Point2<f64>,
+) -> (f64, f64) {
+    assert_eq!((path[0], *path.last().unwrap()), (s, g));
+    for seg in path.windows(2) {
+        assert!(visible(grid, seg[0], seg[1]), "{seg:?} crosses an obstacle");
+    }
+    assert!(path_is_oracle_free(grid, path, 0.0));
+    let len = polyline_length(path);
+    let octile = octile_length(map, s, g);
+    assert!(
+        len <= octile + 1e-9,
+        "{len} longer than the octile optimum {octile}"
+    );
+    (len, octile)
+}
+
 /// Clearance 0: the layer's paths against the exact any-angle oracle. The layer's path between
 /// two subgoals is shortest over its corner points (each 1e-3 cells off its corner), and only the
 /// joins of the start and goal to it are pulled by Algorithm 1, so the stated factors are tight:
@@ -63,22 +87,8 @@ fn layer_paths_are_collision_free_and_near_the_any_angle_optimum() {
             assert!(path_is_oracle_free(&grid, ws.path(), 0.0));
             ws.reduce_path(&map, 0.0).unwrap();
             assert_layer(&ws, &grid);
-            let path = ws.path();
-            assert_eq!((path[0], *path.last().unwrap()), (s, g));
-            for seg in path.windows(2) {
-                assert!(
-                    visible(&grid, seg[0], seg[1]),
-                    "{seg:?} crosses an obstacle"
-                );
-            }
-            assert!(path_is_oracle_free(&grid, path, 0.0));
-            let len = polyline_length(path);
+            let len = check_free_within_octile(&grid, &map, ws.path(), s, g).0;
             assert!(len >= optimum - 1e-9, "{len} below the optimum {optimum}");
-            let octile = octile_length(&map, s, g);
-            assert!(
-                len <= octile + 1e-9,
-                "{len} longer than the octile optimum {octile}"
-            );
             ratios.push(len / optimum);
         }
     }
@@ -250,16 +260,7 @@ fn certified_routes_on_open_maps_stay_within_the_octile_optimum() {
                 graph.has_corner_layer() && graph.has_optimum_bound(),
                 "{w} x {h}"
             );
-            let path = ws.path();
-            assert_eq!((path[0], *path.last().unwrap()), (s, g));
-            assert!(path.windows(2).all(|seg| visible(&grid, seg[0], seg[1])));
-            assert!(path_is_oracle_free(&grid, path, 0.0));
-            let len = polyline_length(path);
-            let octile = octile_length(&map, s, g);
-            assert!(
-                len <= octile + 1e-9,
-                "{len} longer than the octile optimum {octile}"
-            );
+            let (len, octile) = check_free_within_octile(&grid, &map, ws.path(), s, g);
             ratios.push(len / octile);
         }
     }
