@@ -80,14 +80,15 @@ pub(crate) const SEEN_CANDIDATES: usize = 4;
 pub(crate) const GIVE_UP_AFTER: usize = 1;
 
 /// How many subgoals [`SubgoalState::seen_route`] tries at most where the graph has the lower
-/// bound on the octile optimum (`optimum` module), whatever their bound, stopping at the first
-/// route: the bound then decides whether it is taken, and a first route seen is mostly within
-/// it (any-angle routes run a few percent below the octile optimum, the bound at most about
-/// `2 - sqrt 2` per bend below it). Measured on the three seeds' open512-0 (callgrind,
-/// instructions per query against the sweeps alone: 83.9 k, 101.5 k, 96.4 k): 4 gave 84.6 k,
-/// 102.9 k, 96.9 k (the third seed's route lies past the fourth subgoal); 8 gives 45.3 k,
-/// 103.9 k, 98.2 k; 16 without the early give-up 45.7 k, 86.2 k, 107.6 k (the second seed's
-/// routes run far round blocks across the diagonal, past every subgoal near the line).
+/// bound on the octile optimum (`optimum` module), whatever their straight-line bound: the
+/// bound, not the octile distance, then decides whether the route is taken (any-angle routes
+/// run a few percent below the octile optimum, the bound at most about `2 - sqrt 2` per bend).
+/// Measured on the seeds' open512-0 (callgrind, instructions per query; with the sweeps alone
+/// 101.5 k, 96.4 k, 83.9 k, 169 k, 181 k for seeds 1-5): 4 gave 102.9 k, 96.9 k, 84.6 k (the
+/// third seed's routes lie past the fourth subgoal); 8 gives 103.9 k, 98.2 k, 44.1 k, 41.6 k,
+/// 74.2 k; 16 gave the first two 105.7 k and 100.7 k (their routes run round blocks across the
+/// diagonal, past every subgoal near the line); taking the first route found instead of the
+/// best, the fifth seed's 143 k (a first route fails the bound more often).
 pub(crate) const CERTIFIED_CANDIDATES: usize = 8;
 
 /// A route from the point `start` to the point `goal` (metres) round one corner point `q` of the
