@@ -30,8 +30,12 @@ pub const SLACK_CELLS: f64 = 1e-6;
 
 /// Sphere-tracing steps stop this far (cells) short of the free radius, to absorb rounding.
 const SKIP_MARGIN_CELLS: f64 = 1e-6;
-/// Below this free radius (cells) the walk switches to the exact cell-by-cell test.
-const MIN_SKIP_CELLS: f64 = 1.0;
+/// Below this free radius (cells) the walk switches to the exact cell-by-cell test. Radii are 0
+/// or at least 1 (square distances between cells), so a cell one free cell from an obstacle is
+/// skipped: with 1 here such cells (radius 1 less the margin) went to exact stretches, and the
+/// open maps took 5-8 % more instructions per query (the seeds' open512-0; the other bench maps
+/// within 0.3 %).
+const MIN_SKIP_CELLS: f64 = 0.5;
 /// Length (cells) of one exact stretch of the walk.
 const EXACT_STRETCH_CELLS: f64 = 2.0;
 /// Longest exact stretch (cells): consecutive exact stretches double up to it.
