@@ -903,32 +903,21 @@ fn table_route(
         }
         // Routes through subgoals are tried up to the limit, or, where the lower bound on the
         // octile optimum may certify longer ones, whatever their length, over more subgoals.
-        use subgoal::{CERTIFIED_CANDIDATES, GIVE_UP_AFTER, SEEN_CANDIDATES};
-        let ends = (start, goal);
+        use subgoal::{CERTIFIED_CANDIDATES, SEEN_CANDIDATES};
+        let points = (start, goal);
+        let state = &mut ws.subgoal;
         let seen = if graph.has_optimum_bound() {
-            ws.subgoal
-                .seen_route::<CERTIFIED_CANDIDATES, GIVE_UP_AFTER>(
-                    graph,
-                    grid,
-                    ends,
-                    f64::INFINITY,
-                    &mut end_test,
-                )
+            let cap = f64::INFINITY;
+            state.seen_route::<CERTIFIED_CANDIDATES>(graph, grid, points, cap, &mut end_test)
         } else {
-            ws.subgoal.seen_route::<SEEN_CANDIDATES, GIVE_UP_AFTER>(
-                graph,
-                grid,
-                ends,
-                limit,
-                &mut end_test,
-            )
+            state.seen_route::<SEEN_CANDIDATES>(graph, grid, points, limit, &mut end_test)
         };
         if let Some(r) = seen {
             // Within the limit, or no mask path between the cells is shorter than the route
             // less the end segments (which the limit counts beyond the cells' octile distance).
             let cells = r.cells + graph.table_margin();
-            let ends = limit - subgoal::octile(cell(s), cell(t));
-            if cells <= limit || graph.certifies(map, s, t, cells - ends) {
+            let end_cells = limit - subgoal::octile(cell(s), cell(t));
+            if cells <= limit || graph.certifies(map, s, t, cells - end_cells) {
                 return Some(subgoal::CornerRoute::Seen(r.a, r.b));
             }
         }

@@ -95,11 +95,7 @@ impl Landmarks {
             }
             next = farthest(&nearest);
         }
-        let quantum = if largest > 0.0 {
-            largest / f64::from(UNREACHED - 1)
-        } else {
-            1.0
-        };
+        let quantum = super::table::quantum_for(largest);
         let dist = exact
             .iter()
             .map(|&d| {

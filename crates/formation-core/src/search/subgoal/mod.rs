@@ -56,8 +56,7 @@ use corners::Corners;
 use landmarks::Landmarks;
 use optimum::OptimumBound;
 pub(crate) use query::{
-    round_route, CornerRoute, SubgoalOutcome, SubgoalState, CERTIFIED_CANDIDATES, GIVE_UP_AFTER,
-    SEEN_CANDIDATES,
+    round_route, CornerRoute, SubgoalOutcome, SubgoalState, CERTIFIED_CANDIDATES, SEEN_CANDIDATES,
 };
 use std::cmp::Ordering;
 use std::f64::consts::SQRT_2;

@@ -25,7 +25,7 @@
 //!   `u16` multiples of a quantum rounded down (a lower bound stays one).
 
 use super::landmarks::UNREACHED;
-use super::table::DistanceTable;
+use super::table::{quantum_for, DistanceTable};
 use super::SubgoalGraph;
 use crate::obstacles::ObstacleMap;
 use crate::search::index::SearchIndex;
@@ -46,10 +46,9 @@ const MAX_CANDIDATES: usize = 64;
 pub(super) struct OptimumBound {
     /// The corners, cell units (grid points).
     points: Vec<(f64, f64)>,
-    /// Octile-norm distances between corners through the plane, lower triangle
-    /// ([`DistanceTable::tri`]), in quanta rounded down ([`UNREACHED`]: not connected).
-    dist: Vec<u16>,
-    quantum: f64,
+    /// Octile-norm distances between corners through the plane, in quanta rounded down (so
+    /// no margin: every stored distance is at most the true one).
+    table: DistanceTable,
 }
 
 /// The octile norm of the vector from `a` to `b`.
@@ -139,11 +138,7 @@ impl OptimumBound {
             .copied()
             .filter(|d| d.is_finite())
             .fold(0.0, f64::max);
-        let quantum = if largest > 0.0 {
-            largest / f64::from(UNREACHED - 1)
-        } else {
-            1.0
-        };
+        let quantum = quantum_for(largest);
         let mut dist = Vec::with_capacity(DistanceTable::tri(n));
         for a in 0..n {
             dist.extend(all[a * n..][..=a].iter().map(|&d| {
@@ -155,29 +150,26 @@ impl OptimumBound {
                 }
             }));
         }
-        Some(OptimumBound {
-            points,
+        let table = DistanceTable {
             dist,
             quantum,
-        })
+            margin: 0.0,
+        };
+        Some(OptimumBound { points, table })
     }
 
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.points.capacity() * 16 + self.dist.capacity() * 2
+        self.points.capacity() * 16 + self.table.bytes()
     }
 
     /// The stored distance between corners `a` and `b` (at most the true one), infinite when
     /// they are not connected.
     #[inline]
-    fn distance(&self, a: usize, b: usize) -> f64 {
-        let (hi, lo) = if a > b { (a, b) } else { (b, a) };
-        let q = self.dist[DistanceTable::tri(hi) + lo];
-        if q == UNREACHED {
-            f64::INFINITY
-        } else {
-            f64::from(q) * self.quantum
-        }
+    fn distance(&self, a: u16, b: u16) -> f64 {
+        self.table
+            .length(a.into(), b.into())
+            .unwrap_or(f64::INFINITY)
     }
 
     /// Whether no grid path from the cell centre `s` to the cell centre `t` (cell units) is
@@ -212,7 +204,7 @@ impl OptimumBound {
         let mut first = [false; MAX_CANDIDATES];
         for i in 0..k {
             let best = (0..k)
-                .map(|j| self.distance(ids[i].into(), ids[j].into()) + to_t[j])
+                .map(|j| self.distance(ids[i], ids[j]) + to_t[j])
                 .fold(f64::INFINITY, f64::min);
             first[i] = from_s[i] + best < need
                 && map.segment_misses_interiors(s, self.points[ids[i] as usize]);
@@ -222,7 +214,7 @@ impl OptimumBound {
         let closed = (0..k).any(|j| {
             let best = (0..k)
                 .filter(|&i| first[i])
-                .map(|i| from_s[i] + self.distance(ids[i].into(), ids[j].into()))
+                .map(|i| from_s[i] + self.distance(ids[i], ids[j]))
                 .fold(f64::INFINITY, f64::min);
             best + to_t[j] < need && map.segment_misses_interiors(t, self.points[ids[j] as usize])
         });

@@ -77,7 +77,7 @@ pub(crate) const SEEN_CANDIDATES: usize = 4;
 
 /// [`SubgoalState::seen_route`] stops when none of this many first subgoals is seen from either
 /// end.
-pub(crate) const GIVE_UP_AFTER: usize = 1;
+const GIVE_UP_AFTER: usize = 1;
 
 /// How many subgoals [`SubgoalState::seen_route`] tries at most where the graph has the lower
 /// bound on the octile optimum (`optimum` module), whatever their straight-line bound: the
@@ -460,13 +460,12 @@ impl SubgoalState {
     /// centre, or from it to the goal). The shortest such route over the `K` subgoals of least
     /// straight-line bound `|start v| + |v goal|` (no route through `v` is shorter) within `cap`
     /// cells, taken rising until the bound passes the best route, and given up when none of the
-    /// first `GIVE_UP` is seen from either end: on an open map only the few subgoals round the
+    /// first [`GIVE_UP_AFTER`] is seen from either end: on an open map only the few subgoals round the
     /// straight line cost segment tests, and a route round one obstacle is found without a
-    /// sweep (the caller's choices: [`SEEN_CANDIDATES`] or [`CERTIFIED_CANDIDATES`], and
-    /// [`GIVE_UP_AFTER`]). Its length is the table's (up to its rounding margin), and the caller takes
+    /// sweep (`K`, the caller's choice: [`SEEN_CANDIDATES`] or [`CERTIFIED_CANDIDATES`]). Its length is the table's (up to its rounding margin), and the caller takes
     /// it only where it is certainly no longer than the octile optimum. `None` when there is no
     /// such route, no table, or more than [`MAX_SEEN_SUBGOALS`] subgoals.
-    pub fn seen_route<const K: usize, const GIVE_UP: usize>(
+    pub fn seen_route<const K: usize>(
         &mut self,
         graph: &SubgoalGraph,
         grid: &crate::grid::OccupancyGrid,
@@ -512,7 +511,7 @@ impl SubgoalState {
             // The subgoals nearest the straight line seen from neither end: more than one
             // obstacle is in the way, and a route short enough is unlikely.
             if best.is_some_and(|r| bound - table.margin > r.cells)
-                || i == GIVE_UP && starts.is_empty() && goals.is_empty()
+                || i == GIVE_UP_AFTER && starts.is_empty() && goals.is_empty()
             {
                 break;
             }

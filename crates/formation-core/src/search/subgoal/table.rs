@@ -28,6 +28,15 @@ pub(super) struct DistanceTable {
     pub margin: f64,
 }
 
+/// The quantum of `u16` distances up to `largest` (every finite value below [`UNREACHED`]).
+pub(super) fn quantum_for(largest: f64) -> f64 {
+    if largest > 0.0 {
+        largest / f64::from(UNREACHED - 1)
+    } else {
+        1.0
+    }
+}
+
 impl DistanceTable {
     /// Bytes the table of a graph of `n` subgoals holds.
     pub fn bytes_for(n: usize) -> usize {
@@ -79,11 +88,7 @@ impl DistanceTable {
                 }
             }
         }
-        let quantum = if bound > 0.0 {
-            bound / f64::from(UNREACHED - 1)
-        } else {
-            1.0
-        };
+        let quantum = quantum_for(bound);
         let mut dist = Vec::with_capacity(Self::tri(n));
         for source in 0..n {
             dijkstra(offsets, targets, cost, source as u32, &mut row, &mut heap);

@@ -565,7 +565,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     map.segment_is_free(a, b, clearance_m)
                 };
                 assert_eq!(
-                    state.seen_route::<4, 1>(&graph, &grid, (start, goal), 0.0, free_to),
+                    state.seen_route::<4>(&graph, &grid, (start, goal), 0.0, free_to),
                     None
                 );
                 assert_eq!(
@@ -615,7 +615,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                 let want = want.filter(|w| w.0 + table.margin <= limit);
                 // The caller takes the route within the limit (or certified: not here).
                 let got = state
-                    .seen_route::<4, 1>(&graph, &grid, (start, goal), limit, free_to)
+                    .seen_route::<4>(&graph, &grid, (start, goal), limit, free_to)
                     .filter(|r| r.cells + table.margin <= limit);
                 assert!(
                     match (got, want) {
@@ -793,7 +793,7 @@ fn optimum_bound_never_exceeds_the_octile_optimum() {
                     map.segment_is_free(a, b, 0.0)
                 };
                 let ends = (point(ps), point(pt));
-                let seen = state.seen_route::<8, 1>(&graph, &grid, ends, f64::INFINITY, free_to);
+                let seen = state.seen_route::<8>(&graph, &grid, ends, f64::INFINITY, free_to);
                 if let Some(r) = seen {
                     let cells = r.cells + table.margin;
                     if bound.certifies(&map, ps, pt, cells) {
