@@ -892,9 +892,16 @@ fn table_route(
     let cell = |c: (usize, usize)| (c.0 as i64, c.1 as i64);
     if graph.has_corner_layer() {
         let limit = seen_limit_cells(grid, (start, s), (goal, t));
-        // The segment from the start to `c`, or from `c` to the goal.
-        let mut end_test = |c, from_start| {
+        // The segment from the start to layer vertex `v` at `c`, or from it to the goal: a
+        // subgoal's sight fan settles most, with the segment test's answer.
+        let mut end_test = |v, c, from_start| {
             let (a, b) = if from_start { (start, c) } else { (c, goal) };
+            if let Some(free) = graph.sight_settles(grid, v, if from_start { start } else { goal })
+            {
+                stats.segment_tests += 1;
+                stats.current().segment_tests += 1;
+                return free;
+            }
             tested(stats, map, a, b, clearance)
         };
         let round = subgoal::round_route(graph, grid, (start, goal), limit, &mut end_test);

@@ -27,7 +27,9 @@
 //!   the layer on a small graph, routes seen straight from the start and the goal come first,
 //!   each taken when it is certainly no longer than the octile optimum: round one corner point
 //!   (`query::round_route`, where corners are dense), then through subgoals
-//!   (`SubgoalState::seen_route`). A* runs only when all that gives nothing.
+//!   (`SubgoalState::seen_route`; on sparse maps the subgoals' sight fans settle most of their
+//!   segment tests with one lookup each, `sight` module). A* runs only when all that gives
+//!   nothing.
 //! - *Heuristic*: on a graph small enough that the distances between all subgoal pairs fit the
 //!   memory budget (`table` module), the goal's distance through its direct-h-reachable
 //!   subgoals (exact up to rounding; with the any-angle layer, the layer's distances, a lower
@@ -39,7 +41,7 @@
 //! 1 bit per directed edge (refinement) and
 //! 2 per subgoal and landmark in the graph, or 1 per subgoal pair (a triangle) for the distance table; 20 bytes
 //! per subgoal in the query state; the layer, 21 per vertex, 1 per vertex and subgoal and 2 per
-//! directed edge. The table, else landmarks, are
+//! directed edge; the sight fans, 4 per wedge and subgoal. The table, else landmarks, are
 //! added only while the whole (index, graph, query state) stays within 15 bytes per cell, and at
 //! most 2 landmarks on a small graph (`SMALL_GRAPH_SUBGOALS`).
 
@@ -47,6 +49,7 @@ mod corners;
 mod landmarks;
 mod optimum;
 mod query;
+mod sight;
 mod sweep;
 mod table;
 
@@ -58,6 +61,7 @@ use optimum::OptimumBound;
 pub(crate) use query::{
     round_route, CornerRoute, SubgoalOutcome, SubgoalState, CERTIFIED_CANDIDATES, SEEN_CANDIDATES,
 };
+use sight::SightFans;
 use std::cmp::Ordering;
 use std::f64::consts::SQRT_2;
 use std::time::Instant;
@@ -133,6 +137,9 @@ pub struct SubgoalGraph {
     /// With the layer, on a small graph searched with no clearance: the lower bound on the
     /// octile optimum that certifies routes seen from both ends (`optimum` module).
     optimum: Option<OptimumBound>,
+    /// With the layer, on a graph small enough for routes seen from both ends: the subgoals'
+    /// sight fans, which settle most of those routes' segment tests (`sight` module).
+    sight: Option<SightFans>,
     /// Whether [`SubgoalGraph::add_corners`] ran (the layer is tried once).
     corners_tried: bool,
 }
@@ -187,9 +194,19 @@ impl SubgoalGraph {
         }
         let sparse =
             index.width * index.height >= optimum::MIN_CELLS_PER_SUBGOAL * self.subgoal_count();
-        if self.corners.is_some() && self.subgoal_count() <= query::MAX_SEEN_SUBGOALS && sparse {
+        // Where routes seen from both ends are most of a query: the bound that certifies them
+        // and the fans that settle their segment tests (on a maze of wide corridors the fans
+        // saved a few percent of the instructions, for 2.3 bytes a cell and 45 ms).
+        if self.subgoal_count() <= query::MAX_SEEN_SUBGOALS && sparse && self.corners.is_some() {
             let room = self.room(index) - path_room as f64;
             self.optimum = OptimumBound::build(map, index, self, room);
+            let room = self.room(index) - path_room as f64;
+            let clearance_cells = index.clearance_m / map.grid().resolution_m();
+            let centres = self
+                .corners
+                .as_ref()
+                .map_or(&[][..], |c| c.subgoal_points());
+            self.sight = SightFans::build(map.grid(), centres, clearance_cells, room);
         }
         Some(PrepareStats {
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,
@@ -226,6 +243,44 @@ impl SubgoalGraph {
     /// ```
     pub fn has_optimum_bound(&self) -> bool {
         self.optimum.is_some()
+    }
+
+    /// Whether the graph has its subgoals' sight fans, which settle most segment tests of routes
+    /// seen from both ends with one lookup each (the `sight` module): on sparse maps with the
+    /// any-angle layer, with or without clearance.
+    ///
+    /// ```
+    /// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
+    /// use formation_core::search::{search, SearchOptions, SearchWorkspace};
+    /// use nalgebra::Point2;
+    /// // One block in an open 128 x 128 map, searched with clearance.
+    /// let mut cells = vec![false; 128 * 128];
+    /// for y in 50..70 {
+    ///     cells[y * 128 + 50..y * 128 + 70].fill(true);
+    /// }
+    /// let grid = OccupancyGrid::new(128, 128, 1.0, Point2::origin(), &cells).unwrap();
+    /// let map = ObstacleMap::new(&grid);
+    /// let mut ws = SearchWorkspace::new(128, 128).unwrap();
+    /// let (s, g) = (Point2::new(2.5, 2.5), Point2::new(125.5, 125.5));
+    /// let options = SearchOptions { clearance_m: 0.6, ..SearchOptions::default() };
+    /// search(&mut ws, &map, s, g, &options).unwrap();
+    /// assert!(ws.subgoal_graph().unwrap().has_sight_fans());
+    /// ```
+    pub fn has_sight_fans(&self) -> bool {
+        self.sight.is_some()
+    }
+
+    /// Whether the segment between subgoal `v`'s centre and the point `p` (metres) is free with
+    /// the graph's clearance, as the segment test would answer it, when the subgoal's sight fan
+    /// settles it (`sight` module); `None` when it does not, or there are no fans.
+    #[inline]
+    pub(crate) fn sight_settles(
+        &self,
+        grid: &crate::grid::OccupancyGrid,
+        v: u32,
+        p: nalgebra::Point2<f64>,
+    ) -> Option<bool> {
+        self.sight.as_ref()?.settles(v, grid.to_cell_units(p))
     }
 
     /// Whether no mask path from the centre of cell `s` to that of cell `t` is shorter than
@@ -473,6 +528,7 @@ impl SubgoalGraph {
             landmarks: Landmarks::default(),
             table: None,
             corners: None,
+            sight: None,
             optimum: None,
             corners_tried: false,
         };
@@ -736,6 +792,7 @@ impl SubgoalGraph {
             + self.table.as_ref().map_or(0, DistanceTable::bytes)
             + self.corners.as_ref().map_or(0, Corners::bytes)
             + self.optimum.as_ref().map_or(0, OptimumBound::bytes)
+            + self.sight.as_ref().map_or(0, SightFans::bytes)
     }
 
     /// Whether cell `(ix, iy)` is a subgoal.

@@ -108,7 +108,7 @@ pub(crate) fn round_route(
     grid: &crate::grid::OccupancyGrid,
     (start, goal): (Point2<f64>, Point2<f64>),
     limit: f64,
-    mut seen: impl FnMut(Point2<f64>, bool) -> bool,
+    mut seen: impl FnMut(u32, Point2<f64>, bool) -> bool,
 ) -> Option<(u32, f64)> {
     let corners = graph.corners.as_ref()?;
     let points = corners.corner_points();
@@ -148,7 +148,8 @@ pub(crate) fn round_route(
     }
     least.held().iter().find_map(|&(length, i)| {
         let q = points[i as usize];
-        (seen(q, true) && seen(q, false)).then_some((first + i, length))
+        let v = first + i;
+        (seen(v, q, true) && seen(v, q, false)).then_some((v, length))
     })
 }
 
@@ -471,7 +472,7 @@ impl SubgoalState {
         grid: &crate::grid::OccupancyGrid,
         (start, goal): (Point2<f64>, Point2<f64>),
         cap: f64,
-        mut seen: impl FnMut(Point2<f64>, bool) -> bool,
+        mut seen: impl FnMut(u32, Point2<f64>, bool) -> bool,
     ) -> Option<SeenRoute> {
         let (Some(table), Some(corners)) = (graph.table.as_ref(), graph.corners.as_ref()) else {
             return None;
@@ -516,13 +517,13 @@ impl SubgoalState {
                 break;
             }
             let c = centres[v as usize];
-            if seen(c, true) {
+            if seen(v, c, true) {
                 starts.push(v);
                 for &(b, _, b_to_goal) in goals.iter() {
                     offer(&mut best, v, b, cells(start, c) + b_to_goal);
                 }
             }
-            if seen(c, false) {
+            if seen(v, c, false) {
                 let to_goal = cells(c, goal);
                 goals.push((v, DistanceTable::tri(v as usize) as u32, to_goal));
                 for &a in starts.iter() {

@@ -565,11 +565,13 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     map.segment_is_free(a, b, clearance_m)
                 };
                 assert_eq!(
-                    state.seen_route::<4>(&graph, &grid, (start, goal), 0.0, free_to),
+                    state.seen_route::<4>(&graph, &grid, (start, goal), 0.0, |_, c, e| free_to(
+                        c, e
+                    )),
                     None
                 );
                 assert_eq!(
-                    round_route(&graph, &grid, (start, goal), 0.0, free_to),
+                    round_route(&graph, &grid, (start, goal), 0.0, |_, c, e| free_to(c, e)),
                     None
                 );
                 asked += 1;
@@ -615,7 +617,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                 let want = want.filter(|w| w.0 + table.margin <= limit);
                 // The caller takes the route within the limit (or certified: not here).
                 let got = state
-                    .seen_route::<4>(&graph, &grid, (start, goal), limit, free_to)
+                    .seen_route::<4>(&graph, &grid, (start, goal), limit, |_, c, e| free_to(c, e))
                     .filter(|r| r.cells + table.margin <= limit);
                 assert!(
                     match (got, want) {
@@ -706,7 +708,7 @@ fn check_round_route(
         let q = points[i as usize];
         free_to(q, true) && free_to(q, false)
     });
-    let got = round_route(graph, grid, (start, goal), limit, free_to);
+    let got = round_route(graph, grid, (start, goal), limit, |_, c, e| free_to(c, e));
     match (got, want) {
         (Some((v, l)), Some(&(wl, i))) => {
             assert_eq!(v, n + i, "{start} -> {goal}");
@@ -793,7 +795,8 @@ fn optimum_bound_never_exceeds_the_octile_optimum() {
                     map.segment_is_free(a, b, 0.0)
                 };
                 let ends = (point(ps), point(pt));
-                let seen = state.seen_route::<8>(&graph, &grid, ends, f64::INFINITY, free_to);
+                let seen = state
+                    .seen_route::<8>(&graph, &grid, ends, f64::INFINITY, |_, c, e| free_to(c, e));
                 if let Some(r) = seen {
                     let cells = r.cells + table.margin;
                     if bound.certifies(&map, ps, pt, cells) {
@@ -817,4 +820,99 @@ fn optimum_bound_never_exceeds_the_octile_optimum() {
         "{octile_close} of {pairs} by the octile distance"
     );
     assert!(certified > 100, "{certified} certified");
+}
+
+/// The sight fans settle a segment test only with the segment test's answer (both directions),
+/// on maps of rectangles and of scattered cells, with and without clearance, at every wedge
+/// count, for end points anywhere (off the map too), at grid points, and on and just beside
+/// the lines from a vertex through obstacle corners (where a segment touches a square); and
+/// they settle most of the random ones, both ways.
+#[test]
+fn sight_fans_settle_segments_as_the_segment_test_does() {
+    let mut next = crate::test_rng::xorshift(0x51_6E7);
+    let res = 0.5;
+    let (mut random, mut random_settled) = (0, 0);
+    let (mut seen, mut hidden, mut grazing) = (0, 0, 0);
+    for trial in 0..36 {
+        let (w, h) = (30 + next() as usize % 70, 30 + next() as usize % 70);
+        let cells = if trial % 4 == 3 {
+            (0..w * h).map(|_| next() % 50 == 0).collect()
+        } else {
+            let k = 3 + next() as usize % 12;
+            rectangles(&mut next, w, h, k)
+        };
+        let grid = OccupancyGrid::new(w, h, res, Point2::new(-3.0, 2.0), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let clearance = [0.0, 0.0, 0.3, 0.8][trial % 4 / 2 + trial % 2 * 2 % 3];
+        let mut points = Vec::new();
+        while points.len() < 12 {
+            let (x, y) = (next() as usize % w, next() as usize % h);
+            let c = grid.cell_center(x, y);
+            if map.point_is_free(c, clearance) {
+                points.push(c);
+            }
+        }
+        // Rooms of 128 to 1024 wedges per vertex.
+        let room = [f64::INFINITY, 12.0 * 134.0 * 4.0, 12.0 * 604.0 * 4.0][trial % 3];
+        let fans = sight::SightFans::build(&grid, &points, clearance / res, room).unwrap();
+        let metres = |u: f64, v: f64| grid.origin() + nalgebra::Vector2::new(u, v) * res;
+        let check = |v: usize, p: Point2<f64>| -> Option<bool> {
+            let got = fans.settles(v as u32, grid.to_cell_units(p))?;
+            let a = points[v];
+            let want = map.segment_is_free(a, p, clearance);
+            assert_eq!(got, want, "trial {trial} clearance {clearance} {a} -> {p}");
+            assert_eq!(
+                got,
+                map.segment_is_free(p, a, clearance),
+                "trial {trial} {p} -> {a}"
+            );
+            Some(got)
+        };
+        for _ in 0..3000 {
+            let v = next() as usize % points.len();
+            let unit = |n: &mut dyn FnMut() -> u64| (n() % 1_000_000) as f64 / 1e6;
+            let (u, vv) = (
+                unit(&mut next) * (w + 4) as f64 - 2.0,
+                unit(&mut next) * (h + 4) as f64 - 2.0,
+            );
+            random += 1;
+            if let Some(free) = check(v, metres(u, vv)) {
+                random_settled += 1;
+                *if free { &mut seen } else { &mut hidden } += 1;
+            }
+            // A grid point, and the line through an obstacle corner, on it and a hair beside.
+            let (gx, gy) = (
+                (next() as usize % (w + 1)) as f64,
+                (next() as usize % (h + 1)) as f64,
+            );
+            check(v, metres(gx, gy));
+            let (ix, iy) = (next() as usize % w, next() as usize % h);
+            if cells[iy * w + ix] {
+                let corner = (
+                    ix as f64 + (next() % 2) as f64,
+                    iy as f64 + (next() % 2) as f64,
+                );
+                let a = grid.to_cell_units(points[v]);
+                let t = 1.0 + unit(&mut next) * 3.0;
+                let (pu, pv) = (a.0 + t * (corner.0 - a.0), a.1 + t * (corner.1 - a.1));
+                let (nu, nv) = (a.1 - corner.1, corner.0 - a.0);
+                let off = 1e-7 / nu.hypot(nv).max(1e-12);
+                for k in [-1.0, 0.0, 1.0] {
+                    if check(v, metres(pu + k * off * nu, pv + k * off * nv)).is_some() {
+                        grazing += 1;
+                    }
+                }
+            }
+        }
+    }
+    eprintln!(
+        "settled {random_settled} of {random}: seen {seen}, hidden {hidden}; grazing {grazing}"
+    );
+    // (Some 12 % of the random points are off the map, which the fans leave to the test.)
+    assert!(
+        random_settled * 2 >= random,
+        "settled {random_settled} of {random}"
+    );
+    assert!(seen > 1000 && hidden > 1000, "seen {seen}, hidden {hidden}");
+    assert!(grazing > 100, "grazing settled {grazing}");
 }
