@@ -910,14 +910,15 @@ fn table_route(
         }
         // Routes through subgoals are tried up to the limit, or, where the lower bound on the
         // octile optimum may certify longer ones, whatever their length, over more subgoals.
-        use subgoal::{CERTIFIED_CANDIDATES, SEEN_CANDIDATES};
+        use subgoal::{CERTIFIED_CANDIDATES as CK, CERTIFIED_GIVE_UP_AFTER as CG};
+        use subgoal::{SEEN_CANDIDATES as SK, SEEN_GIVE_UP_AFTER as SG};
         let points = (start, goal);
         let state = &mut ws.subgoal;
         let seen = if graph.has_optimum_bound() {
             let cap = f64::INFINITY;
-            state.seen_route::<CERTIFIED_CANDIDATES>(graph, grid, points, cap, &mut end_test)
+            state.seen_route::<CK, CG>(graph, grid, points, cap, &mut end_test)
         } else {
-            state.seen_route::<SEEN_CANDIDATES>(graph, grid, points, limit, &mut end_test)
+            state.seen_route::<SK, SG>(graph, grid, points, limit, &mut end_test)
         };
         if let Some(r) = seen {
             // Within the limit, or no mask path between the cells is shorter than the route

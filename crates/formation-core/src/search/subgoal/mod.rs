@@ -59,7 +59,8 @@ use corners::Corners;
 use landmarks::Landmarks;
 use optimum::OptimumBound;
 pub(crate) use query::{
-    round_route, CornerRoute, SubgoalOutcome, SubgoalState, CERTIFIED_CANDIDATES, SEEN_CANDIDATES,
+    round_route, CornerRoute, SubgoalOutcome, SubgoalState, CERTIFIED_CANDIDATES,
+    CERTIFIED_GIVE_UP_AFTER, SEEN_CANDIDATES, SEEN_GIVE_UP_AFTER,
 };
 use sight::SightFans;
 use std::cmp::Ordering;
@@ -201,12 +202,15 @@ impl SubgoalGraph {
             let room = self.room(index) - path_room as f64;
             self.optimum = OptimumBound::build(map, index, self, room);
             let room = self.room(index) - path_room as f64;
-            let clearance_cells = index.clearance_m / map.grid().resolution_m();
+            let grid = map.grid();
+            let clearance_cells = index.clearance_m / grid.resolution_m();
             let centres = self
                 .corners
                 .as_ref()
                 .map_or(&[][..], |c| c.subgoal_points());
-            self.sight = SightFans::build(map.grid(), centres, clearance_cells, room);
+            let apex = centres.iter().map(|&p| grid.to_cell_units(p)).collect();
+            let touch = sight::Touch::Blocks { clearance_cells };
+            self.sight = SightFans::build(grid, apex, touch, room);
         }
         Some(PrepareStats {
             prepare_ms: t0.elapsed().as_secs_f64() * 1e3,

@@ -22,9 +22,11 @@
 //! - *Prepared* where the graph has the any-angle layer, no clearance and at most
 //!   [`MAX_BOUND_CORNERS`] corners (the corners are the subgoals' occupied diagonals): every
 //!   corner pair tested, Dijkstra from every corner on the dense graph, distances stored as
-//!   `u16` multiples of a quantum rounded down (a lower bound stays one).
+//!   `u16` multiples of a quantum rounded down (a lower bound stays one). The corners' sight
+//!   fans for the interior test (`sight` module) settle most of a certificate's segment tests.
 
 use super::landmarks::UNREACHED;
+use super::sight::{SightFans, Touch};
 use super::table::{quantum_for, DistanceTable};
 use super::SubgoalGraph;
 use crate::obstacles::ObstacleMap;
@@ -49,6 +51,9 @@ pub(super) struct OptimumBound {
     /// Octile-norm distances between corners through the plane, in quanta rounded down (so
     /// no margin: every stored distance is at most the true one).
     table: DistanceTable,
+    /// The corners' sight fans for the interior test, which settle most of a certificate's
+    /// segment tests (`sight` module), where they fit.
+    fans: Option<SightFans>,
 }
 
 /// The octile norm of the vector from `a` to `b`.
@@ -155,12 +160,30 @@ impl OptimumBound {
             quantum,
             margin: 0.0,
         };
-        Some(OptimumBound { points, table })
+        let room = room - (table.bytes() + points.capacity() * 16) as f64;
+        let fans = SightFans::build(map.grid(), points.clone(), Touch::Allowed, room);
+        Some(OptimumBound {
+            points,
+            table,
+            fans,
+        })
     }
 
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
-        self.points.capacity() * 16 + self.table.bytes()
+        self.points.capacity() * 16
+            + self.table.bytes()
+            + self.fans.as_ref().map_or(0, SightFans::bytes)
+    }
+
+    /// Whether the segment from `p` (cell units) to corner `i` crosses no occupied interior: the
+    /// corner's fan's answer where it settles it, else the interior test's.
+    #[inline]
+    fn sees(&self, map: &ObstacleMap, p: (f64, f64), i: u16) -> bool {
+        match self.fans.as_ref().and_then(|f| f.settles(i.into(), p)) {
+            Some(seen) => seen,
+            None => map.segment_misses_interiors(p, self.points[usize::from(i)]),
+        }
     }
 
     /// The stored distance between corners `a` and `b` (at most the true one), infinite when
@@ -206,8 +229,7 @@ impl OptimumBound {
             let best = (0..k)
                 .map(|j| self.distance(ids[i], ids[j]) + to_t[j])
                 .fold(f64::INFINITY, f64::min);
-            first[i] = from_s[i] + best < need
-                && map.segment_misses_interiors(s, self.points[ids[i] as usize]);
+            first[i] = from_s[i] + best < need && self.sees(map, s, ids[i]);
         }
         // Last corners, against the first ones left: one seen from `t` that closes a path below
         // `need` ends the proof.
@@ -216,7 +238,7 @@ impl OptimumBound {
                 .filter(|&i| first[i])
                 .map(|i| from_s[i] + self.distance(ids[i], ids[j]))
                 .fold(f64::INFINITY, f64::min);
-            best + to_t[j] < need && map.segment_misses_interiors(t, self.points[ids[j] as usize])
+            best + to_t[j] < need && self.sees(map, t, ids[j])
         });
         // Last the straight path, the longest test (the caller's own test found it blocked,
         // so it seldom passes this one).

@@ -75,21 +75,28 @@ pub(crate) const MAX_SEEN_SUBGOALS: usize = 256;
 /// How many subgoals [`SubgoalState::seen_route`] tries at most: those of least bound.
 pub(crate) const SEEN_CANDIDATES: usize = 4;
 
-/// [`SubgoalState::seen_route`] stops when none of this many first subgoals is seen from either
-/// end.
-const GIVE_UP_AFTER: usize = 1;
+/// [`SubgoalState::seen_route`] with [`SEEN_CANDIDATES`] stops when none of this many first
+/// subgoals is seen from either end.
+pub(crate) const SEEN_GIVE_UP_AFTER: usize = 1;
 
 /// How many subgoals [`SubgoalState::seen_route`] tries at most where the graph has the lower
 /// bound on the octile optimum (`optimum` module), whatever their straight-line bound: the
 /// bound, not the octile distance, then decides whether the route is taken (any-angle routes
 /// run a few percent below the octile optimum, the bound at most about `2 - sqrt 2` per bend).
-/// Measured on the seeds' open512-0 (callgrind, instructions per query; with the sweeps alone
-/// 101.5 k, 96.4 k, 83.9 k, 169 k, 181 k for seeds 1-5): 4 gave 102.9 k, 96.9 k, 84.6 k (the
-/// third seed's routes lie past the fourth subgoal); 8 gives 103.9 k, 98.2 k, 44.1 k, 41.6 k,
-/// 74.2 k; 16 gave the first two 105.7 k and 100.7 k (their routes run round blocks across the
-/// diagonal, past every subgoal near the line); taking the first route found instead of the
-/// best, the fifth seed's 143 k (a first route fails the bound more often).
-pub(crate) const CERTIFIED_CANDIDATES: usize = 8;
+/// Such graphs have the sight fans too (`sight` module), so most of these segment tests cost a
+/// lookup. Measured on the seeds' open512-0 (callgrind, thousand instructions per query, seeds
+/// 1-7), as `K / give-up`: 8 / 1 gave 99.9, 94.2, 26.6, 20.6, 44.2, 55.4, 65.6 (the first two
+/// seeds' routes run round blocks across the diagonal, past every subgoal near the line);
+/// 12 / 4 gives 93.2, 93.1, 25.5, 20.5, 43.6, 37.6, 48.5, the median length ratios the same
+/// within 0.0003; 16 / 4 94.5, 91.7, 26.5, 21.5, 41.9, 39.6, 48.7; 16 / 8 49.2, 64.0, 26.5, 21.5,
+/// 41.9, 39.6, 46.4, but the first two seeds' median length ratios rose from 0.961 to 0.968
+/// and 0.966 (routes past the eighth subgoal, certified below the octile optimum but not the
+/// shortest); 32 / 8 46.3, 59.9, 30.0, 25.1, 43.8, 43.9, 54.2.
+pub(crate) const CERTIFIED_CANDIDATES: usize = 12;
+
+/// [`SubgoalState::seen_route`] with [`CERTIFIED_CANDIDATES`] stops when none of this many
+/// first subgoals is seen from either end.
+pub(crate) const CERTIFIED_GIVE_UP_AFTER: usize = 4;
 
 /// A route from the point `start` to the point `goal` (metres) round one corner point `q` of the
 /// any-angle layer: the segment to `q` and the segment from it, both of which `seen(q,
@@ -461,12 +468,14 @@ impl SubgoalState {
     /// centre, or from it to the goal). The shortest such route over the `K` subgoals of least
     /// straight-line bound `|start v| + |v goal|` (no route through `v` is shorter) within `cap`
     /// cells, taken rising until the bound passes the best route, and given up when none of the
-    /// first [`GIVE_UP_AFTER`] is seen from either end: on an open map only the few subgoals round the
+    /// first `GIVE_UP` is seen from either end: on an open map only the few subgoals round the
     /// straight line cost segment tests, and a route round one obstacle is found without a
-    /// sweep (`K`, the caller's choice: [`SEEN_CANDIDATES`] or [`CERTIFIED_CANDIDATES`]). Its length is the table's (up to its rounding margin), and the caller takes
-    /// it only where it is certainly no longer than the octile optimum. `None` when there is no
-    /// such route, no table, or more than [`MAX_SEEN_SUBGOALS`] subgoals.
-    pub fn seen_route<const K: usize>(
+    /// sweep (`K` and `GIVE_UP`, the caller's choice: [`SEEN_CANDIDATES`] or
+    /// [`CERTIFIED_CANDIDATES`] and theirs). Its length is the table's (up to its rounding
+    /// margin), and the caller takes it only where it is certainly no longer than the octile
+    /// optimum. `None` when there is no such route, no table, or more than [`MAX_SEEN_SUBGOALS`]
+    /// subgoals.
+    pub fn seen_route<const K: usize, const GIVE_UP: usize>(
         &mut self,
         graph: &SubgoalGraph,
         grid: &crate::grid::OccupancyGrid,
@@ -512,7 +521,7 @@ impl SubgoalState {
             // The subgoals nearest the straight line seen from neither end: more than one
             // obstacle is in the way, and a route short enough is unlikely.
             if best.is_some_and(|r| bound - table.margin > r.cells)
-                || i == GIVE_UP_AFTER && starts.is_empty() && goals.is_empty()
+                || i == GIVE_UP && starts.is_empty() && goals.is_empty()
             {
                 break;
             }

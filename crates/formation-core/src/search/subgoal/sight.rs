@@ -1,9 +1,11 @@
-//! Sight fans of the any-angle layer's subgoals (DESIGN.md section 12): per subgoal centre, a
-//! polar table that settles most segment tests between the centre and a query's start or goal
-//! with one lookup, and leaves the rest to the segment test. Where it settles one, its answer is
-//! the segment test's, so routes and lengths are the same as without it.
+//! Sight fans (DESIGN.md section 12): per vertex, a polar table that settles most segment tests
+//! between the vertex and a query's start or goal with one lookup, and leaves the rest to the
+//! segment test. Where it settles one, its answer is the segment test's, so routes and lengths
+//! are the same as without it. Two kinds ([`Touch`]): the any-angle layer's subgoal centres for
+//! the segment test with the clearance (routes seen from both ends), and the lower bound's
+//! corners for the interior test (its certificates, `optimum` module).
 //!
-//! The plane round a centre `a` is cut into `N` wedges by the *diamond angle* of a direction
+//! The plane round a vertex `a` is cut into `N` wedges by the *diamond angle* of a direction
 //! (`pseudo_angle`: monotone in the angle, one division), each widened by [`ANGLE_SLACK`]
 //! against rounding. The occupied cells are cut into rectangles (each row's runs, a run merged
 //! into the one above it when they span the same columns). Per wedge two distances, in `u16`
@@ -12,19 +14,21 @@
 //!   directions, of any rectangle widened by the clearance and [`SIGHT_MARGIN_CELLS`]. A point
 //!   `p` in the wedge nearer than `near` (less the margin) is seen: the segment `a p` meets no
 //!   widened rectangle, so it keeps the clearance and the margin from every occupied square. The
-//!   map is convex, so `p` keeping them from the map's outside is enough for that too.
+//!   map is convex, so `p` keeping them from the map's outside is enough for that too. (For the
+//!   interior test a corner's own rectangle only closes the wedges of its quadrant.)
 //! - `far` (rounded up): the least, over the rectangles every ray of the wedge enters, of the
 //!   farthest such entry (along each edge of the rectangle's front the entry distance is convex
 //!   in the angle, so it is largest at the wedge's sides or at a corner). A point in the wedge
-//!   farther than `far` (plus the margin) is hidden: the segment crosses that rectangle.
+//!   farther than `far` (plus the margin) is hidden: the segment crosses that rectangle (for
+//!   the interior test, shrunk by the margin, and only far from the axes:
+//!   [`INTERIOR_MIN_CROSSING`]).
 //!
-//! The margin (1e-4 cells, far above the segment test's slack) keeps a settled answer away from
-//! the segment test's own rounding, so the two agree. Points within [`MIN_SIGHT_CELLS`] of the
-//! centre go to the segment test. Memory: 4 bytes per wedge and subgoal (1024 wedges, fewer to
+//! The margin (1e-4 cells, far above the segment tests' slack) keeps a settled answer away from
+//! the segment tests' own rounding, so they agree. Points within [`MIN_SIGHT_CELLS`] of the
+//! vertex go to the segment test. Memory: 4 bytes per wedge and vertex (1024 wedges, fewer to
 //! fit the budget, none below [`MIN_WEDGES`]).
 
 use crate::grid::OccupancyGrid;
-use nalgebra::Point2;
 
 /// Most wedges per vertex (a power of two): 4 bytes each.
 const MAX_WEDGES: usize = 1024;
@@ -49,7 +53,23 @@ const MIN_SIGHT_CELLS: f64 = 0.25;
 /// A `far` entry with no rectangle that blocks its wedges.
 const NO_FAR: u16 = u16::MAX;
 
-/// The sight fans of a set of vertices (the layer's subgoals, by id).
+/// What a segment may do at an occupied square: which segment test a fan answers for.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub(super) enum Touch {
+    /// `ObstacleMap::segment_is_free`'s: a disc of `clearance_cells` swept along the segment
+    /// touches no occupied square (nor the map's outside).
+    Blocks {
+        /// The disc's radius, cells.
+        clearance_cells: f64,
+    },
+    /// `ObstacleMap::segment_misses_interiors`': the segment crosses no occupied square's
+    /// interior, so it may run along borders and through corners, and a vertex may be a corner
+    /// of its own obstacle (the directions into that square's quadrant then settle nothing
+    /// seen).
+    Allowed,
+}
+
+/// The sight fans of a set of vertices, by id.
 #[derive(Debug, Clone)]
 pub(super) struct SightFans {
     /// Per vertex, its point in cell units.
@@ -65,7 +85,19 @@ pub(super) struct SightFans {
     /// The box `[u0, u1] x [v0, v1]` (cells) of the points that keep the clearance plus the
     /// margin from the map's outside.
     inner: [f64; 4],
+    /// The least `min(|dx|, |dy|) / length` of a segment the fan calls hidden (see
+    /// [`INTERIOR_MIN_CROSSING`]).
+    min_crossing: f64,
 }
+
+/// With [`Touch::Allowed`], a segment is called hidden only when its direction is at least
+/// this far from both axes (`min(|dx|, |dy|)` over its length, some 3 degrees): a segment
+/// along a grid line runs between two occupied squares of one rectangle and crosses neither
+/// interior, and one nearly along it may keep within the interior test's slack of the line
+/// for long. Past the entry of a rectangle shrunk by the margin, the segment runs on for the
+/// margin inside the rectangle, and so far from both axes it cannot keep within the slack of
+/// grid lines for that long (within `4 slack / 0.05`, less than the margin).
+const INTERIOR_MIN_CROSSING: f64 = 0.05;
 
 /// The diamond angle of the direction `(x, y)`: in `[0, 4]`, one unit a quarter turn, rising
 /// with the angle from the `+x` axis (NaN for the null vector).
@@ -199,6 +231,27 @@ impl Rect {
         }
     }
 
+    /// Whether `a` is a corner of the rectangle.
+    fn has_corner(&self, a: (f64, f64)) -> bool {
+        (a.0 == self.x0 || a.0 == self.x1) && (a.1 == self.y0 || a.1 == self.y1)
+    }
+
+    /// Lowers `near` to 0 in the wedges that meet the quadrant the rectangle fills from its
+    /// corner `a`: segments that leave `a` in any other direction miss it but at `a`.
+    fn lower_near_own(&self, a: (f64, f64), per_unit: f64, near: &mut [f64]) {
+        let wedges = near.len() as i64;
+        let quadrant = match (self.x0 >= a.0, self.y0 >= a.1) {
+            (true, true) => 0.0,
+            (false, true) => 1.0,
+            (false, false) => 2.0,
+            (true, false) => 3.0,
+        };
+        let first = wedge_of(quadrant - ANGLE_SLACK, per_unit);
+        for b in first..=wedge_of(quadrant + 1.0 + ANGLE_SLACK, per_unit) {
+            near[(b & (wedges - 1)) as usize] = 0.0;
+        }
+    }
+
     /// Lowers `far[b]` to the farthest the rectangle is entered by a ray from `a` (outside) in
     /// wedge `b`, for every wedge inside its span (a hair inside it).
     fn lower_far(&self, a: (f64, f64), per_unit: f64, far: &mut [f64]) {
@@ -309,16 +362,18 @@ fn span(r: &Rect, (ax, ay): (f64, f64)) -> (f64, f64, [f64; 4]) {
 }
 
 impl SightFans {
-    /// The fans of the vertices `points` (metres, each free with the clearance) of `grid`,
-    /// searched with `clearance_cells`, within `room` bytes; `None` when fewer than
-    /// [`MIN_WEDGES`] wedges fit or the build would visit more than [`MAX_PAIRS`] pairs.
+    /// The fans of the vertices `apex` (cell units) of `grid` for the segment test `touch`,
+    /// within `room` bytes; `None` when fewer than [`MIN_WEDGES`] wedges fit or the build would
+    /// visit more than [`MAX_PAIRS`] pairs. A vertex not inside the map by the clearance (and
+    /// the margin) settles nothing; one free with the clearance is outside every rectangle (or,
+    /// with [`Touch::Allowed`], at most on a corner of one).
     pub fn build(
         grid: &OccupancyGrid,
-        points: &[Point2<f64>],
-        clearance_cells: f64,
+        apex: Vec<(f64, f64)>,
+        touch: Touch,
         room: f64,
     ) -> Option<SightFans> {
-        let n = points.len();
+        let n = apex.len();
         let rects = occupied_rects(grid);
         if n == 0 || n.saturating_mul(rects.len()) > MAX_PAIRS {
             return None;
@@ -336,23 +391,43 @@ impl SightFans {
         let (w, h) = (grid.width() as f64, grid.height() as f64);
         let largest = (w + 2.0).hypot(h + 2.0) + 1.0;
         let quantum = super::table::quantum_for(largest);
-        let apex: Vec<(f64, f64)> = points.iter().map(|&p| grid.to_cell_units(p)).collect();
+        let clearance = match touch {
+            Touch::Blocks { clearance_cells } => clearance_cells,
+            Touch::Allowed => 0.0,
+        };
+        let keep = clearance + SIGHT_MARGIN_CELLS;
+        let inner = [keep, keep, w - keep, h - keep];
+        let inside =
+            |(u, v): (f64, f64)| u > inner[0] && u < inner[2] && v > inner[1] && v < inner[3];
         let mut near = vec![f64::INFINITY; wedges];
         let mut far = vec![f64::INFINITY; wedges];
         let mut fans = Vec::with_capacity(n * wedges);
-        let widen = clearance_cells + SIGHT_MARGIN_CELLS;
         for &a in &apex {
             near.fill(f64::INFINITY);
             far.fill(f64::INFINITY);
-            for r in &rects {
-                let wide = r.widened(widen);
-                if wide.contains(a) {
-                    near.fill(0.0);
-                } else {
-                    wide.lower_near(a, per_unit, &mut near);
+            if !inside(a) {
+                near.fill(0.0);
+            }
+            for r in rects.iter().filter(|_| inside(a)) {
+                match touch {
+                    Touch::Allowed if r.has_corner(a) => r.lower_near_own(a, per_unit, &mut near),
+                    _ => {
+                        let wide = r.widened(keep);
+                        if wide.contains(a) {
+                            near.fill(0.0);
+                        } else {
+                            wide.lower_near(a, per_unit, &mut near);
+                        }
+                    }
                 }
-                if !r.contains(a) {
-                    r.lower_far(a, per_unit, &mut far);
+                // Blocked where the segment touches the square, or (interiors) enters it by
+                // more than the margin.
+                let solid = match touch {
+                    Touch::Blocks { .. } => *r,
+                    Touch::Allowed => r.widened(-SIGHT_MARGIN_CELLS),
+                };
+                if !solid.contains(a) {
+                    solid.lower_far(a, per_unit, &mut far);
                 }
             }
             fans.extend(near.iter().zip(&far).map(|(&nd, &fd)| {
@@ -366,9 +441,13 @@ impl SightFans {
                 [near_q, far_q]
             }));
         }
-        let keep = clearance_cells + SIGHT_MARGIN_CELLS;
+        let min_crossing = match touch {
+            Touch::Blocks { .. } => 0.0,
+            Touch::Allowed => INTERIOR_MIN_CROSSING,
+        };
         Some(SightFans {
-            inner: [keep, keep, w - keep, h - keep],
+            min_crossing,
+            inner,
             apex,
             shift,
             scale: per_unit,
@@ -404,7 +483,10 @@ impl SightFans {
         let d = d2.sqrt();
         if d < f64::from(near) * self.quantum - SIGHT_MARGIN_CELLS {
             Some(true)
-        } else if far != NO_FAR && d > f64::from(far) * self.quantum + SIGHT_MARGIN_CELLS {
+        } else if far != NO_FAR
+            && d > f64::from(far) * self.quantum + SIGHT_MARGIN_CELLS
+            && dx.abs().min(dy.abs()) >= self.min_crossing * d
+        {
             Some(false)
         } else {
             None

@@ -565,7 +565,7 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                     map.segment_is_free(a, b, clearance_m)
                 };
                 assert_eq!(
-                    state.seen_route::<4>(&graph, &grid, (start, goal), 0.0, |_, c, e| free_to(
+                    state.seen_route::<4, 1>(&graph, &grid, (start, goal), 0.0, |_, c, e| free_to(
                         c, e
                     )),
                     None
@@ -617,7 +617,9 @@ fn seen_routes_are_free_short_enough_and_as_defined() {
                 let want = want.filter(|w| w.0 + table.margin <= limit);
                 // The caller takes the route within the limit (or certified: not here).
                 let got = state
-                    .seen_route::<4>(&graph, &grid, (start, goal), limit, |_, c, e| free_to(c, e))
+                    .seen_route::<4, 1>(&graph, &grid, (start, goal), limit, |_, c, e| {
+                        free_to(c, e)
+                    })
                     .filter(|r| r.cells + table.margin <= limit);
                 assert!(
                     match (got, want) {
@@ -795,8 +797,13 @@ fn optimum_bound_never_exceeds_the_octile_optimum() {
                     map.segment_is_free(a, b, 0.0)
                 };
                 let ends = (point(ps), point(pt));
-                let seen = state
-                    .seen_route::<8>(&graph, &grid, ends, f64::INFINITY, |_, c, e| free_to(c, e));
+                let seen = state.seen_route::<CERTIFIED_CANDIDATES, CERTIFIED_GIVE_UP_AFTER>(
+                    &graph,
+                    &grid,
+                    ends,
+                    f64::INFINITY,
+                    |_, c, e| free_to(c, e),
+                );
                 if let Some(r) = seen {
                     let cells = r.cells + table.margin;
                     if bound.certifies(&map, ps, pt, cells) {
@@ -822,96 +829,177 @@ fn optimum_bound_never_exceeds_the_octile_optimum() {
     assert!(certified > 100, "{certified} certified");
 }
 
+/// Counts of [`check_fans`]: random end points, how many of them the fans settled seen and
+/// hidden, and how many grazing ones they settled.
+#[derive(Default)]
+struct FanCounts {
+    random: usize,
+    seen: usize,
+    hidden: usize,
+    grazing: usize,
+}
+
+/// Holds `fans` (of the vertices `apex`, cell units) to `exact` (the segment test they answer,
+/// on cell units, tried both ways) for end points anywhere (off the map too), at grid points,
+/// and on and just beside the lines from a vertex through obstacle corners (where a segment
+/// touches a square).
+fn check_fans(
+    next: &mut impl FnMut() -> u64,
+    (w, h, cells): (usize, usize, &[bool]),
+    fans: &sight::SightFans,
+    apex: &[(f64, f64)],
+    exact: impl Fn((f64, f64), (f64, f64)) -> bool,
+    counts: &mut FanCounts,
+) {
+    let check = |v: usize, p: (f64, f64)| -> Option<bool> {
+        let got = fans.settles(v as u32, p)?;
+        let a = apex[v];
+        assert_eq!(got, exact(a, p), "{a:?} -> {p:?}");
+        assert_eq!(got, exact(p, a), "{p:?} -> {a:?}");
+        Some(got)
+    };
+    let mut unit = || (next() % 1_000_000) as f64 / 1e6;
+    for _ in 0..3000 {
+        let v = (unit() * apex.len() as f64) as usize;
+        let p = (unit() * (w + 4) as f64 - 2.0, unit() * (h + 4) as f64 - 2.0);
+        counts.random += 1;
+        if let Some(free) = check(v, p) {
+            *if free {
+                &mut counts.seen
+            } else {
+                &mut counts.hidden
+            } += 1;
+        }
+        // A grid point, and the line through an obstacle corner, on it and a hair beside.
+        let grid_point = |x: f64, n: usize| (x * (n + 1) as f64).floor();
+        let (gx, gy) = (unit(), unit());
+        check(v, (grid_point(gx, w), grid_point(gy, h)));
+        let (ix, iy) = ((unit() * w as f64) as usize, (unit() * h as f64) as usize);
+        if cells[iy * w + ix] {
+            let corner = (ix as f64 + unit().round(), iy as f64 + unit().round());
+            let a = apex[v];
+            let t = 1.0 + unit() * 3.0;
+            let (pu, pv) = (a.0 + t * (corner.0 - a.0), a.1 + t * (corner.1 - a.1));
+            let (nu, nv) = (a.1 - corner.1, corner.0 - a.0);
+            let off = 1e-7 / nu.hypot(nv).max(1e-12);
+            for k in [-1.0, 0.0, 1.0] {
+                counts.grazing +=
+                    check(v, (pu + k * off * nu, pv + k * off * nv)).is_some() as usize;
+            }
+        }
+    }
+}
+
+/// The maps of the sight fans' tests: 36 of rectangles or scattered cells, 30-99 cells a side.
+fn fan_maps(next: &mut impl FnMut() -> u64) -> Vec<(usize, usize, Vec<bool>)> {
+    (0..36)
+        .map(|trial| {
+            let (w, h) = (30 + next() as usize % 70, 30 + next() as usize % 70);
+            let cells = if trial % 4 == 3 {
+                (0..w * h).map(|_| next() % 50 == 0).collect()
+            } else {
+                let k = 3 + next() as usize % 12;
+                rectangles(next, w, h, k)
+            };
+            (w, h, cells)
+        })
+        .collect()
+}
+
+/// Rooms of 128 to 1024 wedges per vertex, for `n` vertices.
+fn fan_room(trial: usize, n: usize) -> f64 {
+    [f64::INFINITY, 134.0, 604.0][trial % 3] * 4.0 * n as f64
+}
+
 /// The sight fans settle a segment test only with the segment test's answer (both directions),
-/// on maps of rectangles and of scattered cells, with and without clearance, at every wedge
-/// count, for end points anywhere (off the map too), at grid points, and on and just beside
-/// the lines from a vertex through obstacle corners (where a segment touches a square); and
-/// they settle most of the random ones, both ways.
+/// with and without clearance, at every wedge count; and they settle most random ones, both
+/// ways (the vertices are cell centres free with the clearance, as subgoals' are).
 #[test]
 fn sight_fans_settle_segments_as_the_segment_test_does() {
     let mut next = crate::test_rng::xorshift(0x51_6E7);
     let res = 0.5;
-    let (mut random, mut random_settled) = (0, 0);
-    let (mut seen, mut hidden, mut grazing) = (0, 0, 0);
-    for trial in 0..36 {
-        let (w, h) = (30 + next() as usize % 70, 30 + next() as usize % 70);
-        let cells = if trial % 4 == 3 {
-            (0..w * h).map(|_| next() % 50 == 0).collect()
-        } else {
-            let k = 3 + next() as usize % 12;
-            rectangles(&mut next, w, h, k)
-        };
+    let mut counts = FanCounts::default();
+    for (trial, (w, h, cells)) in fan_maps(&mut next).into_iter().enumerate() {
         let grid = OccupancyGrid::new(w, h, res, Point2::new(-3.0, 2.0), &cells).unwrap();
         let map = ObstacleMap::new(&grid);
         let clearance = [0.0, 0.0, 0.3, 0.8][trial % 4 / 2 + trial % 2 * 2 % 3];
-        let mut points = Vec::new();
-        while points.len() < 12 {
+        let mut apex = Vec::new();
+        while apex.len() < 12 {
             let (x, y) = (next() as usize % w, next() as usize % h);
-            let c = grid.cell_center(x, y);
-            if map.point_is_free(c, clearance) {
-                points.push(c);
+            if map.point_is_free(grid.cell_center(x, y), clearance) {
+                apex.push((x as f64 + 0.5, y as f64 + 0.5));
             }
         }
-        // Rooms of 128 to 1024 wedges per vertex.
-        let room = [f64::INFINITY, 12.0 * 134.0 * 4.0, 12.0 * 604.0 * 4.0][trial % 3];
-        let fans = sight::SightFans::build(&grid, &points, clearance / res, room).unwrap();
-        let metres = |u: f64, v: f64| grid.origin() + nalgebra::Vector2::new(u, v) * res;
-        let check = |v: usize, p: Point2<f64>| -> Option<bool> {
-            let got = fans.settles(v as u32, grid.to_cell_units(p))?;
-            let a = points[v];
-            let want = map.segment_is_free(a, p, clearance);
-            assert_eq!(got, want, "trial {trial} clearance {clearance} {a} -> {p}");
-            assert_eq!(
-                got,
-                map.segment_is_free(p, a, clearance),
-                "trial {trial} {p} -> {a}"
-            );
-            Some(got)
+        let touch = sight::Touch::Blocks {
+            clearance_cells: clearance / res,
         };
-        for _ in 0..3000 {
-            let v = next() as usize % points.len();
-            let unit = |n: &mut dyn FnMut() -> u64| (n() % 1_000_000) as f64 / 1e6;
-            let (u, vv) = (
-                unit(&mut next) * (w + 4) as f64 - 2.0,
-                unit(&mut next) * (h + 4) as f64 - 2.0,
-            );
-            random += 1;
-            if let Some(free) = check(v, metres(u, vv)) {
-                random_settled += 1;
-                *if free { &mut seen } else { &mut hidden } += 1;
-            }
-            // A grid point, and the line through an obstacle corner, on it and a hair beside.
-            let (gx, gy) = (
-                (next() as usize % (w + 1)) as f64,
-                (next() as usize % (h + 1)) as f64,
-            );
-            check(v, metres(gx, gy));
-            let (ix, iy) = (next() as usize % w, next() as usize % h);
-            if cells[iy * w + ix] {
-                let corner = (
-                    ix as f64 + (next() % 2) as f64,
-                    iy as f64 + (next() % 2) as f64,
-                );
-                let a = grid.to_cell_units(points[v]);
-                let t = 1.0 + unit(&mut next) * 3.0;
-                let (pu, pv) = (a.0 + t * (corner.0 - a.0), a.1 + t * (corner.1 - a.1));
-                let (nu, nv) = (a.1 - corner.1, corner.0 - a.0);
-                let off = 1e-7 / nu.hypot(nv).max(1e-12);
-                for k in [-1.0, 0.0, 1.0] {
-                    if check(v, metres(pu + k * off * nu, pv + k * off * nv)).is_some() {
-                        grazing += 1;
-                    }
-                }
-            }
-        }
+        let room = fan_room(trial, apex.len());
+        let fans = sight::SightFans::build(&grid, apex.clone(), touch, room).unwrap();
+        let metres = |(u, v): (f64, f64)| grid.origin() + nalgebra::Vector2::new(u, v) * res;
+        let exact = |a, b| map.segment_is_free(metres(a), metres(b), clearance);
+        check_fans(&mut next, (w, h, &cells), &fans, &apex, exact, &mut counts);
     }
-    eprintln!(
-        "settled {random_settled} of {random}: seen {seen}, hidden {hidden}; grazing {grazing}"
-    );
+    let FanCounts {
+        random,
+        seen,
+        hidden,
+        grazing,
+    } = counts;
+    eprintln!("settled seen {seen}, hidden {hidden} of {random}; grazing {grazing}");
     // (Some 12 % of the random points are off the map, which the fans leave to the test.)
     assert!(
-        random_settled * 2 >= random,
-        "settled {random_settled} of {random}"
+        (seen + hidden) * 2 >= random,
+        "settled {} of {random}",
+        seen + hidden
+    );
+    assert!(seen > 1000 && hidden > 1000, "seen {seen}, hidden {hidden}");
+    assert!(grazing > 100, "grazing settled {grazing}");
+}
+
+/// The same for the interior test, from convex corners of the occupied cells (as the lower
+/// bound's corners are): a segment may touch squares, and its own corner's square, but at the
+/// corner, in the directions outside its quadrant.
+#[test]
+fn interior_fans_settle_segments_as_the_interior_test_does() {
+    let mut next = crate::test_rng::xorshift(0x1_7E51);
+    let mut counts = FanCounts::default();
+    for (trial, (w, h, cells)) in fan_maps(&mut next).into_iter().enumerate() {
+        let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        // Grid points with one occupied cell of four round them (some on the border).
+        let occupied = |x: i64, y: i64| grid.is_occupied(x, y);
+        let apex: Vec<(f64, f64)> = (0..=h as i64)
+            .flat_map(|y| (0..=w as i64).map(move |x| (x, y)))
+            .filter(|&(x, y)| {
+                let round = [(x - 1, y - 1), (x, y - 1), (x - 1, y), (x, y)];
+                round.iter().filter(|&&(a, b)| occupied(a, b)).count() == 1
+            })
+            .map(|(x, y)| (x as f64, y as f64))
+            .take(40)
+            .collect();
+        let room = fan_room(trial, apex.len());
+        let fans = sight::SightFans::build(&grid, apex.clone(), sight::Touch::Allowed, room);
+        let exact = |a, b| map.segment_misses_interiors(a, b);
+        check_fans(
+            &mut next,
+            (w, h, &cells),
+            &fans.unwrap(),
+            &apex,
+            exact,
+            &mut counts,
+        );
+    }
+    let FanCounts {
+        random,
+        seen,
+        hidden,
+        grazing,
+    } = counts;
+    eprintln!("settled seen {seen}, hidden {hidden} of {random}; grazing {grazing}");
+    assert!(
+        (seen + hidden) * 2 >= random,
+        "settled {} of {random}",
+        seen + hidden
     );
     assert!(seen > 1000 && hidden > 1000, "seen {seen}, hidden {hidden}");
     assert!(grazing > 100, "grazing settled {grazing}");
