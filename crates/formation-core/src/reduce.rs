@@ -37,7 +37,7 @@ pub fn reduce_waypoints(
     path: &mut Vec<Point2<f64>>,
 ) -> Result<usize, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    Ok(sweep(map, clearance_m, path, None, false, None).0)
+    Ok(sweep(map, clearance_m, path, None, false, None, None).0)
 }
 
 /// Where one pass of [`reduce_waypoints`] removed way-points, as positions of its output: every
@@ -133,7 +133,7 @@ pub(crate) fn reduce_waypoints_after(
     after: Option<Removed>,
 ) -> Result<(usize, Option<Removed>), PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    Ok(sweep(map, clearance_m, path, after, true, None))
+    Ok(sweep(map, clearance_m, path, after, true, None, None))
 }
 
 /// What is known of a way-point of a path read from the subgoal graph's any-angle layer
@@ -224,26 +224,43 @@ fn layer_chord_blocked(kinds: (u8, u8), a: Point2<f64>, q: Point2<f64>, b: Point
 /// `kinds[i]` is [`kind`] of `path[i]` (kept in step with `path`), chords between layer vertices
 /// are known blocked ([`layer_chord_blocked`]) and corner points are not tightened (each is
 /// already the corner candidate of its corner, and the layer path is shortest over them). So only
-/// the ends, where the start and goal join the layer, cost segment tests.
+/// the ends, where the start and goal join the layer, cost segment tests, and `settle` answers
+/// most of the sweeps' from their layer end.
 pub(crate) fn pull_layer_path(
     map: &ObstacleMap,
     clearance_m: f64,
     path: &mut Vec<Point2<f64>>,
     kinds: &mut Vec<u8>,
+    settle: &Settle,
 ) -> Result<Option<Removed>, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
     debug_assert_eq!(path.len(), kinds.len());
-    let (_, first) = sweep(map, clearance_m, path, None, true, Some(kinds));
+    let (_, first) = sweep(
+        map,
+        clearance_m,
+        path,
+        None,
+        true,
+        Some(kinds),
+        Some(settle),
+    );
     let (_, tried) = tighten(map, clearance_m, path, Some(kinds));
+    let kinds = Some(kinds);
     Ok(second_pass(
         map,
         clearance_m,
         path,
         first,
         tried,
-        Some(kinds),
+        kinds,
+        Some(settle),
     ))
 }
+
+/// What may settle a chord's segment test from one end that is a vertex of the layer path:
+/// `settle(p, kind, q)` is the segment test's answer on `p q` for the way-point `p` of `kind`,
+/// or `None` (the search's sight fans: `search::subgoal::sight`).
+pub(crate) type Settle<'a> = dyn Fn(Point2<f64>, u8, Point2<f64>) -> Option<bool> + 'a;
 
 /// What both grid policies of `search` do with their cell path: string pulling (Algorithm 1),
 /// the way-points onto the corners they round, pulling again (each step never lengthens and
@@ -256,9 +273,17 @@ pub(crate) fn pull_cell_path(
     path: &mut Vec<Point2<f64>>,
 ) -> Result<Option<Removed>, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    let (_, first) = sweep(map, clearance_m, path, None, false, None);
+    let (_, first) = sweep(map, clearance_m, path, None, false, None, None);
     let (_, tried) = tighten(map, clearance_m, path, None);
-    Ok(second_pass(map, clearance_m, path, first, tried, None))
+    Ok(second_pass(
+        map,
+        clearance_m,
+        path,
+        first,
+        tried,
+        None,
+        None,
+    ))
 }
 
 /// The pass of Algorithm 1 after the tightening, given the first pass's removals `first` and how
@@ -273,13 +298,14 @@ fn second_pass(
     first: Option<Removed>,
     tried: usize,
     kinds: Option<&mut Vec<u8>>,
+    settle: Option<&Settle>,
 ) -> Option<Removed> {
     let known = match (tried, first) {
         (0, None) => return None,
         (0, first) => first,
         _ => None,
     };
-    sweep(map, clearance_m, path, known, true, kinds).1
+    sweep(map, clearance_m, path, known, true, kinds, settle).1
 }
 
 /// The forward sweep of [`reduce_waypoints`], skipping the tests `known` answers (see [`Removed`]).
@@ -287,7 +313,8 @@ fn second_pass(
 /// already pulled taut (most chords blocked where they enter the obstacle an end rounds; on the
 /// movingai example's maze512-32-0 it proves about three quarters of the final pass's blocked
 /// chords), not for a cell path (a quarter there, for more than it saves). The answers, and so
-/// the result, are the same either way.
+/// the result, are the same either way. With `kinds`, `settle` may answer a chord's test from
+/// an end that is a layer vertex, with the test's own answer.
 fn sweep(
     map: &ObstacleMap,
     clearance_m: f64,
@@ -295,6 +322,7 @@ fn sweep(
     known: Option<Removed>,
     ends_first: bool,
     mut kinds: Option<&mut Vec<u8>>,
+    settle: Option<&Settle>,
 ) -> (usize, Option<Removed>) {
     let n = path.len();
     if n <= 2 {
@@ -332,8 +360,15 @@ fn sweep(
             || kinds.as_ref().is_some_and(|k| {
                 layer_chord_blocked((k[anchor_at], k[i + 1]), anchor, path[i], path[i + 1])
             });
-        let blocked = known_blocked
-            || !chord_is_free(map, clearance_m, anchor, path[i], path[i + 1], ends_first);
+        let blocked = known_blocked || {
+            let b = path[i + 1];
+            let settled = match (kinds.as_ref(), settle) {
+                (Some(k), Some(f)) => f(anchor, k[anchor_at], b).or_else(|| f(b, k[i + 1], anchor)),
+                _ => None,
+            };
+            !settled
+                .unwrap_or_else(|| chord_is_free(map, clearance_m, anchor, path[i], b, ends_first))
+        };
         if blocked {
             keep(&mut removed, anchor_at, i, write);
             anchor = path[i];

@@ -991,7 +991,8 @@ fn table_path(
     if let [first, .., last] = kinds.as_mut_slice() {
         (*first, *last) = (crate::reduce::kind::END, crate::reduce::kind::END);
     }
-    let pulled = crate::reduce::pull_layer_path(map, clearance, &mut ws.path, kinds);
+    let settle = |p, k, q| graph.sight_settles_at(map.grid(), p, k, q);
+    let pulled = crate::reduce::pull_layer_path(map, clearance, &mut ws.path, kinds, &settle);
     Some(pulled.map(|removed| ws.note_pass(map, clearance, removed)))
 }
 

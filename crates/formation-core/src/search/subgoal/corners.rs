@@ -304,6 +304,12 @@ impl Corners {
         self.points[v as usize]
     }
 
+    /// Every vertex's point, metres, by id.
+    #[inline]
+    pub fn points(&self) -> &[Point2<f64>] {
+        &self.points
+    }
+
     /// The subgoals' centres, metres (the first vertices), by subgoal id.
     #[inline]
     pub fn subgoal_points(&self) -> &[Point2<f64>] {
@@ -314,6 +320,41 @@ impl Corners {
     #[inline]
     pub fn corner_points(&self) -> &[Point2<f64>] {
         &self.points[self.subgoals..]
+    }
+
+    /// The corner point at `p` with kind `k` (as the layer path gives them), by its id: the
+    /// corner points are ordered by their grid vertex and side, which `p` and `k` give back
+    /// (`offset_cells` the corner candidates' offset per axis, cells).
+    pub fn corner_vertex(
+        &self,
+        grid: &crate::grid::OccupancyGrid,
+        offset_cells: f64,
+        p: Point2<f64>,
+        k: u8,
+    ) -> Option<u32> {
+        let key = |q: Point2<f64>, k: u8| {
+            let (u, v) = grid.to_cell_units(q);
+            let (sx, sy) = kind::away(k);
+            let vertex = (
+                (u - sx * offset_cells).round(),
+                (v - sy * offset_cells).round(),
+            );
+            (vertex.0 as i64, vertex.1 as i64, sx > 0.0, sy > 0.0)
+        };
+        let want = key(p, k);
+        let (points, kinds) = (self.corner_points(), &self.kinds[self.subgoals..]);
+        let (mut lo, mut hi) = (0, points.len());
+        while lo < hi {
+            let mid = (lo + hi) / 2;
+            match key(points[mid], kinds[mid]).cmp(&want) {
+                std::cmp::Ordering::Less => lo = mid + 1,
+                std::cmp::Ordering::Greater => hi = mid,
+                std::cmp::Ordering::Equal => {
+                    return (points[mid] == p).then_some((self.subgoals + mid) as u32)
+                }
+            }
+        }
+        None
     }
 
     /// Vertex `v`'s `reduce::kind`.

@@ -27,8 +27,8 @@
 //!   the layer on a small graph, routes seen straight from the start and the goal come first,
 //!   each taken when it is certainly no longer than the octile optimum: round one corner point
 //!   (`query::round_route`, where corners are dense), then through subgoals
-//!   (`SubgoalState::seen_route`; on sparse maps the subgoals' sight fans settle most of their
-//!   segment tests with one lookup each, `sight` module). A* runs only when all that gives
+//!   (`SubgoalState::seen_route`; on sparse maps the layer vertices' sight fans settle most of
+//!   their segment tests, and of the pull's, with one lookup each, `sight` module). A* runs only when all that gives
 //!   nothing.
 //! - *Heuristic*: on a graph small enough that the distances between all subgoal pairs fit the
 //!   memory budget (`table` module), the goal's distance through its direct-h-reachable
@@ -41,7 +41,7 @@
 //! 1 bit per directed edge (refinement) and
 //! 2 per subgoal and landmark in the graph, or 1 per subgoal pair (a triangle) for the distance table; 20 bytes
 //! per subgoal in the query state; the layer, 21 per vertex, 1 per vertex and subgoal and 2 per
-//! directed edge; the sight fans, 4 per wedge and subgoal. The table, else landmarks, are
+//! directed edge; the sight fans, 4 per wedge and vertex. The table, else landmarks, are
 //! added only while the whole (index, graph, query state) stays within 15 bytes per cell, and at
 //! most 2 landmarks on a small graph (`SMALL_GRAPH_SUBGOALS`).
 
@@ -138,8 +138,9 @@ pub struct SubgoalGraph {
     /// With the layer, on a small graph searched with no clearance: the lower bound on the
     /// octile optimum that certifies routes seen from both ends (`optimum` module).
     optimum: Option<OptimumBound>,
-    /// With the layer, on a graph small enough for routes seen from both ends: the subgoals'
-    /// sight fans, which settle most of those routes' segment tests (`sight` module).
+    /// With the layer, on a sparse graph small enough for routes seen from both ends: the sight
+    /// fans of the subgoals (and, with no clearance, of the corner points), which settle most of
+    /// those routes' segment tests and the pull's from the start and the goal (`sight` module).
     sight: Option<SightFans>,
     /// Whether [`SubgoalGraph::add_corners`] ran (the layer is tried once).
     corners_tried: bool,
@@ -204,11 +205,15 @@ impl SubgoalGraph {
             let room = self.room(index) - path_room as f64;
             let grid = map.grid();
             let clearance_cells = index.clearance_m / grid.resolution_m();
-            let centres = self
-                .corners
-                .as_ref()
-                .map_or(&[][..], |c| c.subgoal_points());
-            let apex = centres.iter().map(|&p| grid.to_cell_units(p)).collect();
+            // The corner points too where no clearance keeps them off their corners' boxes.
+            let layer = self.corners.as_ref().map_or(&[][..], |c| {
+                if clearance_cells == 0.0 {
+                    c.points()
+                } else {
+                    c.subgoal_points()
+                }
+            });
+            let apex = layer.iter().map(|&p| grid.to_cell_units(p)).collect();
             let touch = sight::Touch::Blocks { clearance_cells };
             self.sight = SightFans::build(grid, apex, touch, room);
         }
@@ -249,9 +254,9 @@ impl SubgoalGraph {
         self.optimum.is_some()
     }
 
-    /// Whether the graph has its subgoals' sight fans, which settle most segment tests of routes
-    /// seen from both ends with one lookup each (the `sight` module): on sparse maps with the
-    /// any-angle layer, with or without clearance.
+    /// Whether the graph has its layer vertices' sight fans, which settle most segment tests of
+    /// routes seen from both ends, and of their pull, with one lookup each (the `sight` module):
+    /// on sparse maps with the any-angle layer, with or without clearance.
     ///
     /// ```
     /// use formation_core::{grid::OccupancyGrid, obstacles::ObstacleMap};
@@ -285,6 +290,33 @@ impl SubgoalGraph {
         p: nalgebra::Point2<f64>,
     ) -> Option<bool> {
         self.sight.as_ref()?.settles(v, grid.to_cell_units(p))
+    }
+
+    /// [`SubgoalGraph::sight_settles`] from the way-point `p` of `reduce::kind` `k` of a path
+    /// read from the layer (a subgoal's centre or a corner point, whose fan is looked up), to
+    /// `q`; `None` for any other way-point.
+    pub(crate) fn sight_settles_at(
+        &self,
+        grid: &crate::grid::OccupancyGrid,
+        p: nalgebra::Point2<f64>,
+        k: u8,
+        q: nalgebra::Point2<f64>,
+    ) -> Option<bool> {
+        use crate::reduce::kind;
+        let sight = self.sight.as_ref()?;
+        let v = if k == kind::CENTRE {
+            let (x, y) = grid.cell_at(p)?;
+            self.id_at(x as i64, y as i64)?
+        } else if kind::is_corner(k) {
+            let res = grid.resolution_m();
+            let offset_cells = crate::reduce::corner_offset_m(self.clearance_m, res) / res;
+            self.corners
+                .as_ref()?
+                .corner_vertex(grid, offset_cells, p, k)?
+        } else {
+            return None;
+        };
+        sight.settles(v, grid.to_cell_units(q))
     }
 
     /// Whether no mask path from the centre of cell `s` to that of cell `t` is shorter than

@@ -1,9 +1,10 @@
 //! Sight fans (DESIGN.md section 12): per vertex, a polar table that settles most segment tests
 //! between the vertex and a query's start or goal with one lookup, and leaves the rest to the
 //! segment test. Where it settles one, its answer is the segment test's, so routes and lengths
-//! are the same as without it. Two kinds ([`Touch`]): the any-angle layer's subgoal centres for
-//! the segment test with the clearance (routes seen from both ends), and the lower bound's
-//! corners for the interior test (its certificates, `optimum` module).
+//! are the same as without it. Two kinds ([`Touch`]): the any-angle layer's vertices for the
+//! segment test with the clearance (routes seen from both ends, and the pull of the path read
+//! from the layer), and the lower bound's corners for the interior test (its certificates,
+//! `optimum` module).
 //!
 //! The plane round a vertex `a` is cut into `N` wedges by the *diamond angle* of a direction
 //! (`pseudo_angle`: monotone in the angle, one division), each widened by [`ANGLE_SLACK`]

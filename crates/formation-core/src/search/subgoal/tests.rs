@@ -1004,3 +1004,50 @@ fn interior_fans_settle_segments_as_the_interior_test_does() {
     assert!(seen > 1000 && hidden > 1000, "seen {seen}, hidden {hidden}");
     assert!(grazing > 100, "grazing settled {grazing}");
 }
+
+/// A layer path's way-points find their own fans: every corner point is found by its point and
+/// kind (and a point beside it is not), and the fans' answers from the way-points, centres and
+/// corner points, are the segment test's; with clearance only the centres have fans.
+#[test]
+fn layer_way_points_find_their_fans() {
+    let mut next = crate::test_rng::xorshift(0xFA_5E7);
+    let mut settled = 0;
+    for (trial, clearance_m) in [0.0, 0.0, 0.4, 0.0].into_iter().enumerate() {
+        let (w, h) = (256, 240 + trial * 8);
+        let mut cells = vec![false; w * h];
+        for _ in 0..3 {
+            let (rw, rh) = (5 + next() as usize % 40, 5 + next() as usize % 40);
+            let (x0, y0) = (next() as usize % (w - rw), next() as usize % (h - rh));
+            for y in y0..y0 + rh {
+                cells[y * w + x0..y * w + x0 + rw].fill(true);
+            }
+        }
+        let grid = OccupancyGrid::new(w, h, 0.5, Point2::new(1.0, -2.0), &cells).unwrap();
+        let map = ObstacleMap::new(&grid);
+        let (index, _) = SearchIndex::prepare(&map, clearance_m).unwrap();
+        let (mut graph, _) = SubgoalGraph::build(&index, Bounds::Table);
+        graph.add_corners(&map, &index);
+        assert!(graph.has_sight_fans(), "trial {trial}");
+        let corners = graph.corners.as_ref().unwrap();
+        let res = grid.resolution_m();
+        let offset = crate::reduce::corner_offset_m(clearance_m, res) / res;
+        for (v, &p) in corners.points().iter().enumerate() {
+            let k = corners.kind(v as u32);
+            if crate::reduce::kind::is_corner(k) {
+                let found = corners.corner_vertex(&grid, offset, p, k);
+                assert_eq!(found, Some(v as u32), "trial {trial}: {p}");
+                let beside = p + nalgebra::Vector2::new(1e-9, 0.0);
+                assert_eq!(corners.corner_vertex(&grid, offset, beside, k), None);
+            }
+            for _ in 0..200 {
+                let q = grid.cell_center(next() as usize % w, next() as usize % grid.height());
+                if let Some(free) = graph.sight_settles_at(&grid, p, k, q) {
+                    assert_eq!(free, map.segment_is_free(p, q, clearance_m), "{p} -> {q}");
+                    assert!(clearance_m == 0.0 || k == crate::reduce::kind::CENTRE);
+                    settled += 1;
+                }
+            }
+        }
+    }
+    assert!(settled > 5000, "settled {settled}");
+}
