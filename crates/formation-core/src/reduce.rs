@@ -244,7 +244,7 @@ pub(crate) fn pull_layer_path(
         Some(kinds),
         Some(settle),
     );
-    let (_, tried) = tighten(map, clearance_m, path, Some(kinds));
+    let (_, tried) = tighten(map, clearance_m, path, Some(kinds), Some(settle));
     let kinds = Some(kinds);
     Ok(second_pass(
         map,
@@ -274,7 +274,7 @@ pub(crate) fn pull_cell_path(
 ) -> Result<Option<Removed>, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
     let (_, first) = sweep(map, clearance_m, path, None, false, None, None);
-    let (_, tried) = tighten(map, clearance_m, path, None);
+    let (_, tried) = tighten(map, clearance_m, path, None, None);
     Ok(second_pass(
         map,
         clearance_m,
@@ -527,7 +527,7 @@ pub fn tighten_to_corners(
     path: &mut [Point2<f64>],
 ) -> Result<usize, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    Ok(tighten(map, clearance_m, path, None).0)
+    Ok(tighten(map, clearance_m, path, None, None).0)
 }
 
 /// [`tighten_to_corners`]; with `kinds` ([`pull_layer_path`]) corner points stay where they are
@@ -538,6 +538,7 @@ fn tighten(
     clearance_m: f64,
     path: &mut [Point2<f64>],
     mut kinds: Option<&mut Vec<u8>>,
+    sight: Option<&Settle>,
 ) -> (usize, usize) {
     let n = path.len();
     if n < 3 {
@@ -547,27 +548,26 @@ fn tighten(
         map,
         clearance_m,
         offset: corner_offset_m(clearance_m, map.grid().resolution_m()),
+        sight,
         chain: [Point2::origin(); CHAIN],
         chain_len: 0,
         moved: 0,
         tried: 0,
     };
     for i in 1..n - 1 {
-        if kinds.as_ref().is_some_and(|k| kind::is_corner(k[i])) {
-            state.settle(path, i);
+        if let Some(k) = kinds.as_ref().map(|k| k[i]).filter(|&k| kind::is_corner(k)) {
+            state.settle(path, i, k);
             continue;
         }
         let (a, q, b) = (path[i - 1], path[i], path[i + 1]);
         // A full chain tests both segments, which settles every move before it: the originals
         // to restore fit in a fixed array.
         let both = state.chain_len == CHAIN;
-        let chosen = state.candidates(a, q, b).into_iter().find(|&(c, p)| {
-            c.is_finite()
-                && map.segment_is_free(p, a, clearance_m)
-                && (!both || map.segment_is_free(p, b, clearance_m))
+        let chosen = state.candidates(a, q, b).into_iter().find(|&(c, p, pk)| {
+            c.is_finite() && state.free(p, a, (p, pk)) && (!both || state.free(p, b, (p, pk)))
         });
         match chosen {
-            Some((_, p)) => {
+            Some((_, p, _)) => {
                 path[i] = p;
                 if let Some(k) = kinds.as_mut() {
                     k[i] = kind::OTHER;
@@ -581,10 +581,10 @@ fn tighten(
                     state.chain_len += 1;
                 }
             }
-            None => state.settle(path, i),
+            None => state.settle(path, i, kind::OTHER),
         }
     }
-    state.settle(path, n - 1);
+    state.settle(path, n - 1, kind::OTHER);
     (state.moved, state.tried)
 }
 
@@ -618,6 +618,8 @@ struct Tighten<'m> {
     clearance_m: f64,
     /// Distance of a candidate from its corner along each axis, metres.
     offset: f64,
+    /// What may settle a segment test from a layer vertex ([`pull_layer_path`]).
+    sight: Option<&'m Settle<'m>>,
     /// Original positions of the last `chain_len` moved way-points (`path[i - chain_len..i]` when
     /// way-point `i` is next), each moved with its segment to the next one not yet tested.
     chain: [Point2<f64>; CHAIN],
@@ -628,15 +630,24 @@ struct Tighten<'m> {
 }
 
 impl Tighten<'_> {
-    /// The corner candidates for `q` between `a` and `b` that shorten the path, shortest first;
-    /// unused slots have an infinite cost.
+    /// Whether the segment from `a` to `b` is free: settled from `v`, `a` or `b` (of [`kind`]
+    /// `k`), where it is a layer vertex with a fan, else tested (from `a` to `b`, as before).
+    fn free(&self, a: Point2<f64>, b: Point2<f64>, (v, k): (Point2<f64>, u8)) -> bool {
+        let other = if v == a { b } else { a };
+        self.sight
+            .and_then(|f| f(v, k, other))
+            .unwrap_or_else(|| self.map.segment_is_free(a, b, self.clearance_m))
+    }
+
+    /// The corner candidates for `q` between `a` and `b` that shorten the path, shortest first,
+    /// each with its [`kind`] (a corner point's); unused slots have an infinite cost.
     fn candidates(
         &self,
         a: Point2<f64>,
         q: Point2<f64>,
         b: Point2<f64>,
-    ) -> [(f64, Point2<f64>); 4] {
-        let mut candidates = [(f64::INFINITY, q); 4];
+    ) -> [(f64, Point2<f64>, u8); 4] {
+        let mut candidates = [(f64::INFINITY, q, kind::OTHER); 4];
         let grid = self.map.grid();
         let Some((ix, iy)) = cell_of(grid, q) else {
             return candidates;
@@ -687,7 +698,7 @@ impl Tighten<'_> {
             let p = corner_candidate(grid, (cx, cy), (sx, sy), self.offset);
             let c = cost(p);
             if c < *current.get_or_insert_with(|| cost(q)) {
-                candidates[k] = (c, p);
+                candidates[k] = (c, p, kind::corner(sx as i8, sy as i8));
             }
         }
         // Unused slots are skipped by every reader, so one candidate needs no sort.
@@ -704,38 +715,36 @@ impl Tighten<'_> {
         candidates
     }
 
-    /// Way-point `i` stays where it is: makes sure the segment to it from `path[i - 1]` is free,
-    /// taking back moves of the chain (latest first) until it is.
-    fn settle(&mut self, path: &mut [Point2<f64>], mut i: usize) {
-        let (map, clearance_m) = (self.map, self.clearance_m);
+    /// Way-point `i` (of [`kind`] `k`) stays where it is: makes sure the segment to it from
+    /// `path[i - 1]` is free, taking back moves of the chain (latest first) until it is.
+    fn settle(&mut self, path: &mut [Point2<f64>], mut i: usize, mut k: u8) {
         while self.chain_len > 0 {
-            if map.segment_is_free(path[i - 1], path[i], clearance_m) {
+            if self.free(path[i - 1], path[i], (path[i], k)) {
                 break;
             }
             // Way-point `k` moved against the original `b = path[i]`, which is still there, and
             // the same `a`: its candidates are those it chose from. Those before its choice
             // failed their test to `a`; try the ones after it with both tests.
-            let k = i - 1;
+            let j = i - 1;
             self.chain_len -= 1;
-            let (a, q, b, failed) = (path[k - 1], self.chain[self.chain_len], path[i], path[k]);
-            path[k] = q;
+            let (a, q, b, failed) = (path[j - 1], self.chain[self.chain_len], path[i], path[j]);
+            path[j] = q;
             self.moved -= 1;
             let mut rest = self
                 .candidates(a, q, b)
                 .into_iter()
-                .skip_while(|&(_, p)| p != failed);
+                .skip_while(|&(_, p, _)| p != failed);
             let _ = rest.next();
-            if let Some((_, p)) = rest.find(|&(c, p)| {
-                c.is_finite()
-                    && map.segment_is_free(p, a, clearance_m)
-                    && map.segment_is_free(p, b, clearance_m)
+            if let Some((_, p, _)) = rest.find(|&(c, p, pk)| {
+                c.is_finite() && self.free(p, a, (p, pk)) && self.free(p, b, (p, pk))
             }) {
-                path[k] = p;
+                path[j] = p;
                 self.moved += 1;
                 break;
             }
-            // Back at the original `q`: its segment to `b` is an input one; settle the one to `a`.
-            i = k;
+            // Back at the original `q` (a moved way-point: nothing known of it): its segment to
+            // `b` is an input one; settle the one to `a`.
+            (i, k) = (j, kind::OTHER);
         }
         self.chain_len = 0;
     }

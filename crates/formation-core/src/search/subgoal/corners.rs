@@ -69,6 +69,10 @@ const MAX_DEGREE: usize = HERE as usize;
 pub(super) struct Corners {
     /// Vertex points, metres: the subgoals' centres, then the corner points.
     points: Vec<Point2<f64>>,
+    /// Per corner point, its grid vertex and side ([`corner_key`]), rising: how a way-point of
+    /// the layer path finds its vertex. Empty until [`Corners::index_corners`] (where the
+    /// vertices get sight fans).
+    keys: Vec<u64>,
     /// Per vertex, its `reduce::kind` (a corner point's with its side).
     kinds: Vec<u8>,
     /// Subgoals (the first `subgoals` vertices).
@@ -88,6 +92,27 @@ fn entry(d: f64, v: u32) -> Reverse<u128> {
     Reverse(u128::from(d.to_bits()) << 32 | u128::from(v))
 }
 
+/// The key of the corner point at `p` of kind `k`: its grid vertex (`p` less the offset, to the
+/// nearest integer), then its side, so keys rise as the build's sorted corners do; `None` off
+/// the map.
+fn corner_key(
+    grid: &crate::grid::OccupancyGrid,
+    offset_cells: f64,
+    p: Point2<f64>,
+    k: u8,
+) -> Option<u64> {
+    let (u, v) = grid.to_cell_units(p);
+    let (sx, sy) = kind::away(k);
+    let (u, v) = (u - sx * offset_cells + 0.5, v - sy * offset_cells + 0.5);
+    // On the map, so truncating is flooring.
+    let (w, h) = (grid.width() as f64 + 1.0, grid.height() as f64 + 1.0);
+    if !(u >= 0.0 && v >= 0.0 && u < w && v < h) {
+        return None;
+    }
+    let side = u64::from(sx > 0.0) << 1 | u64::from(sy > 0.0);
+    Some((u as u64) << 34 | (v as u64) << 2 | side)
+}
+
 impl Corners {
     /// The bytes of a layer of `vertices` vertices over `subgoals` subgoals with `edges`
     /// directed edges.
@@ -98,6 +123,7 @@ impl Corners {
     /// Heap bytes held.
     pub fn bytes(&self) -> usize {
         self.points.capacity() * 16
+            + self.keys.capacity() * 8
             + self.kinds.capacity()
             + self.next.capacity()
             + self.offsets.capacity() * 4
@@ -290,6 +316,7 @@ impl Corners {
         table.dist = rows;
         Some(Corners {
             points,
+            keys: Vec::new(),
             kinds,
             subgoals: n,
             next,
@@ -322,9 +349,23 @@ impl Corners {
         &self.points[self.subgoals..]
     }
 
-    /// The corner point at `p` with kind `k` (as the layer path gives them), by its id: the
-    /// corner points are ordered by their grid vertex and side, which `p` and `k` give back
-    /// (`offset_cells` the corner candidates' offset per axis, cells).
+    /// Fills the corner points' keys, for [`Corners::corner_vertex`] (`offset_cells`: the corner
+    /// candidates' offset per axis, cells). They come from the points as the lookup computes
+    /// them; left empty should they not rise (so the lookup finds nothing).
+    pub fn index_corners(&mut self, grid: &crate::grid::OccupancyGrid, offset_cells: f64) {
+        let n = self.subgoals;
+        let keys: Vec<u64> = (n..self.points.len())
+            .map(|v| corner_key(grid, offset_cells, self.points[v], self.kinds[v]))
+            .collect::<Option<_>>()
+            .unwrap_or_default();
+        if keys.windows(2).all(|k| k[0] < k[1]) {
+            self.keys = keys;
+        }
+    }
+
+    /// The corner point at `p` with kind `k` (as the layer path gives them), by its id: found by
+    /// its grid vertex and side, which `p` and `k` give back (`offset_cells` as for
+    /// [`Corners::index_corners`]). `None` before that.
     pub fn corner_vertex(
         &self,
         grid: &crate::grid::OccupancyGrid,
@@ -332,29 +373,9 @@ impl Corners {
         p: Point2<f64>,
         k: u8,
     ) -> Option<u32> {
-        let key = |q: Point2<f64>, k: u8| {
-            let (u, v) = grid.to_cell_units(q);
-            let (sx, sy) = kind::away(k);
-            let vertex = (
-                (u - sx * offset_cells).round(),
-                (v - sy * offset_cells).round(),
-            );
-            (vertex.0 as i64, vertex.1 as i64, sx > 0.0, sy > 0.0)
-        };
-        let want = key(p, k);
-        let (points, kinds) = (self.corner_points(), &self.kinds[self.subgoals..]);
-        let (mut lo, mut hi) = (0, points.len());
-        while lo < hi {
-            let mid = (lo + hi) / 2;
-            match key(points[mid], kinds[mid]).cmp(&want) {
-                std::cmp::Ordering::Less => lo = mid + 1,
-                std::cmp::Ordering::Greater => hi = mid,
-                std::cmp::Ordering::Equal => {
-                    return (points[mid] == p).then_some((self.subgoals + mid) as u32)
-                }
-            }
-        }
-        None
+        let key = corner_key(grid, offset_cells, p, k)?;
+        let i = self.keys.binary_search(&key).ok()?;
+        (self.points[self.subgoals + i] == p).then_some((self.subgoals + i) as u32)
     }
 
     /// Vertex `v`'s `reduce::kind`.

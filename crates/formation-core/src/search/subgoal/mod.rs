@@ -40,7 +40,7 @@
 //! plus 4 bytes per subgoal (its column and row, packed), 4 per subgoal and per directed edge (CSR),
 //! 1 bit per directed edge (refinement) and
 //! 2 per subgoal and landmark in the graph, or 1 per subgoal pair (a triangle) for the distance table; 20 bytes
-//! per subgoal in the query state; the layer, 21 per vertex, 1 per vertex and subgoal and 2 per
+//! per subgoal in the query state; the layer, 29 per vertex, 1 per vertex and subgoal and 2 per
 //! directed edge; the sight fans, 4 per wedge and vertex. The table, else landmarks, are
 //! added only while the whole (index, graph, query state) stays within 15 bytes per cell, and at
 //! most 2 landmarks on a small graph (`SMALL_GRAPH_SUBGOALS`).
@@ -202,10 +202,15 @@ impl SubgoalGraph {
         if self.subgoal_count() <= query::MAX_SEEN_SUBGOALS && sparse && self.corners.is_some() {
             let room = self.room(index) - path_room as f64;
             self.optimum = OptimumBound::build(map, index, self, room);
-            let room = self.room(index) - path_room as f64;
             let grid = map.grid();
-            let clearance_cells = index.clearance_m / grid.resolution_m();
-            // The corner points too where no clearance keeps them off their corners' boxes.
+            let res = grid.resolution_m();
+            let clearance_cells = index.clearance_m / res;
+            // The corner points get fans too where no clearance keeps them off their corners'
+            // boxes, and their keys, by which the pull finds them.
+            if let (0.0, Some(corners)) = (clearance_cells, self.corners.as_mut()) {
+                corners.index_corners(grid, crate::reduce::corner_offset_m(0.0, res) / res);
+            }
+            let room = self.room(index) - path_room as f64;
             let layer = self.corners.as_ref().map_or(&[][..], |c| {
                 if clearance_cells == 0.0 {
                     c.points()
