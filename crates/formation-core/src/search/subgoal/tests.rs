@@ -1005,14 +1005,15 @@ fn interior_fans_settle_segments_as_the_interior_test_does() {
     assert!(grazing > 100, "grazing settled {grazing}");
 }
 
-/// A layer path's way-points find their own fans: every corner point is found by its point and
-/// kind (and a point beside it is not), and the fans' answers from the way-points, centres and
-/// corner points, are the segment test's; with clearance only the centres have fans.
+/// A layer path's way-points find their own fans: with no clearance every corner point is found
+/// by its point and kind (and a point beside it is not), and the fans' answers from the
+/// way-points, centres and corner points, are the segment test's; with clearance only the
+/// centres have fans, and corner points are not found.
 #[test]
 fn layer_way_points_find_their_fans() {
     let mut next = crate::test_rng::xorshift(0xFA_5E7);
-    let mut settled = 0;
-    for (trial, clearance_m) in [0.0, 0.0, 0.4, 0.0].into_iter().enumerate() {
+    let (mut settled, mut corner_points) = (0, [0, 0]);
+    for (trial, clearance_m) in [0.0, 0.0, 0.1, 0.0].into_iter().enumerate() {
         let (w, h) = (256, 240 + trial * 8);
         let mut cells = vec![false; w * h];
         for _ in 0..3 {
@@ -1035,7 +1036,9 @@ fn layer_way_points_find_their_fans() {
             let k = corners.kind(v as u32);
             if crate::reduce::kind::is_corner(k) {
                 let found = corners.corner_vertex(&grid, offset, p, k);
-                assert_eq!(found, Some(v as u32), "trial {trial}: {p}");
+                let want = (clearance_m == 0.0).then_some(v as u32);
+                assert_eq!(found, want, "trial {trial}: {p}");
+                corner_points[usize::from(clearance_m > 0.0)] += 1;
                 let beside = p + nalgebra::Vector2::new(1e-9, 0.0);
                 assert_eq!(corners.corner_vertex(&grid, offset, beside, k), None);
             }
@@ -1050,4 +1053,8 @@ fn layer_way_points_find_their_fans() {
         }
     }
     assert!(settled > 5000, "settled {settled}");
+    assert!(
+        corner_points[0] > 10 && corner_points[1] > 3,
+        "{corner_points:?}"
+    );
 }
