@@ -235,24 +235,12 @@ pub(crate) fn pull_layer_path(
 ) -> Result<Option<Removed>, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
     debug_assert_eq!(path.len(), kinds.len());
-    let (_, first) = sweep(
+    Ok(pull(
         map,
         clearance_m,
         path,
-        None,
         true,
         Some(kinds),
-        Some(settle),
-    );
-    let (_, tried) = tighten(map, clearance_m, path, Some(kinds), Some(settle));
-    let kinds = Some(kinds);
-    Ok(second_pass(
-        map,
-        clearance_m,
-        path,
-        first,
-        tried,
-        kinds,
         Some(settle),
     ))
 }
@@ -273,17 +261,30 @@ pub(crate) fn pull_cell_path(
     path: &mut Vec<Point2<f64>>,
 ) -> Result<Option<Removed>, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
-    let (_, first) = sweep(map, clearance_m, path, None, false, None, None);
-    let (_, tried) = tighten(map, clearance_m, path, None, None);
-    Ok(second_pass(
+    Ok(pull(map, clearance_m, path, false, None, None))
+}
+
+/// Algorithm 1 (chords first tested at their ends with `ends_first`), the corner tightening and
+/// Algorithm 1 again, with the layer path's `kinds` and `settle` where there are.
+fn pull(
+    map: &ObstacleMap,
+    clearance_m: f64,
+    path: &mut Vec<Point2<f64>>,
+    ends_first: bool,
+    mut kinds: Option<&mut Vec<u8>>,
+    settle: Option<&Settle>,
+) -> Option<Removed> {
+    let (_, first) = sweep(
         map,
         clearance_m,
         path,
-        first,
-        tried,
         None,
-        None,
-    ))
+        ends_first,
+        kinds.as_deref_mut(),
+        settle,
+    );
+    let (_, tried) = tighten(map, clearance_m, path, kinds.as_deref_mut(), settle);
+    second_pass(map, clearance_m, path, first, tried, kinds, settle)
 }
 
 /// The pass of Algorithm 1 after the tightening, given the first pass's removals `first` and how

@@ -831,12 +831,30 @@ fn optimum_bound_never_exceeds_the_octile_optimum() {
 
 /// Counts of [`check_fans`]: random end points, how many of them the fans settled seen and
 /// hidden, and how many grazing ones they settled.
-#[derive(Default)]
+#[derive(Default, Clone, Copy)]
 struct FanCounts {
     random: usize,
     seen: usize,
     hidden: usize,
     grazing: usize,
+}
+
+impl FanCounts {
+    /// At least half the random end points settled (some 12 % are off the map, which the fans
+    /// leave to the test), over a thousand each way, and over a hundred grazing ones.
+    fn assert_most_settled(&self) {
+        let FanCounts {
+            random,
+            seen,
+            hidden,
+            grazing,
+        } = *self;
+        eprintln!("settled seen {seen}, hidden {hidden} of {random}; grazing {grazing}");
+        let settled = seen + hidden;
+        assert!(settled * 2 >= random, "settled {settled} of {random}");
+        assert!(seen > 1000 && hidden > 1000, "seen {seen}, hidden {hidden}");
+        assert!(grazing > 100, "grazing settled {grazing}");
+    }
 }
 
 /// Holds `fans` (of the vertices `apex`, cell units) to `exact` (the segment test they answer,
@@ -939,21 +957,7 @@ fn sight_fans_settle_segments_as_the_segment_test_does() {
         let exact = |a, b| map.segment_is_free(metres(a), metres(b), clearance);
         check_fans(&mut next, (w, h, &cells), &fans, &apex, exact, &mut counts);
     }
-    let FanCounts {
-        random,
-        seen,
-        hidden,
-        grazing,
-    } = counts;
-    eprintln!("settled seen {seen}, hidden {hidden} of {random}; grazing {grazing}");
-    // (Some 12 % of the random points are off the map, which the fans leave to the test.)
-    assert!(
-        (seen + hidden) * 2 >= random,
-        "settled {} of {random}",
-        seen + hidden
-    );
-    assert!(seen > 1000 && hidden > 1000, "seen {seen}, hidden {hidden}");
-    assert!(grazing > 100, "grazing settled {grazing}");
+    counts.assert_most_settled();
 }
 
 /// The same for the interior test, from convex corners of the occupied cells (as the lower
@@ -989,20 +993,7 @@ fn interior_fans_settle_segments_as_the_interior_test_does() {
             &mut counts,
         );
     }
-    let FanCounts {
-        random,
-        seen,
-        hidden,
-        grazing,
-    } = counts;
-    eprintln!("settled seen {seen}, hidden {hidden} of {random}; grazing {grazing}");
-    assert!(
-        (seen + hidden) * 2 >= random,
-        "settled {} of {random}",
-        seen + hidden
-    );
-    assert!(seen > 1000 && hidden > 1000, "seen {seen}, hidden {hidden}");
-    assert!(grazing > 100, "grazing settled {grazing}");
+    counts.assert_most_settled();
 }
 
 /// A layer path's way-points find their own fans: with no clearance every corner point is found
