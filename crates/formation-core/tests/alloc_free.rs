@@ -1,5 +1,6 @@
 //! Zero heap allocations per query once a workspace exists: a counting global allocator watches
-//! many loose A* + Algorithm 1 queries on several maps.
+//! many loose A* + Algorithm 1 queries on several maps, with and without clearance (a `NoPath`
+//! error boxes its statistics: one allocation, and only then).
 mod common;
 use common::*;
 use formation_core::io::movingai::{find_scenario_map, load_map, load_scenario};
@@ -67,6 +68,13 @@ fn queries_allocate_nothing() {
         .map(|_| (free_point(&mut rng, &rooms), free_point(&mut rng, &rooms)))
         .collect();
     cases.push((rooms, layer_queries));
+    // A sparse open map of a few blocks, where the graph has its sight fans, the lower bound
+    // and the corner points' fans (with no clearance: checked below).
+    let open = blocks(&mut rng, 250, 240, 4);
+    let open_queries: Vec<_> = (0..200)
+        .map(|_| (free_point(&mut rng, &open), free_point(&mut rng, &open)))
+        .collect();
+    cases.push((open, open_queries));
     let option_sets = [
         SearchOptions::default(),
         SearchOptions {
@@ -98,9 +106,10 @@ fn queries_allocate_nothing() {
         } else {
             queries.clone()
         };
-        for opts in &option_sets {
+        let clearances = [0.3, 0.0].map(|c| grid.resolution_m() * c);
+        for (opts, clearance_m) in option_sets.iter().flat_map(|o| clearances.map(|c| (o, c))) {
             let opts = SearchOptions {
-                clearance_m: grid.resolution_m() * 0.3,
+                clearance_m,
                 ..*opts
             };
             // Once prepared (index, state) and warmed (the open list and the path buffer grow to
@@ -110,28 +119,44 @@ fn queries_allocate_nothing() {
                 let graph = ws.subgoal_graph().expect("the subgoal graph on the rooms");
                 assert!(graph.has_corner_layer(), "the rooms' layer should fit");
             }
+            if opts.children == Children::Subgoal && grid.width() == 250 {
+                let graph = ws
+                    .subgoal_graph()
+                    .expect("the subgoal graph on the open map");
+                assert!(graph.has_sight_fans(), "the open map's fans");
+                assert_eq!(graph.has_optimum_bound(), clearance_m == 0.0);
+            }
             for &(s, g) in &queries {
                 if search(&mut ws, &map, s, g, &opts).is_ok() {
                     ws.reduce_path(&map, opts.clearance_m).unwrap();
                 }
             }
-            let before = allocations();
-            let mut solved = 0;
+            if opts.children == Children::Subgoal && grid.width() == 250 {
+                let graph = ws
+                    .subgoal_graph()
+                    .expect("the subgoal graph on the open map");
+                assert!(graph.has_sight_fans(), "the open map's fans");
+                assert_eq!(graph.has_optimum_bound(), clearance_m == 0.0);
+            }
+            let (mut solved, mut no_path) = (0, 0);
             for &(s, g) in &queries {
-                // Errors (blocked endpoints on the random map) must not allocate either.
-                if search(&mut ws, &map, s, g, &opts).is_ok() {
+                let before = allocations();
+                let outcome = search(&mut ws, &map, s, g, &opts);
+                if outcome.is_ok() {
                     ws.reduce_path(&map, opts.clearance_m).unwrap();
                     solved += 1;
                 }
+                let during = allocations() - before;
+                // Errors (blocked endpoints on the random map) allocate nothing either, but for
+                // the one box of statistics a `NoPath` error carries (it keeps `PlanError`
+                // small).
+                let boxed = matches!(outcome, Err(PlanError::NoPath { .. }));
+                no_path += usize::from(boxed);
+                assert_eq!(during, u64::from(boxed), "{s} -> {g}: {outcome:?}");
             }
-            let during = allocations() - before;
-            assert_eq!(
-                during,
-                0,
-                "{during} allocations over {} queries",
-                queries.len()
-            );
             assert!(solved > 0);
+            // (The random map at no clearance has goals out of reach.)
+            assert!(no_path < queries.len() / 4, "{no_path} unreachable");
             total_queries += queries.len();
         }
     }

@@ -853,23 +853,25 @@ fn search_subgoal(
         Some(Err(e)) => return Err(e),
         None => {}
     }
-    let add = |mut jps: SearchStats| {
+    let add = |jps: &mut SearchStats| {
         jps.subgoal_fallback = true;
         jps.expansions += stats.expansions;
         jps.segment_tests += stats.segment_tests;
-        jps
     };
+    // (An error's statistics are added to in their box: a failed query allocates only it.)
     match search_jps(ws, map, index, start, start_cell, goal, goal_cell, opts) {
-        Ok(jps) => Ok(add(jps)),
-        Err(PlanError::NoPath { stats: j, .. }) => Err(no_path(start, goal, opts, add(*j))),
-        Err(PlanError::ExpansionBudget {
-            max_expansions,
-            stats: j,
-        }) => Err(PlanError::ExpansionBudget {
-            max_expansions,
-            stats: Box::new(add(*j)),
-        }),
-        Err(e) => Err(e),
+        Ok(mut jps) => {
+            add(&mut jps);
+            Ok(jps)
+        }
+        Err(mut e) => {
+            if let PlanError::NoPath { stats: j, .. }
+            | PlanError::ExpansionBudget { stats: j, .. } = &mut e
+            {
+                add(j);
+            }
+            Err(e)
+        }
     }
 }
 

@@ -234,6 +234,20 @@ pub fn rectangles(rng: &mut Rng, w: usize, h: usize, k: usize) -> OccupancyGrid 
     rectangles_at(rng, w, h, k, 1.0, Point2::origin())
 }
 
+/// A `w x h` open map (1 m cells) with `k` solid blocks of 6-37 cells a side, at least 8 cells
+/// from the border: sparse enough for the subgoal graph's sight fans and lower bound.
+pub fn blocks(rng: &mut Rng, w: usize, h: usize, k: usize) -> OccupancyGrid {
+    let mut cells = vec![false; w * h];
+    for _ in 0..k {
+        let (bw, bh) = (6 + rng.below(32), 6 + rng.below(32));
+        let (x0, y0) = (8 + rng.below(w - bw - 16), 8 + rng.below(h - bh - 16));
+        for y in y0..y0 + bh {
+            cells[y * w + x0..y * w + x0 + bw].fill(true);
+        }
+    }
+    OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap()
+}
+
 /// [`rectangles`] with cells of `res` metres and cell `(0, 0)`'s corner at `origin`.
 pub fn rectangles_at(
     rng: &mut Rng,

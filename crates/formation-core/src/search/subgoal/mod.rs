@@ -284,9 +284,10 @@ impl SubgoalGraph {
         self.sight.is_some()
     }
 
-    /// Whether the segment between subgoal `v`'s centre and the point `p` (metres) is free with
-    /// the graph's clearance, as the segment test would answer it, when the subgoal's sight fan
-    /// settles it (`sight` module); `None` when it does not, or there are no fans.
+    /// Whether the segment between layer vertex `v` (a subgoal's centre or a corner point) and
+    /// the point `p` (metres) is free with the graph's clearance, as the segment test would
+    /// answer it, when the vertex's sight fan settles it (`sight` module); `None` when it does
+    /// not, or the vertex has no fan.
     #[inline]
     pub(crate) fn sight_settles(
         &self,
@@ -311,7 +312,9 @@ impl SubgoalGraph {
         let sight = self.sight.as_ref()?;
         let v = if k == kind::CENTRE {
             let (x, y) = grid.cell_at(p)?;
-            self.id_at(x as i64, y as i64)?
+            let v = self.id_at(x as i64, y as i64)?;
+            // (Should the kinds fall out of step with the points, nothing is settled.)
+            (self.corners.as_ref()?.point(v) == p).then_some(v)?
         } else if kind::is_corner(k) {
             let res = grid.resolution_m();
             let offset_cells = crate::reduce::corner_offset_m(self.clearance_m, res) / res;

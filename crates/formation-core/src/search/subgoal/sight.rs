@@ -19,7 +19,9 @@
 //!   interior test a corner's own rectangle only closes the wedges of its quadrant.)
 //! - `far` (rounded up): the least, over the rectangles every ray of the wedge enters, of the
 //!   farthest such entry (along each edge of the rectangle's front the entry distance is convex
-//!   in the angle, so it is largest at the wedge's sides or at a corner). A point in the wedge
+//!   in the angle, and where two front edges meet it has a local minimum, so it is largest at
+//!   the wedge's sides; corners inside the wedge are counted too, which never lowers it). A
+//!   point in the wedge
 //!   farther than `far` (plus the margin) is hidden: the segment crosses that rectangle (for
 //!   the interior test, shrunk by the margin, and only far from the axes:
 //!   [`INTERIOR_MIN_CROSSING`]).
@@ -47,8 +49,8 @@ const MAX_PAIRS: usize = 4_000_000;
 /// and the rounding of the table's own arithmetic.
 pub(super) const SIGHT_MARGIN_CELLS: f64 = 1e-4;
 
-/// Points nearer the vertex than this (cells) are left to the segment test: their direction
-/// rounds too much.
+/// Points nearer the vertex than this (cells) are left to the segment test: a guard (the fans
+/// would answer them too), since a query this near a vertex costs the test little.
 const MIN_SIGHT_CELLS: f64 = 0.25;
 
 /// A `far` entry with no rectangle that blocks its wedges.
@@ -187,8 +189,9 @@ impl Rect {
 
 /// Slack on diamond angles (units): a wedge counts the directions this far beyond its sides,
 /// and where the build decides which side of a wedge's side a point lies, it takes the
-/// conservative one. The rounding of a diamond angle is some 1e-13 at the least distance a
-/// query asks ([`MIN_SIGHT_CELLS`]) on maps of thousands of cells, far below this.
+/// conservative one. A diamond angle rounds by about 1e-15 (the direction is one rounded
+/// subtraction per axis, the angle a division and an addition), far below this: the slack is a
+/// margin, which no test can see fail.
 const ANGLE_SLACK: f64 = 1e-9;
 
 impl Rect {

@@ -970,7 +970,8 @@ fn interior_fans_settle_segments_as_the_interior_test_does() {
     for (trial, (w, h, cells)) in fan_maps(&mut next).into_iter().enumerate() {
         let grid = OccupancyGrid::new(w, h, 1.0, Point2::origin(), &cells).unwrap();
         let map = ObstacleMap::new(&grid);
-        // Grid points with one occupied cell of four round them (some on the border).
+        // Grid points with one occupied cell of four round them (none on the border: the
+        // outside counts as occupied).
         let occupied = |x: i64, y: i64| grid.is_occupied(x, y);
         let apex: Vec<(f64, f64)> = (0..=h as i64)
             .flat_map(|y| (0..=w as i64).map(move |x| (x, y)))
