@@ -224,25 +224,18 @@ fn layer_chord_blocked(kinds: (u8, u8), a: Point2<f64>, q: Point2<f64>, b: Point
 /// `kinds[i]` is [`kind`] of `path[i]` (kept in step with `path`), chords between layer vertices
 /// are known blocked ([`layer_chord_blocked`]) and corner points are not tightened (each is
 /// already the corner candidate of its corner, and the layer path is shortest over them). So only
-/// the ends, where the start and goal join the layer, cost segment tests, and `settle` answers
-/// most of the sweeps' from their layer end.
+/// the ends, where the start and goal join the layer, cost segment tests, and `settle` (where
+/// there are sight fans) answers most of them from their layer end.
 pub(crate) fn pull_layer_path(
     map: &ObstacleMap,
     clearance_m: f64,
     path: &mut Vec<Point2<f64>>,
     kinds: &mut Vec<u8>,
-    settle: &Settle,
+    settle: Option<&Settle>,
 ) -> Result<Option<Removed>, PlanError> {
     check_non_negative("clearance_m", clearance_m)?;
     debug_assert_eq!(path.len(), kinds.len());
-    Ok(pull(
-        map,
-        clearance_m,
-        path,
-        true,
-        Some(kinds),
-        Some(settle),
-    ))
+    Ok(pull(map, clearance_m, path, true, Some(kinds), settle))
 }
 
 /// What may settle a chord's segment test from one end that is a vertex of the layer path:
@@ -564,11 +557,12 @@ fn tighten(
         // A full chain tests both segments, which settles every move before it: the originals
         // to restore fit in a fixed array.
         let both = state.chain_len == CHAIN;
-        let chosen = state.candidates(a, q, b).into_iter().find(|&(c, p, pk)| {
-            c.is_finite() && state.free(p, a, (p, pk)) && (!both || state.free(p, b, (p, pk)))
-        });
+        let chosen = state
+            .candidates(a, q, b)
+            .into_iter()
+            .find(|&(c, p)| c.is_finite() && state.free(p, a, p) && (!both || state.free(p, b, p)));
         match chosen {
-            Some((_, p, _)) => {
+            Some((_, p)) => {
                 path[i] = p;
                 if let Some(k) = kinds.as_mut() {
                     k[i] = kind::OTHER;
@@ -631,24 +625,48 @@ struct Tighten<'m> {
 }
 
 impl Tighten<'_> {
-    /// Whether the segment from `a` to `b` is free: settled from `v`, `a` or `b` (of [`kind`]
-    /// `k`), where it is a layer vertex with a fan, else tested (from `a` to `b`, as before).
-    fn free(&self, a: Point2<f64>, b: Point2<f64>, (v, k): (Point2<f64>, u8)) -> bool {
-        let other = if v == a { b } else { a };
-        self.sight
-            .and_then(|f| f(v, k, other))
-            .unwrap_or_else(|| self.map.segment_is_free(a, b, self.clearance_m))
+    /// Whether the segment from `a` to `b` is free: settled from the corner candidate `v`, `a` or
+    /// `b` (a layer corner point when it is one), where it has a fan, else tested (from `a` to
+    /// `b`, as before).
+    #[inline]
+    fn free(&self, a: Point2<f64>, b: Point2<f64>, v: Point2<f64>) -> bool {
+        if let Some(settle) = self.sight {
+            if let Some(free) = settle(v, self.candidate_kind(v), if v == a { b } else { a }) {
+                return free;
+            }
+        }
+        self.map.segment_is_free(a, b, self.clearance_m)
     }
 
-    /// The corner candidates for `q` between `a` and `b` that shorten the path, shortest first,
-    /// each with its [`kind`] (a corner point's); unused slots have an infinite cost.
+    /// Whether the segment from `a` to the way-point `b` of [`kind`] `k` is free: settled from `b`
+    /// where it has a fan, else tested.
+    #[inline]
+    fn free_to(&self, a: Point2<f64>, b: Point2<f64>, k: u8) -> bool {
+        if let Some(free) = self.sight.and_then(|settle| settle(b, k, a)) {
+            return free;
+        }
+        self.map.segment_is_free(a, b, self.clearance_m)
+    }
+
+    /// The [`kind`] of the corner candidate `p`: its away signs are those of its offset from the
+    /// nearest grid vertex (less than half a cell where corner points have fans: no clearance).
+    fn candidate_kind(&self, p: Point2<f64>) -> u8 {
+        let (u, v) = self.map.grid().to_cell_units(p);
+        kind::corner(
+            if u - u.round() > 0.0 { 1 } else { -1 },
+            if v - v.round() > 0.0 { 1 } else { -1 },
+        )
+    }
+
+    /// The corner candidates for `q` between `a` and `b` that shorten the path, shortest first;
+    /// unused slots have an infinite cost.
     fn candidates(
         &self,
         a: Point2<f64>,
         q: Point2<f64>,
         b: Point2<f64>,
-    ) -> [(f64, Point2<f64>, u8); 4] {
-        let mut candidates = [(f64::INFINITY, q, kind::OTHER); 4];
+    ) -> [(f64, Point2<f64>); 4] {
+        let mut candidates = [(f64::INFINITY, q); 4];
         let grid = self.map.grid();
         let Some((ix, iy)) = cell_of(grid, q) else {
             return candidates;
@@ -699,7 +717,7 @@ impl Tighten<'_> {
             let p = corner_candidate(grid, (cx, cy), (sx, sy), self.offset);
             let c = cost(p);
             if c < *current.get_or_insert_with(|| cost(q)) {
-                candidates[k] = (c, p, kind::corner(sx as i8, sy as i8));
+                candidates[k] = (c, p);
             }
         }
         // Unused slots are skipped by every reader, so one candidate needs no sort.
@@ -720,7 +738,7 @@ impl Tighten<'_> {
     /// `path[i - 1]` is free, taking back moves of the chain (latest first) until it is.
     fn settle(&mut self, path: &mut [Point2<f64>], mut i: usize, mut k: u8) {
         while self.chain_len > 0 {
-            if self.free(path[i - 1], path[i], (path[i], k)) {
+            if self.free_to(path[i - 1], path[i], k) {
                 break;
             }
             // Way-point `k` moved against the original `b = path[i]`, which is still there, and
@@ -734,11 +752,11 @@ impl Tighten<'_> {
             let mut rest = self
                 .candidates(a, q, b)
                 .into_iter()
-                .skip_while(|&(_, p, _)| p != failed);
+                .skip_while(|&(_, p)| p != failed);
             let _ = rest.next();
-            if let Some((_, p, _)) = rest.find(|&(c, p, pk)| {
-                c.is_finite() && self.free(p, a, (p, pk)) && self.free(p, b, (p, pk))
-            }) {
+            if let Some((_, p)) =
+                rest.find(|&(c, p)| c.is_finite() && self.free(p, a, p) && self.free(p, b, p))
+            {
                 path[j] = p;
                 self.moved += 1;
                 break;

@@ -993,8 +993,12 @@ fn table_path(
     if let [first, .., last] = kinds.as_mut_slice() {
         (*first, *last) = (crate::reduce::kind::END, crate::reduce::kind::END);
     }
+    // (Only where there are fans: on a long maze path the calls alone would cost 20 %.)
     let settle = |p, k, q| graph.sight_settles_at(map.grid(), p, k, q);
-    let pulled = crate::reduce::pull_layer_path(map, clearance, &mut ws.path, kinds, &settle);
+    let settle = graph
+        .has_sight_fans()
+        .then_some(&settle as &crate::reduce::Settle);
+    let pulled = crate::reduce::pull_layer_path(map, clearance, &mut ws.path, kinds, settle);
     Some(pulled.map(|removed| ws.note_pass(map, clearance, removed)))
 }
 
