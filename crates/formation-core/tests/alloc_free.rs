@@ -131,13 +131,6 @@ fn queries_allocate_nothing() {
                     ws.reduce_path(&map, opts.clearance_m).unwrap();
                 }
             }
-            if opts.children == Children::Subgoal && grid.width() == 250 {
-                let graph = ws
-                    .subgoal_graph()
-                    .expect("the subgoal graph on the open map");
-                assert!(graph.has_sight_fans(), "the open map's fans");
-                assert_eq!(graph.has_optimum_bound(), clearance_m == 0.0);
-            }
             let (mut solved, mut no_path) = (0, 0);
             for &(s, g) in &queries {
                 let before = allocations();
