@@ -557,10 +557,9 @@ fn tighten(
         // A full chain tests both segments, which settles every move before it: the originals
         // to restore fit in a fixed array.
         let both = state.chain_len == CHAIN;
-        let chosen = state
-            .candidates(a, q, b)
-            .into_iter()
-            .find(|&(c, p)| c.is_finite() && state.free(p, a, p) && (!both || state.free(p, b, p)));
+        let chosen = state.candidates(a, q, b).into_iter().find(|&(c, p)| {
+            c.is_finite() && state.free_from(p, a) && (!both || state.free_from(p, b))
+        });
         match chosen {
             Some((_, p)) => {
                 path[i] = p;
@@ -625,17 +624,17 @@ struct Tighten<'m> {
 }
 
 impl Tighten<'_> {
-    /// Whether the segment from `a` to `b` is free: settled from the corner candidate `v`, `a` or
-    /// `b` (a layer corner point when it is one), where it has a fan, else tested (from `a` to
-    /// `b`, as before).
+    /// Whether the segment from the corner candidate `p` to `q` is free: settled from `p` where
+    /// it is a layer corner point with a fan, else tested.
     #[inline]
-    fn free(&self, a: Point2<f64>, b: Point2<f64>, v: Point2<f64>) -> bool {
-        if let Some(settle) = self.sight {
-            if let Some(free) = settle(v, self.candidate_kind(v), if v == a { b } else { a }) {
-                return free;
-            }
+    fn free_from(&self, p: Point2<f64>, q: Point2<f64>) -> bool {
+        if let Some(free) = self
+            .sight
+            .and_then(|settle| settle(p, self.candidate_kind(p), q))
+        {
+            return free;
         }
-        self.map.segment_is_free(a, b, self.clearance_m)
+        self.map.segment_is_free(p, q, self.clearance_m)
     }
 
     /// Whether the segment from `a` to the way-point `b` of [`kind`] `k` is free: settled from `b`
@@ -755,7 +754,7 @@ impl Tighten<'_> {
                 .skip_while(|&(_, p)| p != failed);
             let _ = rest.next();
             if let Some((_, p)) =
-                rest.find(|&(c, p)| c.is_finite() && self.free(p, a, p) && self.free(p, b, p))
+                rest.find(|&(c, p)| c.is_finite() && self.free_from(p, a) && self.free_from(p, b))
             {
                 path[j] = p;
                 self.moved += 1;

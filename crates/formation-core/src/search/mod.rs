@@ -900,8 +900,7 @@ fn table_route(
             let (a, b) = if from_start { (start, c) } else { (c, goal) };
             if let Some(free) = graph.sight_settles(grid, v, if from_start { start } else { goal })
             {
-                stats.segment_tests += 1;
-                stats.current().segment_tests += 1;
+                count_test(stats);
                 return free;
             }
             tested(stats, map, a, b, clearance)
@@ -1063,9 +1062,14 @@ fn tested(
     b: Point2<f64>,
     clearance: f64,
 ) -> bool {
+    count_test(stats);
+    map.segment_is_free(a, b, clearance)
+}
+
+/// Counts one segment test (however it was answered).
+fn count_test(stats: &mut SearchStats) {
     stats.segment_tests += 1;
     stats.current().segment_tests += 1;
-    map.segment_is_free(a, b, clearance)
 }
 
 /// Clears `path` and, when the segment from `start` to `goal` is free (or they coincide), makes

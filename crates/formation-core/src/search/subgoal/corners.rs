@@ -73,6 +73,8 @@ pub(super) struct Corners {
     /// the layer path finds its vertex. Empty until [`Corners::index_corners`] (where the
     /// vertices get sight fans).
     keys: Vec<u64>,
+    /// The corner points' offset from their grid vertex per axis, cells, as the keys take it.
+    key_offset_cells: f64,
     /// Per vertex, its `reduce::kind` (a corner point's with its side).
     kinds: Vec<u8>,
     /// Subgoals (the first `subgoals` vertices).
@@ -317,6 +319,7 @@ impl Corners {
         Some(Corners {
             points,
             keys: Vec::new(),
+            key_offset_cells: 0.0,
             kinds,
             subgoals: n,
             next,
@@ -353,6 +356,7 @@ impl Corners {
     /// candidates' offset per axis, cells). They come from the points as the lookup computes
     /// them; left empty should they not rise (so the lookup finds nothing).
     pub fn index_corners(&mut self, grid: &crate::grid::OccupancyGrid, offset_cells: f64) {
+        self.key_offset_cells = offset_cells;
         let n = self.subgoals;
         let keys: Vec<u64> = (n..self.points.len())
             .map(|v| corner_key(grid, offset_cells, self.points[v], self.kinds[v]))
@@ -364,16 +368,15 @@ impl Corners {
     }
 
     /// The corner point at `p` with kind `k` (as the layer path gives them), by its id: found by
-    /// its grid vertex and side, which `p` and `k` give back (`offset_cells` as for
-    /// [`Corners::index_corners`]). `None` before that.
+    /// its grid vertex and side, which `p` and `k` give back. `None` before
+    /// [`Corners::index_corners`].
     pub fn corner_vertex(
         &self,
         grid: &crate::grid::OccupancyGrid,
-        offset_cells: f64,
         p: Point2<f64>,
         k: u8,
     ) -> Option<u32> {
-        let key = corner_key(grid, offset_cells, p, k)?;
+        let key = corner_key(grid, self.key_offset_cells, p, k)?;
         let i = self.keys.binary_search(&key).ok()?;
         (self.points[self.subgoals + i] == p).then_some((self.subgoals + i) as u32)
     }

@@ -28,8 +28,8 @@
 //!   each taken when it is certainly no longer than the octile optimum: round one corner point
 //!   (`query::round_route`, where corners are dense), then through subgoals
 //!   (`SubgoalState::seen_route`; on sparse maps the layer vertices' sight fans settle most of
-//!   their segment tests, and of the pull's, with one lookup each, `sight` module). A* runs only when all that gives
-//!   nothing.
+//!   their segment tests, and of the pull's, with one lookup each, `sight` module). A* runs
+//!   only when all that gives nothing.
 //! - *Heuristic*: on a graph small enough that the distances between all subgoal pairs fit the
 //!   memory budget (`table` module), the goal's distance through its direct-h-reachable
 //!   subgoals (exact up to rounding; with the any-angle layer, the layer's distances, a lower
@@ -40,8 +40,8 @@
 //! plus 4 bytes per subgoal (its column and row, packed), 4 per subgoal and per directed edge (CSR),
 //! 1 bit per directed edge (refinement) and
 //! 2 per subgoal and landmark in the graph, or 1 per subgoal pair (a triangle) for the distance table; 20 bytes
-//! per subgoal in the query state; the layer, 29 per vertex, 1 per vertex and subgoal and 2 per
-//! directed edge; the sight fans, 4 per wedge and vertex. The table, else landmarks, are
+//! per subgoal in the query state; the layer, 21 per vertex, 1 per vertex and subgoal and 2 per
+//! directed edge; the sight fans, 4 per wedge and vertex (and 8 per corner point for its key). The table, else landmarks, are
 //! added only while the whole (index, graph, query state) stays within 15 bytes per cell, and at
 //! most 2 landmarks on a small graph (`SMALL_GRAPH_SUBGOALS`).
 
@@ -316,11 +316,7 @@ impl SubgoalGraph {
             // (Should the kinds fall out of step with the points, nothing is settled.)
             (self.corners.as_ref()?.point(v) == p).then_some(v)?
         } else if kind::is_corner(k) {
-            let res = grid.resolution_m();
-            let offset_cells = crate::reduce::corner_offset_m(self.clearance_m, res) / res;
-            self.corners
-                .as_ref()?
-                .corner_vertex(grid, offset_cells, p, k)?
+            self.corners.as_ref()?.corner_vertex(grid, p, k)?
         } else {
             return None;
         };

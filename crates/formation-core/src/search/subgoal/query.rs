@@ -464,8 +464,8 @@ impl SubgoalState {
 
     /// A route from the point `start` to the point `goal` (metres) of the form: the segment to
     /// subgoal `a`'s centre, the layer's path to subgoal `b`, the segment from `b`'s centre; the
-    /// segments are those `seen(centre, from_start)` finds free (from the start to a subgoal's
-    /// centre, or from it to the goal). The shortest such route over the `K` subgoals of least
+    /// segments are those `seen(v, centre, from_start)` finds free (from the start to subgoal
+    /// `v`'s centre, or from it to the goal). The shortest such route over the `K` subgoals of least
     /// straight-line bound `|start v| + |v goal|` (no route through `v` is shorter) within `cap`
     /// cells, taken rising until the bound passes the best route, and given up when none of the
     /// first `GIVE_UP` is seen from either end: on an open map only the few subgoals round the

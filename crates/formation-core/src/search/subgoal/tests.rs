@@ -1022,17 +1022,15 @@ fn layer_way_points_find_their_fans() {
         graph.add_corners(&map, &index);
         assert!(graph.has_sight_fans(), "trial {trial}");
         let corners = graph.corners.as_ref().unwrap();
-        let res = grid.resolution_m();
-        let offset = crate::reduce::corner_offset_m(clearance_m, res) / res;
         for (v, &p) in corners.points().iter().enumerate() {
             let k = corners.kind(v as u32);
             if crate::reduce::kind::is_corner(k) {
-                let found = corners.corner_vertex(&grid, offset, p, k);
+                let found = corners.corner_vertex(&grid, p, k);
                 let want = (clearance_m == 0.0).then_some(v as u32);
                 assert_eq!(found, want, "trial {trial}: {p}");
                 corner_points[usize::from(clearance_m > 0.0)] += 1;
                 let beside = p + nalgebra::Vector2::new(1e-9, 0.0);
-                assert_eq!(corners.corner_vertex(&grid, offset, beside, k), None);
+                assert_eq!(corners.corner_vertex(&grid, beside, k), None);
             }
             for _ in 0..200 {
                 let q = grid.cell_center(next() as usize % w, next() as usize % grid.height());
